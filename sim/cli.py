@@ -1,0 +1,44 @@
+"""The ``heeltoe`` console script: one sub-command per module in :mod:`sim.commands`."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+
+from planner.errors import HeeltoeError
+
+#: Sub-commands in the order ``heeltoe --help`` lists them.
+COMMANDS = ("plan", "model", "run", "replay", "plot", "info")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="heeltoe",
+        description="Heel-to-toe walking testbench (Tazaki et al. 2023) on MuJoCo and Pinocchio.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        modname = f"sim.commands.{name}"
+        if importlib.util.find_spec(modname) is None:
+            continue
+        importlib.import_module(modname).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except HeeltoeError as exc:
+        print(f"heeltoe {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
