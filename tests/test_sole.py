@@ -93,7 +93,9 @@ def test_foot_offset_continuous_and_zero_on_flat(sole):
     np.testing.assert_array_equal(off[flat], 0.0)
     np.testing.assert_array_equal(sole.phi(d[flat]), 0.0)
     step = np.max(np.abs(np.diff(off, axis=0)))
-    assert step < 1e-5  # no jump anywhere (grid step 1.5e-5 m)
+    # no jump anywhere: the change per grid step stays of the order of the grid step
+    # (a jump as in the literal Appendix would be l_toe, thousands of grid steps)
+    assert step < 5 * (d[1] - d[0])
 
 
 @pytest.mark.parametrize("sole", SOLES, ids=lambda s: s.kind)
