@@ -1,0 +1,284 @@
+"""Stage 2: foot trajectories from the per-foot ZMP (Section 3.3, eqs. (14)-(17), Appendix).
+
+Each foot's pose is built in two parts (Fig. 4): the *footbase* (position p' and yaw theta,
+parallel to the ground) and the foot relative to the footbase (p''(d) in its x-z plane and
+pitch phi(d), given by the sole profile and the contact coordinate d). The pose returned is
+the foot's SOLE FRAME (origin on the sole at x = 0 of the flat section, z up), eq. (14):
+
+    p = p' + R_z(theta) [p''_x, 0, p''_z],   R = R_z(theta) R_y(phi)
+
+Support foot (contact): footbase = foothold; d is the x of the foot's ZMP in the foothold
+frame, eq. (17); the ZMP of each foot is linear in time within a phase (eq. (10)), so d is
+too, and phi = phi(d), p'' = p''(d).
+
+Swing foot: the footbase follows the cycloid of eqs. (15)-(16) from the foothold it left to
+the one it lands on, rising to h_lift; the pitch is a polynomial in time of order 3 (angle and
+rate matched at both ends) or 5 (also zero pitch acceleration at both ends) between the end
+of the last support (angle phi(d), rate dphi/dd * d_dot) and the start of the next; then
+d = phi^-1(phi) and p''(d). The contact point p~(d) is the sole's lowest point, so the swing
+sole's lowest point is exactly at the footbase height (never below the ground).
+
+Velocities are analytic. Rolling without slip (the contact point does not move along the
+footbase x axis) makes dp''/dt depend on the pitch rate only:
+
+    dp''/dt = -(d R(-phi) / d phi) p~(d) phi_dot
+
+The world angular velocity of R_z(theta) R_y(phi) is theta_dot e_z + phi_dot R_z(theta) e_y.
+Within a support interval the pitch rate changes where the foot's ZMP velocity changes (the
+knots between phases), as eq. (17) implies; at lift-off and touchdown the swing polynomial
+matches angle and rate, and the cycloid starts and ends at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from planner.errors import PlannerError
+from planner.footsteps import FOOTS, Footstep, rot_z
+from planner.phases import Phase, phase_index
+from planner.sole import SoleProfile
+
+SWING_PITCH_ORDERS = (3, 5)
+
+
+def cycloid(s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cycloid functions of eqs. (15)-(16) and their derivatives with respect to s.
+
+    Returns:
+        ``(c_h, c_v, dc_h/ds, dc_v/ds)`` for s in [0, 1], arrays of the shape of ``s``.
+    """
+    s = np.asarray(s, dtype=float)
+    a = 2.0 * math.pi * s
+    sin_a, cos_a = np.sin(a), np.cos(a)
+    return s - sin_a / (2.0 * math.pi), 0.5 * (1.0 - cos_a), 1.0 - cos_a, math.pi * sin_a
+
+
+def swing_pitch_coefficients(
+    phi0: float, rate0: float, phi1: float, rate1: float, order: int
+) -> np.ndarray:
+    """Polynomial phi(s) = sum_n c_n s^n on s in [0, 1] through the swing's boundary values.
+
+    Args:
+        phi0, rate0: pitch (rad) and d phi / ds at s = 0 (lift-off).
+        phi1, rate1: the same at s = 1 (touchdown).
+        order: 3 (angle and rate) or 5 (angle, rate and zero second derivative at both ends).
+
+    Returns:
+        (6,) coefficients c_0 .. c_5 (c_4 = c_5 = 0 for order 3).
+    """
+    if order not in SWING_PITCH_ORDERS:
+        raise PlannerError(f"swing_pitch_order: {order!r}; allowed: 3, 5")
+    n = order + 1
+    powers = np.arange(n)
+    rows, rhs = [], []
+    for s, phi, rate in ((0.0, phi0, rate0), (1.0, phi1, rate1)):
+        rows.append(s**powers)
+        rows.append(np.where(powers >= 1, powers * s ** np.maximum(powers - 1, 0), 0.0))
+        rhs += [phi, rate]
+        if order == 5:
+            rows.append(
+                np.where(powers >= 2, powers * (powers - 1) * s ** np.maximum(powers - 2, 0), 0.0)
+            )
+            rhs.append(0.0)
+    c = np.zeros(6)
+    c[:n] = np.linalg.solve(np.array(rows, dtype=float), np.array(rhs, dtype=float))
+    return c
+
+
+@dataclass(frozen=True)
+class FeetSample:
+    """Both feet at times t (shape S); axis -2 or -1 of size 2 is the foot (0 right, 1 left).
+
+    Attributes:
+        pos: (S..., 2, 3) sole-frame origin, world (m).
+        rot: (S..., 2, 3, 3) sole-frame orientation R_z(theta) R_y(phi).
+        vel: (S..., 2, 3) world linear velocity of the sole-frame origin (m/s).
+        angvel: (S..., 2, 3) world angular velocity (rad/s).
+        pitch: (S..., 2) phi (rad), + on the toe.
+        pitch_rate: (S..., 2) d phi / dt (rad/s).
+        d: (S..., 2) contact coordinate on the sole (m), eq. (17) for a support foot.
+        footbase: (S..., 2, 3) footbase position p' (m).
+        yaw: (S..., 2) footbase yaw theta (rad).
+        contact: (S..., 2) bool, the foot is a support foot.
+    """
+
+    pos: np.ndarray
+    rot: np.ndarray
+    vel: np.ndarray
+    angvel: np.ndarray
+    pitch: np.ndarray
+    pitch_rate: np.ndarray
+    d: np.ndarray
+    footbase: np.ndarray
+    yaw: np.ndarray
+    contact: np.ndarray
+
+
+def rot_y(phi: ArrayLike) -> np.ndarray:
+    """Rotation about y by ``phi`` (rad): (..., 3, 3)."""
+    phi = np.asarray(phi, dtype=float)
+    c, s = np.cos(phi), np.sin(phi)
+    z, o = np.zeros_like(phi), np.ones_like(phi)
+    return np.stack(
+        [np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2
+    )
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class FootTrajectories:
+    """Sole-frame trajectories of both feet for a phase sequence and its per-foot ZMP.
+
+    Args:
+        footsteps: the global footsteps (n,).
+        phases: the N phases (``planner.phases``).
+        t_knots: (N+1,) phase boundaries t_0 .. t_N (s).
+        zmp_knots: (N+1, 2, 3) each foot's ZMP at the knots, world (m) (state of eq. (7)).
+        zmp_vel: (N, 2, 3) each foot's ZMP velocity within each phase (input of eq. (7)).
+        sole: the sole profile.
+        h_lift: swing height of the footbase (m), eq. (15).
+        swing_pitch_order: 3 or 5.
+    """
+
+    def __init__(
+        self,
+        footsteps: Sequence[Footstep],
+        phases: Sequence[Phase],
+        t_knots: ArrayLike,
+        zmp_knots: ArrayLike,
+        zmp_vel: ArrayLike,
+        sole: SoleProfile,
+        h_lift: float,
+        swing_pitch_order: int = 5,
+    ) -> None:
+        self.footsteps = tuple(footsteps)
+        self.phases = tuple(phases)
+        self.sole = sole
+        self.h_lift = float(h_lift)
+        self.swing_pitch_order = int(swing_pitch_order)
+        t_knots = np.asarray(t_knots, dtype=float)
+        zmp_knots = np.asarray(zmp_knots, dtype=float)
+        zmp_vel = np.asarray(zmp_vel, dtype=float)
+        N = len(self.phases)
+        if t_knots.shape != (N + 1,) or zmp_knots.shape != (N + 1, 2, 3):
+            raise PlannerError("feet: t_knots (N+1,) and zmp_knots (N+1, 2, 3) do not match phases")
+        if zmp_vel.shape != (N, 2, 3):
+            raise PlannerError("feet: zmp_vel must be (N, 2, 3)")
+        self.t_knots = t_knots
+        self.duration = float(t_knots[-1])
+        self._t0 = t_knots[:-1]
+        self._tau = np.diff(t_knots)
+
+        fx = np.array([f.x for f in self.footsteps])
+        fy = np.array([f.y for f in self.footsteps])
+        fyaw = np.array([f.yaw for f in self.footsteps])
+
+        swing = np.zeros((N, 2), dtype=bool)
+        hold = np.zeros((N, 2), dtype=int)
+        dest = np.zeros((N, 2), dtype=int)
+        for k, ph in enumerate(self.phases):
+            for i, foot in enumerate(FOOTS):
+                hold[k, i] = ph.foothold(foot)
+                swing[k, i] = ph.swing_foot == foot
+                dest[k, i] = ph.swing_to if swing[k, i] else hold[k, i]
+        if swing[0].any() or swing[-1].any():
+            raise PlannerError("feet: the first and the last phase must be double support")
+        self._swing = swing
+        base0 = np.stack([fx[hold], fy[hold], np.zeros_like(fx[hold])], -1)
+        base1 = np.stack([fx[dest], fy[dest], np.zeros_like(fx[dest])], -1)
+        self._base0 = base0
+        self._dbase = base1 - base0
+        self._yaw0 = fyaw[hold]
+        self._dyaw = np.vectorize(_wrap)(fyaw[dest] - fyaw[hold]) if N else np.zeros((0, 2))
+
+        # eq. (17): d = [1 0 0] R_z(theta)^T (p_zmp - p') at each phase start, and its rate
+        c, s = np.cos(self._yaw0), np.sin(self._yaw0)
+        rel = zmp_knots[:-1, :, :2] - base0[..., :2]
+        self._d0 = c * rel[..., 0] + s * rel[..., 1]
+        self._dd = c * zmp_vel[..., 0] + s * zmp_vel[..., 1]
+
+        # swing pitch polynomials in s = (t - t_k) / tau_k
+        self._coef = np.zeros((N, 2, 6))
+        self.swing_boundaries: list[tuple[int, str, float, float, float, float]] = []
+        for k, i in zip(*np.nonzero(swing), strict=True):
+            d_end = self._d0[k - 1, i] + self._dd[k - 1, i] * self._tau[k - 1]
+            phi0 = float(sole.phi(d_end))
+            rate0 = float(sole.dphi_dd(d_end)) * self._dd[k - 1, i]
+            d_start = self._d0[k + 1, i]
+            phi1 = float(sole.phi(d_start))
+            rate1 = float(sole.dphi_dd(d_start)) * self._dd[k + 1, i]
+            self._coef[k, i] = swing_pitch_coefficients(
+                phi0, rate0 * self._tau[k], phi1, rate1 * self._tau[k], self.swing_pitch_order
+            )
+            self.swing_boundaries.append((int(k), FOOTS[i], phi0, rate0, phi1, rate1))
+
+    def evaluate(self, t: ArrayLike) -> FeetSample:
+        """Both feet at times ``t`` (any shape S; clipped to [0, duration])."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        k = phase_index(self.phases, t)
+        dt = t - self._t0[k]
+        tau = self._tau[k]
+        s = (dt / tau)[..., None]  # (S, 1)
+        sw = self._swing[k]  # (S, 2)
+
+        # support foot: d linear in time (eqs. (10), (17)), phi = phi(d)
+        dd = self._dd[k]
+        d_sup = self._d0[k] + dd * dt[..., None]
+        # swing foot: pitch polynomial, d = phi^-1(phi)
+        coef = self._coef[k]  # (S, 2, 6)
+        n = np.arange(6)
+        sp = s[..., None] ** n  # (S, 1, 6)
+        phi_sw = np.sum(coef * sp, -1)
+        dsp = np.concatenate([np.zeros_like(sp[..., :1]), sp[..., :-1]], -1) * n
+        rate_sw = np.sum(coef * dsp, -1) / tau[..., None]
+        d = np.where(sw, self.sole.phi_inv(phi_sw), d_sup)
+        phi = np.where(sw, phi_sw, self.sole.phi(d_sup))
+        phi_dot = np.where(sw, rate_sw, self.sole.dphi_dd(d_sup) * dd)
+
+        # footbase: foothold, or the cycloid of eqs. (15)-(16)
+        c_h, c_v, dc_h, dc_v = cycloid(s)
+        c_h, c_v = np.where(sw, c_h, 0.0), np.where(sw, c_v, 0.0)
+        dc_h = np.where(sw, dc_h, 0.0) / tau[..., None]
+        dc_v = np.where(sw, dc_v, 0.0) / tau[..., None]
+        up = np.array([0.0, 0.0, 1.0])
+        dbase = self._dbase[k]
+        base = self._base0[k] + c_h[..., None] * dbase + (c_v * self.h_lift)[..., None] * up
+        base_vel = dc_h[..., None] * dbase + (dc_v * self.h_lift)[..., None] * up
+        yaw = self._yaw0[k] + c_h * self._dyaw[k]
+        yaw_dot = dc_h * self._dyaw[k]
+
+        # the foot in the footbase x-z plane (Appendix): p''(d) and its rate (rolling)
+        off = self.sole.foot_offset(d)  # (S, 2, 2)
+        pt = self.sole.contact_point(d)
+        cph, sph = np.cos(phi), np.sin(phi)
+        px, pz = pt[..., 0], pt[..., 1]
+        off_dot = np.stack([sph * px - cph * pz, cph * px + sph * pz], -1) * phi_dot[..., None]
+
+        # eq. (14)
+        Rz = rot_z(yaw)  # (S, 2, 3, 3)
+        zero = np.zeros_like(off[..., 0])
+        off3 = np.einsum("...ij,...j->...i", Rz, np.stack([off[..., 0], zero, off[..., 1]], -1))
+        offd3 = np.einsum(
+            "...ij,...j->...i", Rz, np.stack([off_dot[..., 0], zero, off_dot[..., 1]], -1)
+        )
+        pos = base + off3
+        wz = yaw_dot[..., None] * up
+        vel = base_vel + np.cross(wz, off3) + offd3
+        rot = Rz @ rot_y(phi)
+        angvel = wz + phi_dot[..., None] * Rz[..., :, 1]
+        return FeetSample(pos, rot, vel, angvel, phi, phi_dot, d, base, yaw, ~sw)
+
+
+def yaw_pitch_quat(yaw: ArrayLike, pitch: ArrayLike) -> np.ndarray:
+    """Quaternion (w, x, y, z) of R_z(yaw) R_y(pitch): (..., 4), the product q_z q_y."""
+    hz = 0.5 * np.asarray(yaw, dtype=float)
+    hy = 0.5 * np.asarray(pitch, dtype=float)
+    cz, sz, cy, sy = np.cos(hz), np.sin(hz), np.cos(hy), np.sin(hy)
+    return np.stack([cz * cy, -sz * sy, cz * sy, sz * cy], -1)
