@@ -1,0 +1,195 @@
+"""Measured per-foot contact quantities, as a real robot would compute them.
+
+For each foot: the ground reaction force (3,) in the world frame, the ZMP (centre of pressure
+on the ground plane z = ``ground_z``) (3,) in the world, the weight ratio (this foot's vertical
+force over both feet's) and whether the foot is in contact (vertical force above
+``min_force_n``). Two independent sources:
+
+- :meth:`ContactMeasure.from_contacts`: MuJoCo's contact forces (``mj_contactForce``) between
+  the floor and each sole geom; the wrench of all contact points is reduced to a centre of
+  pressure on the ground plane.
+- :meth:`ContactMeasure.from_ft`: the 6-axis force/torque sensor at each ankle (MuJoCo
+  ``force``/``torque`` sensors at site ``<side>_ankle_ft``). The reading is the wrench that the
+  ankle link's parent exerts on the ankle link's subtree, in the site frame, torque about the
+  site (``f_parent_on_foot = R_site f_s``; the sign is checked in ``tests/test_contact.py``
+  against the contact forces). The ground wrench follows from the foot's
+  static balance, compensating the weight of the mass below the sensor (the ankle link's
+  subtree: foot and sole, 1.60 kg on Talos, CoM from the model):
+  ``f_ground = -f_parent_on_foot - m g``, torque likewise about the sensor with the weight
+  acting at the subtree's CoM. The foot's inertial forces (m a, at most a few N while the
+  foot is in contact) are NOT compensated, so the F/T estimate differs from the contact one
+  during fast foot motion.
+
+When a foot carries less than ``min_force_n`` its ZMP is NaN and ``in_contact`` is False.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from models.description import RobotDescription
+from sim.mjmodel import FLOOR, SOLE_PARTS, sole_part_geom_name
+
+#: Vertical force below which a foot counts as not in contact (N).
+MIN_CONTACT_FORCE_N = 5.0
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """Measured contact of one foot.
+
+    Attributes:
+        force: (3,) ground reaction force on the foot, world frame (N).
+        zmp: (3,) centre of pressure on the ground plane, world frame (NaN if no contact).
+        weight_ratio: this foot's vertical force over both feet's (0..1; 0 when neither
+            foot is loaded).
+        in_contact: vertical force above the threshold.
+    """
+
+    force: np.ndarray
+    zmp: np.ndarray
+    weight_ratio: float
+    in_contact: bool
+
+
+def cop_on_plane(
+    force: np.ndarray, torque: np.ndarray, point: np.ndarray, ground_z: float
+) -> np.ndarray:
+    """Centre of pressure on the plane z = ``ground_z`` of a wrench.
+
+    Args:
+        force: (3,) force, world.
+        torque: (3,) torque about ``point``, world.
+        point: (3,) the reference point of ``torque``.
+
+    Returns:
+        (3,) the point p on the plane where the torque has no x, y components:
+        ``tau_p = tau + (point - p) x f`` with ``tau_p[0] = tau_p[1] = 0``.
+    """
+    fx, fy, fz = force
+    rz = point[2] - ground_z
+    rx = (torque[1] + rz * fx) / fz
+    ry = (rz * fy - torque[0]) / fz
+    return np.array([point[0] - rx, point[1] - ry, ground_z])
+
+
+class ContactMeasure:
+    """Per-foot measured contact for one model (ids looked up once; cheap per tick)."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        robot: RobotDescription,
+        ground_z: float = 0.0,
+        min_force_n: float = MIN_CONTACT_FORCE_N,
+    ) -> None:
+        self.model = model
+        self.sides = tuple(f.side for f in robot.feet)
+        self.ground_z = float(ground_z)
+        self.min_force_n = float(min_force_n)
+        name2id = mujoco.mj_name2id
+        self.floor_id = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR)
+        self._geom_side = {}
+        for f in robot.feet:
+            for part in SOLE_PARTS:
+                g = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, sole_part_geom_name(f.side, part))
+                if g >= 0:
+                    self._geom_side[g] = f.side
+        self.ft_site = {
+            f.side: name2id(model, mujoco.mjtObj.mjOBJ_SITE, f.ft_site) for f in robot.feet
+        }
+        self.ankle_body = {
+            f.side: name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.ankle_link) for f in robot.feet
+        }
+        self.mass_below_ft = {
+            s: float(model.body_subtreemass[b]) for s, b in self.ankle_body.items()
+        }
+        self._ft_adr = {}
+        for f in robot.feet:
+            fid = name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{f.ft_site}_force")
+            tid = name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{f.ft_site}_torque")
+            self._ft_adr[f.side] = (int(model.sensor_adr[fid]), int(model.sensor_adr[tid]))
+        self.gravity = np.array(model.opt.gravity)
+        self._f6 = np.zeros(6)
+
+    # -- shared ------------------------------------------------------------------------
+    def _finish(
+        self, wrenches: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    ) -> dict[str, FootContact]:
+        """wrenches: side -> (force, torque about point, point) -> FootContact per side."""
+        fz = {s: float(w[0][2]) for s, w in wrenches.items()}
+        total = sum(max(v, 0.0) for v in fz.values())
+        out = {}
+        for s, (f, tau, p) in wrenches.items():
+            loaded = fz[s] > self.min_force_n
+            zmp = cop_on_plane(f, tau, p, self.ground_z) if loaded else np.full(3, np.nan)
+            ratio = max(fz[s], 0.0) / total if total > self.min_force_n else 0.0
+            out[s] = FootContact(force=f, zmp=zmp, weight_ratio=ratio, in_contact=loaded)
+        return out
+
+    # -- from MuJoCo contacts ----------------------------------------------------------
+    def contact_wrenches(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """side -> (force (3,), torque about the world origin (3,)) of the floor on that sole."""
+        acc = {s: [np.zeros(3), np.zeros(3)] for s in self.sides}
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if g1 == self.floor_id and g2 in self._geom_side:
+                side, sign = self._geom_side[g2], 1.0
+            elif g2 == self.floor_id and g1 in self._geom_side:
+                side, sign = self._geom_side[g1], -1.0
+            else:
+                continue
+            mujoco.mj_contactForce(self.model, data, i, self._f6)
+            # contact frame rows: normal (geom1 -> geom2), tangents; force on geom2 by geom1
+            f = sign * (c.frame.reshape(3, 3).T @ self._f6[:3])
+            acc[side][0] += f
+            acc[side][1] += np.cross(c.pos, f)
+        return {s: (v[0], v[1]) for s, v in acc.items()}
+
+    def from_contacts(self, data: mujoco.MjData) -> dict[str, FootContact]:
+        """Per-foot contact from MuJoCo's contact forces (call after mj_step/mj_forward)."""
+        w = self.contact_wrenches(data)
+        return self._finish({s: (f, t, np.zeros(3)) for s, (f, t) in w.items()})
+
+    # -- from the ankle force/torque sensors --------------------------------------------
+    def ft_wrenches(
+        self, data: mujoco.MjData
+    ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """side -> (ground force (3,), its torque about the sensor (3,), sensor position (3,))."""
+        out = {}
+        for s in self.sides:
+            fa, ta = self._ft_adr[s]
+            R = data.site_xmat[self.ft_site[s]].reshape(3, 3)
+            p = data.site_xpos[self.ft_site[s]]
+            f_parent = R @ data.sensordata[fa : fa + 3]
+            t_parent = R @ data.sensordata[ta : ta + 3]
+            m = self.mass_below_ft[s]
+            c = data.subtree_com[self.ankle_body[s]]
+            weight = m * self.gravity
+            # static balance of the foot: f_ground + f_parent + m g = 0, torques about p
+            f_ground = -f_parent - weight
+            t_ground = -t_parent - np.cross(c - p, weight)
+            out[s] = (f_ground, t_ground, p.copy())
+        return out
+
+    def from_ft(self, data: mujoco.MjData) -> dict[str, FootContact]:
+        """Per-foot contact from the ankle F/T sensors (call after mj_step/mj_forward)."""
+        return self._finish(self.ft_wrenches(data))
+
+    # -- falls ---------------------------------------------------------------------------
+    def non_sole_ground_contacts(self, data: mujoco.MjData) -> list[str]:
+        """Names of the bodies other than the soles that touch the floor."""
+        names = []
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if self.floor_id not in (c.geom1, c.geom2):
+                continue
+            other = c.geom2 if c.geom1 == self.floor_id else c.geom1
+            if other in self._geom_side:
+                continue
+            names.append(self.model.body(self.model.geom_bodyid[other]).name)
+        return sorted(set(names))

@@ -1,0 +1,149 @@
+"""MuJoCo <-> Pinocchio state and torque conversion, by joint name.
+
+Conventions (both models have a free-flyer root, then 1-DoF joints in different orders):
+
+- MuJoCo ``qpos = [p (3), quat w x y z (4), joints...]``, ``qvel = [v (3) WORLD frame,
+  w (3) BODY frame, joints...]``.
+- Pinocchio ``q = [p (3), quat x y z w (4), joints...]``, ``v = [v (3) BODY frame, w (3) BODY
+  frame, joints...]`` (the free flyer's spatial velocity expressed in the base frame).
+
+So ``v_lin_pin = R^T qvel[0:3]`` with R the base orientation, angular velocities are equal,
+and joint coordinates are permuted by name.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from planner.errors import HeeltoeError
+
+
+def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion w x y z -> (3, 3) rotation matrix."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class JointMap:
+    """Index maps between a MuJoCo model and a Pinocchio model of the same robot.
+
+    Attributes:
+        joint_names: actuated (1-DoF) joint names in Pinocchio order.
+        n_joints: their number.
+        mj_qadr, mj_dadr: (n_joints,) MuJoCo qpos / qvel index of each joint (Pinocchio order).
+        pin_qadr, pin_dadr: (n_joints,) Pinocchio q / v index of each joint.
+        ctrl_index: (n_joints,) MuJoCo actuator index driving each joint (Pinocchio order).
+    """
+
+    def __init__(self, mj_model: mujoco.MjModel, pin_model: pin.Model) -> None:
+        if mj_model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or mj_model.jnt_qposadr[0] != 0:
+            raise HeeltoeError("MuJoCo model: joint 0 must be the free root joint")
+        if pin_model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise HeeltoeError("Pinocchio model: joint 1 must be a free flyer")
+        self.nq_mj, self.nv_mj = mj_model.nq, mj_model.nv
+        self.nq_pin, self.nv_pin = pin_model.nq, pin_model.nv
+        self.nu = mj_model.nu
+        names = []
+        mj_q, mj_d, pin_q, pin_d = [], [], [], []
+        for jid in range(2, pin_model.njoints):
+            name = pin_model.names[jid]
+            jm = pin_model.joints[jid]
+            if jm.nq != 1 or jm.nv != 1:
+                raise HeeltoeError(f"Pinocchio joint {name!r}: only 1-DoF joints are supported")
+            mid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if mid < 0:
+                raise HeeltoeError(
+                    f"joint {name!r} of the Pinocchio model is not in the MuJoCo model"
+                )
+            names.append(name)
+            mj_q.append(mj_model.jnt_qposadr[mid])
+            mj_d.append(mj_model.jnt_dofadr[mid])
+            pin_q.append(jm.idx_q)
+            pin_d.append(jm.idx_v)
+        if len(names) != mj_model.njnt - 1:
+            raise HeeltoeError(
+                f"MuJoCo model has {mj_model.njnt - 1} non-root joints, Pinocchio {len(names)}"
+            )
+        self.joint_names: tuple[str, ...] = tuple(names)
+        self.n_joints = len(names)
+        self.mj_qadr = np.array(mj_q, dtype=np.int64)
+        self.mj_dadr = np.array(mj_d, dtype=np.int64)
+        self.pin_qadr = np.array(pin_q, dtype=np.int64)
+        self.pin_dadr = np.array(pin_d, dtype=np.int64)
+        # actuator driving each joint (gear must be 1 so ctrl is the joint torque)
+        ctrl = np.full(self.n_joints, -1, dtype=np.int64)
+        dof_of = {
+            int(mj_model.jnt_dofadr[mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, n)]): i
+            for i, n in enumerate(names)
+        }
+        for a in range(mj_model.nu):
+            if mj_model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+                continue
+            j = mj_model.actuator_trnid[a, 0]
+            i = dof_of.get(int(mj_model.jnt_dofadr[j]))
+            if i is not None:
+                if mj_model.actuator_gear[a, 0] != 1.0:
+                    raise HeeltoeError(f"actuator {a}: gear must be 1 for torque control")
+                ctrl[i] = a
+        missing = [names[i] for i in np.flatnonzero(ctrl < 0)]
+        if missing:
+            raise HeeltoeError(f"MuJoCo model has no actuator for joints: {', '.join(missing)}")
+        self.ctrl_index = ctrl
+
+    def mj_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo (qpos (nq_mj,), qvel (nv_mj,)) -> Pinocchio (q (nq,), v (nv,))."""
+        q = np.empty(self.nq_pin)
+        v = np.empty(self.nv_pin)
+        q[0:3] = qpos[0:3]
+        quat = qpos[3:7]
+        q[3:6] = quat[1:4]
+        q[6] = quat[0]
+        R = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
+        v[0:3] = R.T @ qvel[0:3]
+        v[3:6] = qvel[3:6]
+        q[self.pin_qadr] = qpos[self.mj_qadr]
+        v[self.pin_dadr] = qvel[self.mj_dadr]
+        return q, v
+
+    def pin_to_mj(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio (q (nq,), v (nv,)) -> MuJoCo (qpos (nq_mj,), qvel (nv_mj,))."""
+        qpos = np.empty(self.nq_mj)
+        qvel = np.empty(self.nv_mj)
+        qpos[0:3] = q[0:3]
+        quat = np.array([q[6], q[3], q[4], q[5]])
+        qpos[3:7] = quat
+        R = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
+        qvel[0:3] = R @ v[0:3]
+        qvel[3:6] = v[3:6]
+        qpos[self.mj_qadr] = q[self.pin_qadr]
+        qvel[self.mj_dadr] = v[self.pin_dadr]
+        return qpos, qvel
+
+    def joint_positions_mj(self, qpos: np.ndarray) -> np.ndarray:
+        """(n_joints,) joint angles in Pinocchio order from MuJoCo qpos."""
+        return qpos[self.mj_qadr]
+
+    def joint_velocities_mj(self, qvel: np.ndarray) -> np.ndarray:
+        """(n_joints,) joint rates in Pinocchio order from MuJoCo qvel."""
+        return qvel[self.mj_dadr]
+
+    def tau_to_ctrl(self, tau: np.ndarray) -> np.ndarray:
+        """(n_joints,) joint torques in Pinocchio's actuated order -> MuJoCo ctrl (nu,)."""
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.n_joints,):
+            raise HeeltoeError(f"tau has shape {tau.shape}; expected ({self.n_joints},)")
+        ctrl = np.zeros(self.nu)
+        ctrl[self.ctrl_index] = tau
+        return ctrl
+
+    def ctrl_to_tau(self, ctrl: np.ndarray) -> np.ndarray:
+        """MuJoCo ctrl (nu,) -> (n_joints,) torques in Pinocchio's actuated order."""
+        return np.asarray(ctrl, dtype=float)[self.ctrl_index]
