@@ -1,0 +1,421 @@
+"""Scenario files (TOML): loading and validation into a frozen :class:`Scenario`.
+
+A scenario holds the planner parameters, the sole profile and the walk, either as explicit
+footsteps or as a straight-walk generator. The format (every key, unit and default) is
+documented in README.md, section "Scenario files"; in short::
+
+    description = "..."                 # optional
+    [planner]  com_height, l_flat, k_heel_deg_per_m, k_toe_deg_per_m, h_lift,
+               swing_pitch_order (3 | 5, default 5), optional stage-1 cost weights
+               (the fields of planner.com_zmp.ComZmpParams other than l_flat, k_*)
+    [sole]     kind = "clothoid" | "circular", l_heel, l_toe, width,
+               kappa_heel, kappa_toe (clothoid) | r_heel, r_toe (circular),
+               heel_arc_length, toe_arc_length (optional)
+    [[footsteps]] foot, x, y, yaw (default 0)   + [timing] ssp, dsp, initial_dsp, final_dsp
+      or
+    [walk]     step_lengths, lateral_spacing, ssp, dsp, initial_dsp, final_dsp, first_foot
+    [robot]    optional, carried through untouched (for the model and the simulation)
+
+Every problem raises :class:`planner.errors.ScenarioError` whose one-line message names the
+file, the field and what is allowed. This module knows nothing of robots or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from planner.errors import ScenarioError
+from planner.footsteps import FOOTS, Footstep, straight_walk
+from planner.sole import SOLE_KINDS, SoleProfile, make_sole
+
+#: Keys of ``[planner]`` that every scenario must give, with their units.
+PLANNER_REQUIRED: dict[str, str] = {
+    "com_height": "m",
+    "l_flat": "m",
+    "k_heel_deg_per_m": "deg/m",
+    "k_toe_deg_per_m": "deg/m",
+    "h_lift": "m",
+}
+#: Allowed pitch interpolation orders of the swing foot (Section 3.3).
+SWING_PITCH_ORDERS = (3, 5)
+DEFAULT_SWING_PITCH_ORDER = 5
+#: ComZmpParams fields that ``[planner]`` gives under their own names (required above).
+_PLANNER_SHARED = ("l_flat", "k_heel_deg_per_m", "k_toe_deg_per_m")
+
+#: Sole keys common to both kinds; the kind-specific ones follow.
+SOLE_COMMON_REQUIRED = ("l_heel", "l_toe", "width")
+SOLE_KIND_REQUIRED: dict[str, tuple[str, ...]] = {
+    "clothoid": ("kappa_heel", "kappa_toe"),
+    "circular": ("r_heel", "r_toe"),
+}
+SOLE_OPTIONAL = ("heel_arc_length", "toe_arc_length")
+_SOLE_UNITS = {"kappa_heel": "rad/m^2", "kappa_toe": "rad/m^2"}
+
+TIMING_KEYS = ("ssp", "dsp", "initial_dsp", "final_dsp")
+WALK_KEYS = ("step_lengths", "lateral_spacing", *TIMING_KEYS, "first_foot")
+FOOTSTEP_KEYS = ("foot", "x", "y", "yaw")
+TOP_LEVEL_KEYS = ("description", "planner", "sole", "footsteps", "timing", "walk", "robot")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """The ``[planner]`` table.
+
+    Attributes:
+        com_height: CoM height h above the ground (m).
+        l_flat: step length up to which the walk is flat-footed, eq. (19) (m).
+        k_heel_deg_per_m: heel-strike pitch per metre of step beyond l_flat, eq. (19).
+        k_toe_deg_per_m: toe-off pitch per metre of step beyond l_flat, eq. (19).
+        h_lift: swing height of the footbase, eq. (15) (m).
+        swing_pitch_order: order of the swing-foot pitch polynomial, 3 or 5 (Section 3.3).
+        cost: overrides of ``planner.com_zmp.ComZmpParams`` fields (name, value), sorted.
+    """
+
+    com_height: float
+    l_flat: float
+    k_heel_deg_per_m: float
+    k_toe_deg_per_m: float
+    h_lift: float
+    swing_pitch_order: int = DEFAULT_SWING_PITCH_ORDER
+    cost: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Phase durations (s): single support, double support, first and last double support."""
+
+    ssp: float
+    dsp: float
+    initial_dsp: float
+    final_dsp: float
+
+
+@dataclass(frozen=True)
+class Walk:
+    """The ``[walk]`` generator as given (the footsteps it produced are on the Scenario).
+
+    Attributes:
+        step_lengths: forward distance from each footstep to the next (m), after the two
+            initial footsteps.
+        lateral_spacing: distance between the feet across the walk (m).
+        first_foot: ``"right"`` or ``"left"``, the foot that moves first.
+    """
+
+    step_lengths: tuple[float, ...]
+    lateral_spacing: float
+    first_foot: str
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        path: the file it came from (``"<string>"`` for text).
+        text: the raw TOML text (logs store it).
+        planner: the ``[planner]`` table.
+        sole: the sole profile of ``[sole]``.
+        footsteps: the global footstep sequence (0, 1: initial stance).
+        timing: the phase durations.
+        walk: the ``[walk]`` table if the footsteps came from it, else None.
+        robot: the ``[robot]`` table as parsed (empty if absent), for later stages.
+        description: the optional top-level ``description``.
+    """
+
+    path: str
+    text: str
+    planner: PlannerSettings
+    sole: SoleProfile
+    footsteps: tuple[Footstep, ...]
+    timing: Timing
+    walk: Walk | None = None
+    robot: dict[str, Any] = field(default_factory=dict, hash=False)
+    description: str = ""
+
+    @property
+    def name(self) -> str:
+        """The file name without directory and suffix."""
+        return Path(self.path).stem
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises:
+        ScenarioError: missing file, bad TOML, or any key that is unknown, missing, of the wrong
+            type or out of range; the message names the file and the field.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(str(path), "file", "not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), "file", f"cannot be read ({exc})") from None
+    return parse_scenario(text, str(path))
+
+
+def parse_scenario(text: str, path: str = "<string>") -> Scenario:
+    """Validate scenario TOML ``text`` (``path`` names it in errors); see :func:`load_scenario`."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "toml", f"not valid TOML ({exc})") from None
+    v = _Validator(path)
+    v.keys(doc, "", TOP_LEVEL_KEYS, ("planner", "sole"))
+    description = ""
+    if "description" in doc:
+        if not isinstance(doc["description"], str):
+            v.fail("description", f"must be a string, got {_show(doc['description'])}")
+        description = doc["description"]
+
+    sole = v.sole(v.table(doc, "sole"))
+    planner = v.planner(v.table(doc, "planner"))
+
+    walk: Walk | None = None
+    has_steps, has_walk = "footsteps" in doc, "walk" in doc
+    if has_steps == has_walk:
+        v.fail(
+            "footsteps/walk",
+            "give exactly one of [[footsteps]] (with [timing]) or [walk]",
+        )
+    if has_walk:
+        if "timing" in doc:
+            v.fail("timing", "not allowed with [walk] (its durations go in [walk])")
+        walk, timing, footsteps = v.walk(v.table(doc, "walk"))
+    else:
+        if "timing" not in doc:
+            v.fail(
+                "timing",
+                "missing; [[footsteps]] needs a [timing] table with " + ", ".join(TIMING_KEYS),
+            )
+        footsteps = v.footsteps(doc["footsteps"])
+        timing = v.timing(v.table(doc, "timing"), "timing")
+
+    robot: dict[str, Any] = {}
+    if "robot" in doc:
+        robot = copy.deepcopy(v.table(doc, "robot"))
+
+    v.reachable_pitch(planner, sole, footsteps)
+    return Scenario(path, text, planner, sole, footsteps, timing, walk, robot, description)
+
+
+def com_zmp_params(settings: PlannerSettings) -> Any:
+    """The ``planner.com_zmp.ComZmpParams`` of a ``[planner]`` table (defaults for the rest)."""
+    from planner.com_zmp import ComZmpParams
+
+    return ComZmpParams(
+        l_flat=settings.l_flat,
+        k_heel_deg_per_m=settings.k_heel_deg_per_m,
+        k_toe_deg_per_m=settings.k_toe_deg_per_m,
+        **dict(settings.cost),
+    )
+
+
+def cost_keys() -> dict[str, Any]:
+    """Optional ``[planner]`` cost keys: ComZmpParams fields (except l_flat, k_*) -> default."""
+    from planner.com_zmp import ComZmpParams
+
+    out = {}
+    for f in dataclasses.fields(ComZmpParams):
+        if f.name not in _PLANNER_SHARED:
+            out[f.name] = f.default
+    return out
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+class _Validator:
+    """Checks of parsed TOML values that raise :class:`ScenarioError` for one file."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, field_name: str, problem: str) -> None:
+        raise ScenarioError(self.path, field_name, problem)
+
+    def table(self, doc: Mapping[str, Any], name: str) -> dict[str, Any]:
+        value = doc[name]
+        if not isinstance(value, dict):
+            self.fail(name, f"must be a table [{name}], got {_show(value)}")
+        return value
+
+    def keys(
+        self,
+        table: Mapping[str, Any],
+        prefix: str,
+        allowed: tuple[str, ...],
+        required: tuple[str, ...] = (),
+    ) -> None:
+        where = prefix.rstrip(".") or "top level"
+        for key in table:
+            if key not in allowed:
+                self.fail(
+                    f"{prefix}{key}",
+                    f"unknown key in {where}; allowed: {', '.join(allowed)}",
+                )
+        for key in required:
+            if key not in table:
+                self.fail(f"{prefix}{key}", f"missing; {where} requires {', '.join(required)}")
+
+    def number(
+        self,
+        value: Any,
+        field_name: str,
+        unit: str,
+        *,
+        gt: float | None = None,
+        ge: float | None = None,
+    ) -> float:
+        """A finite float (TOML int or float, not bool) with an optional lower bound."""
+        rule = ""
+        if gt is not None:
+            rule = f" > {gt:g}"
+        elif ge is not None:
+            rule = f" >= {ge:g}"
+        allowed = f"a finite number{rule} ({unit})"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(field_name, f"must be {allowed}, got {_show(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            self.fail(field_name, f"must be {allowed}, got {_show(value)}")
+        if (gt is not None and not x > gt) or (ge is not None and not x >= ge):
+            self.fail(field_name, f"must be {allowed}, got {x:g}")
+        return x
+
+    def foot(self, value: Any, field_name: str) -> str:
+        if value not in FOOTS:
+            self.fail(field_name, f'must be "right" or "left", got {_show(value)}')
+        return value
+
+    # -- tables ---------------------------------------------------------------------------
+    def planner(self, t: dict[str, Any]) -> PlannerSettings:
+        costs = cost_keys()
+        allowed = (*PLANNER_REQUIRED, "swing_pitch_order", *costs)
+        self.keys(t, "planner.", allowed, tuple(PLANNER_REQUIRED))
+        vals = {}
+        for key, unit in PLANNER_REQUIRED.items():
+            positive = key in ("com_height", "h_lift")
+            vals[key] = self.number(
+                t[key],
+                f"planner.{key}",
+                unit,
+                gt=0.0 if positive else None,
+                ge=None if positive else 0.0,
+            )
+        order = t.get("swing_pitch_order", DEFAULT_SWING_PITCH_ORDER)
+        if isinstance(order, bool) or order not in SWING_PITCH_ORDERS:
+            self.fail("planner.swing_pitch_order", f"must be 3 or 5, got {_show(order)}")
+        cost: list[tuple[str, float]] = []
+        for key in sorted(set(t) & set(costs)):
+            default = costs[key]
+            fname = f"planner.{key}"
+            if isinstance(default, bool):
+                if not isinstance(t[key], bool):
+                    self.fail(fname, f"must be true or false, got {_show(t[key])}")
+                cost.append((key, t[key]))
+            elif isinstance(default, int):
+                if isinstance(t[key], bool) or not isinstance(t[key], int) or t[key] < 1:
+                    self.fail(fname, f"must be an integer >= 1, got {_show(t[key])}")
+                cost.append((key, t[key]))
+            else:
+                cost.append((key, self.number(t[key], fname, "see README", ge=0.0)))
+        return PlannerSettings(**vals, swing_pitch_order=int(order), cost=tuple(cost))
+
+    def sole(self, t: dict[str, Any]) -> SoleProfile:
+        kind = t.get("kind")
+        if kind not in SOLE_KINDS:
+            self.fail(
+                "sole.kind",
+                f"must be one of {', '.join(map(repr, sorted(SOLE_KINDS)))}, got {_show(kind)}",
+            )
+        required = (*SOLE_COMMON_REQUIRED, *SOLE_KIND_REQUIRED[kind])
+        self.keys(t, "sole.", ("kind", *required, *SOLE_OPTIONAL), required)
+        params = {}
+        for key in required + SOLE_OPTIONAL:
+            if key not in t:
+                continue
+            unit = _SOLE_UNITS.get(key, "m")
+            flat = key in ("l_heel", "l_toe")
+            params[key] = self.number(
+                t[key], f"sole.{key}", unit, gt=None if flat else 0.0, ge=0.0 if flat else None
+            )
+        try:
+            return make_sole(kind, **params)
+        except ValueError as exc:  # defensive: the checks above should have caught it
+            self.fail("sole", str(exc))
+            raise  # unreachable
+
+    def timing(self, t: dict[str, Any], prefix: str) -> Timing:
+        if prefix == "timing":
+            self.keys(t, "timing.", TIMING_KEYS, TIMING_KEYS)
+        vals = {k: self.number(t[k], f"{prefix}.{k}", "s", gt=0.0) for k in TIMING_KEYS}
+        return Timing(**vals)
+
+    def walk(self, t: dict[str, Any]) -> tuple[Walk, Timing, tuple[Footstep, ...]]:
+        self.keys(t, "walk.", WALK_KEYS, WALK_KEYS)
+        raw = t["step_lengths"]
+        if not isinstance(raw, list) or not raw:
+            self.fail(
+                "walk.step_lengths", f"must be a non-empty list of numbers (m), got {_show(raw)}"
+            )
+        lengths = tuple(self.number(x, f"walk.step_lengths[{j}]", "m") for j, x in enumerate(raw))
+        spacing = self.number(t["lateral_spacing"], "walk.lateral_spacing", "m", gt=0.0)
+        first = self.foot(t["first_foot"], "walk.first_foot")
+        timing = self.timing(t, "walk")
+        return Walk(lengths, spacing, first), timing, straight_walk(lengths, spacing, first)
+
+    def footsteps(self, raw: Any) -> tuple[Footstep, ...]:
+        if not isinstance(raw, list) or not all(isinstance(x, dict) for x in raw):
+            self.fail("footsteps", "must be an array of tables [[footsteps]]")
+        if len(raw) < 3:
+            self.fail("footsteps", f"need at least 3 (2 initial + 1 step), got {len(raw)}")
+        steps = []
+        for j, t in enumerate(raw):
+            pre = f"footsteps[{j}]."
+            self.keys(t, pre, FOOTSTEP_KEYS, ("foot", "x", "y"))
+            foot = self.foot(t["foot"], pre + "foot")
+            if j > 0 and foot == steps[-1].foot:
+                self.fail(
+                    pre + "foot",
+                    f"{foot} twice in a row (footsteps {j - 1} and {j}); feet must alternate",
+                )
+            x = self.number(t["x"], pre + "x", "m")
+            y = self.number(t["y"], pre + "y", "m")
+            yaw = self.number(t.get("yaw", 0.0), pre + "yaw", "rad")
+            steps.append(Footstep(foot, x, y, yaw))
+        return tuple(steps)
+
+    def reachable_pitch(
+        self, planner: PlannerSettings, sole: SoleProfile, footsteps: tuple[Footstep, ...]
+    ) -> None:
+        """The eq. (19) limits must be reachable by the sole (tip pitch minus the margin)."""
+        from planner.bounds import pitch_limits_eq19
+
+        margin_deg = dict(planner.cost).get("pitch_margin_deg", cost_keys()["pitch_margin_deg"])
+        lower, upper = pitch_limits_eq19(
+            footsteps, planner.l_flat, planner.k_heel_deg_per_m, planner.k_toe_deg_per_m
+        )
+        for side, lim, tip, arc in (
+            ("toe", float(upper.max()), sole.max_pitch_toe, "toe_arc_length"),
+            ("heel", float(-lower.min()), sole.max_pitch_heel, "heel_arc_length"),
+        ):
+            reach = math.degrees(tip) - margin_deg
+            if math.degrees(lim) > reach + 1e-9:
+                self.fail(
+                    f"planner.k_{side}_deg_per_m",
+                    f"the {side} pitch limit of eq. (19) reaches {math.degrees(lim):.1f} deg but "
+                    f"the {sole.kind} sole reaches {reach:.1f} deg (tip "
+                    f"{math.degrees(tip):.1f} deg minus pitch_margin_deg {margin_deg:g}); "
+                    f"lower k_{side}_deg_per_m or raise l_flat or sole.{arc}",
+                )
