@@ -1,0 +1,171 @@
+"""Real MuJoCo runs for the logging tests: Talos standing under a PD hold.
+
+No run loop is needed: the robot is put in its reference posture on the ground and held by
+joint PD plus gravity compensation; each tick's :class:`TickRecord` is filled from the
+simulated state (measured contact from MuJoCo's contact forces via ``sim.contact``), and the
+reference is the standing posture itself. The records and the exact states are kept, so a
+test can compare what was logged with what was written.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+import models
+from models.pinocchio_model import build_pinocchio, reference_configuration
+from sim.contact import ContactMeasure
+from sim.convert import JointMap
+from sim.mcap_log import McapLogger
+from sim.mjmodel import build_mujoco_model
+from sim.record import TickRecord
+
+SCENARIO_TEXT = """description = "logging test: stand still"
+[robot]
+name = "talos"
+"""
+
+KP, KD = 3000.0, 30.0
+
+
+@cache
+def talos():
+    robot = models.get_robot("talos")
+    sole = robot.default_sole("circular")
+    mj_model = build_mujoco_model(robot, sole)
+    pin_model = build_pinocchio(robot)
+    return robot, sole, mj_model, pin_model
+
+
+@dataclass
+class StandingRun:
+    records: list[TickRecord] = field(default_factory=list)
+    #: exact state after each tick's logging call: (time, qpos, qvel, xpos, xquat)
+    states: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = field(
+        default_factory=list
+    )
+    joint_names: list[str] = field(default_factory=list)
+    mj_model: mujoco.MjModel | None = None
+
+
+def _sole_pitch(data: mujoco.MjData, site: int) -> float:
+    R = data.site_xmat[site].reshape(3, 3)
+    return math.atan2(-R[2, 0], R[2, 2])
+
+
+def _to_foot(p: np.ndarray, origin: np.ndarray, R: np.ndarray) -> np.ndarray:
+    return R.T @ (p - origin)
+
+
+def stand(
+    path: str | Path,
+    n_ticks: int,
+    *,
+    rate_hz: float = 100.0,
+    raise_at: int | None = None,
+    exc: BaseException | None = None,
+) -> StandingRun:
+    """Simulate ``n_ticks`` ms of standing and log them to ``path``.
+
+    ``raise_at``: raise ``exc`` inside the ``with McapLogger`` block at that tick (the
+    logger's context manager must then leave a complete file).
+    """
+    robot, _sole, m, pm = talos()
+    d = mujoco.MjData(m)
+    jm = JointMap(m, pm)
+    q0 = reference_configuration(robot, pm)
+    qpos0, _ = jm.pin_to_mj(q0, np.zeros(pm.nv))
+    d.qpos[:] = qpos0
+    mujoco.mj_forward(m, d)
+    contact = ContactMeasure(m, robot)
+    sites = {s: m.site(f"{s}_sole_frame").id for s in ("right", "left")}
+    feet0 = {
+        s: (d.site_xpos[sites[s]].copy(), d.site_xmat[sites[s]].reshape(3, 3).copy()) for s in sites
+    }
+    qj0 = jm.joint_positions_mj(qpos0)
+    com0 = d.subtree_com[1].copy()
+    zero = np.zeros(3)
+    # The standing reference: CoM over its start, each foot's ZMP under its ankle, 50/50.
+    ref = types.SimpleNamespace(
+        t=0.0, phase="D", com=com0, com_vel=zero, com_acc=zero,
+        zmp=np.array([com0[0], com0[1], 0.0]),
+        zmp_r=np.array([feet0["right"][0][0], feet0["right"][0][1], 0.0]),
+        zmp_l=np.array([feet0["left"][0][0], feet0["left"][0][1], 0.0]),
+        w_r=0.5, w_l=0.5,
+        foot_r_pos=feet0["right"][0], foot_r_rot=feet0["right"][1], foot_r_vel=zero,
+        foot_r_angvel=zero, foot_l_pos=feet0["left"][0], foot_l_rot=feet0["left"][1],
+        foot_l_vel=zero, foot_l_angvel=zero, pitch_r=0.0, pitch_l=0.0,
+        contact_r=True, contact_l=True,
+    )  # fmt: skip
+    out = StandingRun(joint_names=list(jm.joint_names), mj_model=m)
+    lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    tau_prev = np.zeros(jm.n_joints)
+    with McapLogger(
+        path,
+        mj_model=m,
+        scenario_text=SCENARIO_TEXT,
+        scenario_path="tests/stand.toml",
+        plan=None,
+        joint_names=jm.joint_names,
+        rate_hz=rate_hz,
+        metadata={"robot": robot.name, "sole": "circular", "qp_backend": "none"},
+    ) as log:
+        for k in range(n_ticks):
+            if raise_at is not None and k == raise_at:
+                raise exc if exc is not None else RuntimeError("test: failure in the middle")
+            mujoco.mj_forward(m, d)  # kinematics and contacts of the current state
+            mujoco.mj_subtreeVel(m, d)
+            meas = contact.from_contacts(d)
+            q = jm.joint_positions_mj(d.qpos).copy()
+            qd = jm.joint_velocities_mj(d.qvel).copy()
+            tau_des = d.qfrc_bias[jm.mj_dadr].copy()
+            tau = tau_des + KP * (qj0 - q) - KD * qd
+            tau = np.clip(tau, lo[jm.ctrl_index], hi[jm.ctrl_index])
+            ref.t = d.time
+            rec = TickRecord(
+                t=float(d.time),
+                ref=types.SimpleNamespace(**vars(ref)),
+                zmp_r_meas=meas["right"].zmp,
+                zmp_l_meas=meas["left"].zmp,
+                zmp_r_meas_foot=_to_foot(meas["right"].zmp, *feet0["right"]),
+                zmp_l_meas_foot=_to_foot(meas["left"].zmp, *feet0["left"]),
+                zmp_r_ref_foot=_to_foot(ref.zmp_r, *feet0["right"]),
+                zmp_l_ref_foot=_to_foot(ref.zmp_l, *feet0["left"]),
+                w_r_meas=meas["right"].weight_ratio,
+                w_l_meas=meas["left"].weight_ratio,
+                contact_r_meas=meas["right"].in_contact,
+                contact_l_meas=meas["left"].in_contact,
+                com_meas=d.subtree_com[1].copy(),
+                com_vel_meas=d.subtree_linvel[1].copy(),
+                base_pos=d.qpos[0:3].copy(),
+                base_quat=d.qpos[3:7].copy(),
+                base_angvel=d.qvel[3:6].copy(),
+                pitch_r_meas=_sole_pitch(d, sites["right"]),
+                pitch_l_meas=_sole_pitch(d, sites["left"]),
+                q=q,
+                qd=qd,
+                tau_des=tau_des,
+                tau_applied=tau_prev.copy(),
+                qp_status="solved" if k % 97 else "infeasible",
+                qp_solve_time_s=1e-5 * (1 + k % 7),
+            )
+            log.tick(rec, d)
+            out.records.append(rec)
+            out.states.append(
+                (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
+            )
+            d.ctrl[:] = jm.tau_to_ctrl(tau_prev)  # applied one tick late, like the run loop
+            tau_prev = tau
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)  # the final state, which close() logs
+        out.states.append(
+            (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
+        )
+        log.close({"ended": "completed", "fell": False, "duration_s": float(d.time)})
+    return out

@@ -1,0 +1,288 @@
+"""MCAP logs read back with the mcap reader: schemas, time stamps, values, interrupted runs.
+
+The logs come from real MuJoCo runs (Talos standing under a PD hold, tests/log_fixtures.py);
+every check compares what the reader decodes with what the run wrote.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import jsonschema
+import mujoco
+import numpy as np
+import pytest
+from log_fixtures import stand
+from mcap.reader import SeekingReader
+
+from sim import foxglove as fx
+from sim.mcap_log import (
+    SCENE_TOPIC,
+    STATE_TOPIC,
+    TF_TOPIC,
+    TS_BODY,
+    TS_CONTACT,
+    TS_JOINTS,
+    Field,
+    LogError,
+    McapLogger,
+    _TopicFormatter,
+    channels,
+    iter_messages,
+    read_log,
+)
+
+N_TICKS = 250
+RATE_HZ = 100.0
+# Time series are written with 9 significant digits.
+RTOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def standing(tmp_path_factory):
+    path = tmp_path_factory.mktemp("log") / "stand.mcap"
+    run = stand(path, N_TICKS, rate_hz=RATE_HZ)
+    return path, run
+
+
+def test_file_is_chunked_compressed_with_summary_and_index(standing):
+    path, _ = standing
+    with open(path, "rb") as f:
+        summary = SeekingReader(f).get_summary()
+    assert summary is not None
+    assert summary.chunk_indexes, "no chunk index"
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    assert all(c.message_index_length > 0 for c in summary.chunk_indexes)
+    assert summary.statistics.message_count == sum(c.count for c in channels(path))
+
+
+def test_channels_use_foxglove_schema_names(standing):
+    path, _ = standing
+    info = {c.topic: c for c in channels(path)}
+    assert info[TF_TOPIC].schema_name == "foxglove.FrameTransforms"
+    assert info[SCENE_TOPIC].schema_name == "foxglove.SceneUpdate"
+    for c in info.values():
+        assert c.message_encoding == "json"
+        assert c.schema_encoding == "jsonschema"
+        assert c.schema["title"] == c.schema_name
+    assert info[TS_CONTACT].count == N_TICKS
+    assert info[TS_JOINTS].count == N_TICKS
+    n_state = int(N_TICKS / 1000 * RATE_HZ) + 1  # every 10 ms from t = 0, plus the final state
+    assert info[TF_TOPIC].count == info[STATE_TOPIC].count == n_state
+
+
+def _reject_constant(name: str) -> None:
+    pytest.fail(f"non-JSON constant {name} in a message")
+
+
+def test_every_message_validates_and_time_stamps_are_monotonic(standing):
+    path, _ = standing
+    schemas = {c.topic: c.schema for c in channels(path)}
+    validators = {t: jsonschema.Draft202012Validator(s) for t, s in schemas.items()}
+    for s in schemas.values():
+        jsonschema.Draft202012Validator.check_schema(s)
+    last: dict[str, int] = {}
+    with open(path, "rb") as f:
+        for _schema, ch, msg in SeekingReader(f).iter_messages(log_time_order=False):
+            # strict JSON: NaN/Infinity would break Foxglove's parser
+            doc = json.loads(msg.data, parse_constant=_reject_constant)
+            validators[ch.topic].validate(doc)
+            assert msg.log_time >= last.get(ch.topic, -1), ch.topic
+            last[ch.topic] = msg.log_time
+            if "t" in doc:
+                assert msg.log_time == round(doc["t"] * 1e9)
+
+
+def test_time_series_equal_the_records(standing):
+    path, run = standing
+    log = read_log(path)
+    recs = run.records
+    t = np.array([r.t for r in recs])
+    contact, body, joints = log.series[TS_CONTACT], log.series[TS_BODY], log.series[TS_JOINTS]
+    for s in (contact, body, joints):
+        np.testing.assert_allclose(s["t"], t, rtol=0, atol=1e-12)
+
+    def same(logged, values):
+        values = np.array(values, dtype=float)
+        np.testing.assert_allclose(logged, values, rtol=RTOL, atol=1e-12, equal_nan=True)
+
+    for side in ("r", "l"):
+        same(contact[f"zmp_{side}_meas"], [getattr(r, f"zmp_{side}_meas") for r in recs])
+        same(contact[f"zmp_{side}_meas_foot"], [getattr(r, f"zmp_{side}_meas_foot") for r in recs])
+        same(contact[f"zmp_{side}_ref_foot"], [getattr(r, f"zmp_{side}_ref_foot") for r in recs])
+        same(contact[f"zmp_{side}_ref"], [getattr(r.ref, f"zmp_{side}") for r in recs])
+        same(contact[f"w_{side}_meas"], [getattr(r, f"w_{side}_meas") for r in recs])
+        same(contact[f"w_{side}_ref"], [getattr(r.ref, f"w_{side}") for r in recs])
+        same(contact[f"pitch_{side}_meas"], [getattr(r, f"pitch_{side}_meas") for r in recs])
+        assert contact[f"contact_{side}_meas"].tolist() == [
+            getattr(r, f"contact_{side}_meas") for r in recs
+        ]
+    assert contact["phase"].tolist() == [r.ref.phase for r in recs]
+    same(body["com_meas"], [r.com_meas for r in recs])
+    same(body["com_vel_meas"], [r.com_vel_meas for r in recs])
+    same(body["com_ref"], [r.ref.com for r in recs])
+    same(body["base_pos"], [r.base_pos for r in recs])
+    same(body["base_quat"], [r.base_quat for r in recs])
+    same(body["base_angvel"], [r.base_angvel for r in recs])
+    for key in ("q", "qd", "tau_des", "tau_applied"):
+        same(joints[key], [getattr(r, key) for r in recs])
+    same(joints["qp_solve_time_s"], [r.qp_solve_time_s for r in recs])
+    assert joints["qp_status"].tolist() == [r.qp_status for r in recs]
+    assert log.joint_names == run.joint_names
+    # the standing robot really carries its weight on both feet
+    assert np.all(contact["contact_r_meas"]) and np.all(contact["contact_l_meas"])
+    np.testing.assert_allclose(contact["w_r_meas"] + contact["w_l_meas"], 1.0, atol=1e-9)
+
+
+def test_state_and_tf_equal_the_simulation(standing):
+    path, run = standing
+    log = read_log(path)
+    by_time = {round(s[0] * 1e9): s for s in run.states}
+    assert len(log.state_t) == len(log.tf_t)
+    for i, t in enumerate(log.state_t):
+        time_, qpos, qvel, xpos, xquat = by_time[round(t * 1e9)]
+        assert log.state_t[i] == time_
+        np.testing.assert_array_equal(log.qpos[i], qpos)  # exact (shortest repr)
+        np.testing.assert_array_equal(log.qvel[i], qvel)
+        np.testing.assert_allclose(log.tf_pos[i], xpos[1:], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(log.tf_quat[i], xquat[1:], rtol=0, atol=1e-8)
+    assert log.body_names == [run.mj_model.body(i).name for i in range(1, run.mj_model.nbody)]
+
+
+def test_metadata_records(standing):
+    path, _ = standing
+    log = read_log(path)
+    assert "[robot]" in log.scenario_text
+    assert log.scenario_path == "tests/stand.toml"
+    versions = log.metadata["versions"]
+    assert versions["mujoco"] == mujoco.__version__
+    assert {"pin", "qpsolvers", "numpy", "mcap", "python"} <= set(versions)
+    assert "commit" in log.metadata["git"]
+    assert log.run["robot"] == "talos" and log.run["rate_hz"] == RATE_HZ
+    assert log.summary["ended"] == "completed"
+    assert log.summary["log_ticks"] == N_TICKS
+    assert log.complete
+
+
+def test_scene_has_ground_robot_and_curved_soles(standing):
+    path, run = standing
+    first = next(iter_messages(path, [SCENE_TOPIC]))
+    _topic, _schema, t_ns, scene = first
+    assert t_ns == 0
+    ids = {e["id"]: e for e in scene["entities"]}
+    assert "ground" in ids
+    m = run.mj_model
+    for side in ("right", "left"):
+        g = m.geom(f"{side}_sole_geom")
+        body = m.body(g.bodyid[0]).name
+        ent = ids[f"robot/{body}"]
+        assert ent["frame_id"] == body and ent["frame_locked"]
+        # the exact sole mesh: as many triangles as MuJoCo's mesh has faces
+        n_faces = int(m.mesh_facenum[g.dataid[0]])
+        assert any(len(tri["indices"]) == 3 * n_faces for tri in ent["triangles"])
+    markers = [msg for _, _, _, msg in iter_messages(path, [SCENE_TOPIC])][1:]
+    assert markers and all(msg["entities"][0]["id"] == "markers" for msg in markers)
+
+
+def test_nan_is_written_as_null():
+    fields = [
+        Field("t"),
+        Field("v", 3),
+        Field("ok", kind="b"),
+        Field("s", kind="e", choices=("a", "b")),
+    ]
+    fmt = _TopicFormatter(fields, 0)
+    text = fmt([0.5, float("nan"), -float("inf"), 2.0, 1.0, 1.0])
+    import re
+
+    from sim.mcap_log import _NONFINITE
+
+    doc = json.loads(_NONFINITE.sub("null", text), parse_constant=lambda c: pytest.fail(c))
+    assert doc == {"t": 0.5, "v": [None, None, 2.0], "ok": True, "s": "b"}
+    assert not re.search("nan|inf", _NONFINITE.sub("null", text))
+
+
+@pytest.mark.parametrize(
+    ("exc", "ended"),
+    [(RuntimeError("boom"), "error"), (KeyboardInterrupt(), "interrupted")],
+)
+def test_run_cut_short_leaves_a_complete_file(tmp_path, exc, ended):
+    path = tmp_path / "cut.mcap"
+    with pytest.raises(type(exc)):
+        stand(path, 200, raise_at=60, exc=exc)
+    log = read_log(path)
+    assert log.complete
+    assert log.summary["ended"] == ended
+    assert log.summary["log_ticks"] == 60
+    assert log.counts[TS_CONTACT] == 60 and log.counts[TS_BODY] == 60
+    # the last state the loop reached (stepped after tick 59, t = 60 ms) closes /sim/state
+    assert log.state_t[-1] == pytest.approx(0.060, abs=1e-12)
+    assert log.state_t[-2] == pytest.approx(0.050, abs=1e-12)
+
+
+def test_run_loop_killed_without_closing(tmp_path):
+    """The process dies (os._exit) mid-run: the writer still finishes the file."""
+    path = tmp_path / "killed.mcap"
+    script = textwrap.dedent(
+        f"""
+        import os, sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import log_fixtures, sim.mcap_log as ml
+        real_tick = ml.McapLogger.tick
+        def tick(self, rec, data):
+            if self.n_ticks == 40:
+                os._exit(9)
+            real_tick(self, rec, data)
+        ml.McapLogger.tick = tick
+        log_fixtures.stand({str(path)!r}, 100)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", script], cwd=Path(__file__).parent.parent)
+    assert proc.returncode == 9
+    # the writer child may still be finishing: wait for the summary
+    import time
+
+    for _ in range(200):
+        try:
+            log = read_log(path)
+            if log.complete:
+                break
+        except LogError:
+            pass
+        time.sleep(0.05)
+    assert log.complete
+    assert log.summary["ended"] == "aborted"
+    assert log.counts[TS_JOINTS] == 40
+
+
+def test_bad_output_path_is_a_clear_error(tmp_path):
+    from log_fixtures import talos
+
+    _robot, _sole, m, _pm = talos()
+    bad = tmp_path / "no_such_dir" / "run.mcap"
+    with pytest.raises(LogError, match="no_such_dir.*cannot open"):
+        McapLogger(bad, mj_model=m, scenario_text="", scenario_path="x", plan=None, joint_names=[])
+    with pytest.raises(LogError, match="rate_hz"):
+        McapLogger(tmp_path / "a.mcap", mj_model=m, scenario_text="", scenario_path="x",
+                   plan=None, joint_names=[], rate_hz=0.0)  # fmt: skip
+
+
+def test_not_a_log_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_text("not an mcap file")
+    with pytest.raises(LogError, match="bad.mcap"):
+        read_log(bad)
+    with pytest.raises(LogError, match="no such log"):
+        read_log(tmp_path / "missing.mcap")
+
+
+def test_frame_transform_template_is_valid_json():
+    tmpl = fx.frame_transform_template(["a", "b"])
+    doc = json.loads(tmpl % (1, 2, 0.1, 0.2, 0.3, 0, 0, 0, 1, 1, 2, 1, 2, 3, 0, 0, 0, 1))
+    jsonschema.validate(doc, fx.frame_transforms_schema())
+    assert [tr["child_frame_id"] for tr in doc["transforms"]] == ["a", "b"]
+    assert doc["transforms"][1]["translation"] == {"x": 1, "y": 2, "z": 3}
