@@ -1,0 +1,256 @@
+"""The 1 ms whole-body controller (Fig. 6 of the paper): IK -> wrench -> ID QP -> PD.
+
+One :meth:`WholeBodyController.step` per control tick takes the plan sample and the measured
+state (Pinocchio ``q`` (nq,), ``v`` (nv,) built from the joint encoders, the base IMU for the
+orientation and angular rate, and the simulator for base position and linear velocity) and
+returns the joint torques to apply ONE PERIOD LATER (the caller applies them through
+:class:`control.pd.DelayedDrive`).
+
+Order of the actuated joints: Pinocchio's joint order (``model.names[2:]``), one DoF each.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from control.balance import BalanceParams, balance_moment
+from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
+from control.ik import IkParams, WholeBodyIk, rotation_yaw, yaw_rotation
+from control.pd import PdGains, pd_torque
+from control.qp_backends import DEFAULT_BACKEND, make_backend
+from control.wrench import GRAVITY, cop_in_sole, dcm_zmp_shift, desired_wrench, lipm_force
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Gains of the whole controller.
+
+    ``kp_acc``/``kd_acc`` (1/s^2, 1/s) make the ID QP's desired joint accelerations
+    qdd_des = a_ff + kp_acc (q_des - q) + kd_acc (qd_des - qd). ``kd_contact`` (1/s) damps the
+    loaded feet's velocity error. ``rolling_pitch_rad``: above this |pitch| a foot's contact
+    region is its contact line. ``k_dcm`` (1/s): DCM feedback on the desired ZMP
+    (:func:`control.wrench.dcm_zmp_shift`; 0 disables it, leaving the paper's law).
+    PD gains per joint group (N m/rad, N m s/rad).
+    """
+
+    ik: IkParams = field(default_factory=IkParams)
+    qp: IdQpParams = field(default_factory=IdQpParams)
+    balance: BalanceParams = field(default_factory=BalanceParams)
+    k_dcm: float = 3.0
+    kp_acc: float = 100.0
+    kd_acc: float = 20.0
+    kd_contact: float = 20.0
+    rolling_pitch_rad: float = 0.005
+    kp_leg: float = 600.0
+    kd_leg: float = 12.0
+    kp_torso: float = 600.0
+    kd_torso: float = 12.0
+    kp_arm: float = 150.0
+    kd_arm: float = 3.0
+    kp_other: float = 20.0
+    kd_other: float = 0.5
+    qp_backend: str = DEFAULT_BACKEND
+
+
+@dataclass(frozen=True)
+class SoleRegion:
+    """Flat contact region of a sole in its sole frame (m): x_min..x_max, |y| <= half_width."""
+
+    x_min: float
+    x_max: float
+    half_width: float
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One tick's output, joint arrays in Pinocchio joint order (n_joints = nv - 6)."""
+
+    tau: np.ndarray  # PD + feed-forward, clipped: apply at the NEXT step
+    tau_des: np.ndarray  # ID QP torque
+    q_des: np.ndarray  # (nq,) IK configuration
+    v_des: np.ndarray  # (nv,) IK velocity
+    wrench: np.ndarray  # (12,) QP contact wrenches [right; left]
+    wrench_des: np.ndarray  # (12,) desired wrenches
+    qp_status: str
+    qp_solve_time_s: float
+    stage_times_s: tuple[float, float, float, float]  # ik, dynamics terms, qp, pd
+
+
+def joint_pd_gains(model: pin.Model, params: ControllerParams) -> PdGains:
+    """PD gains by joint name group (leg_, torso_, arm_, anything else)."""
+    kp = np.empty(model.nv - 6)
+    kd = np.empty(model.nv - 6)
+    for i, name in enumerate(model.names[2:]):
+        if name.startswith("leg_"):
+            kp[i], kd[i] = params.kp_leg, params.kd_leg
+        elif name.startswith("torso_"):
+            kp[i], kd[i] = params.kp_torso, params.kd_torso
+        elif name.startswith("arm_"):
+            kp[i], kd[i] = params.kp_arm, params.kd_arm
+        else:
+            kp[i], kd[i] = params.kp_other, params.kd_other
+    return PdGains(kp, kd)
+
+
+class WholeBodyController:
+    """IK -> desired wrenches -> ID QP -> PD, on a Pinocchio model with a free-flyer root.
+
+    Args:
+        model: Pinocchio model (free flyer, revolute joints), same joints as the simulator.
+        foot_frames: (right, left) sole-frame names.
+        base_frame: base link frame (kept upright by the IK; carries the IMU).
+        q_posture: (nq,) posture reference for the IK.
+        sole: flat contact region of the soles.
+        tau_limit: (nv - 6,) motor torque limits (N m).
+        dt: control period (s).
+        params: gains; ``params.qp_backend`` names the QP back end.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        foot_frames: tuple[str, str],
+        base_frame: str,
+        q_posture: np.ndarray,
+        sole: SoleRegion,
+        tau_limit: np.ndarray,
+        dt: float = 1e-3,
+        params: ControllerParams | None = None,
+    ) -> None:
+        self.model = model
+        self.params = p = params or ControllerParams()
+        self.dt = dt
+        self.data = model.createData()
+        self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik)
+        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp)
+        self.foot_ids = self.ik.foot_ids
+        self.mass = float(pin.computeTotalMass(model))
+        self.sole = sole
+        self.tau_limit = np.asarray(tau_limit, dtype=float)
+        self.gains = joint_pd_gains(model, p)
+        self._zero_v = np.zeros(model.nv)
+        self._prev_ref_vel: list[np.ndarray | None] = [None, None]
+
+    def reset(self, q_init: np.ndarray, sample, iterations: int = 300) -> np.ndarray:
+        """Initialise the IK on ``q_init`` and converge it on ``sample``; returns q (nq,)."""
+        self.ik.reset(q_init)
+        self.ik.converge(sample, iterations)
+        self._prev_ref_vel = [None, None]
+        return self.ik.q.copy()
+
+    def _geometry(self, i: int, cop_sole: np.ndarray, pitch: float) -> ContactGeometry:
+        """Contact region of foot i: the flat rectangle, or the contact line when rolling."""
+        oMf = self.data.oMf[self.foot_ids[i]]
+        R = oMf.rotation
+        rot = yaw_rotation(rotation_yaw(R))
+        s, p = self.sole, self.params.qp
+        hw = s.half_width * p.cop_margin
+        if abs(pitch) > self.params.rolling_pitch_rad:
+            r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
+            tol = p.line_tolerance_m
+            return ContactGeometry(rot, R @ r_c, -tol, tol, -hw, hw)
+        return ContactGeometry(
+            rot, np.zeros(3), s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw
+        )
+
+    def step(self, sample, q: np.ndarray, v: np.ndarray, gyro: np.ndarray) -> ControlOutput:
+        """One tick: ``q`` (nq,), ``v`` (nv,) measured (Pinocchio conventions; base angular
+        velocity in ``v[3:6]`` is the gyro), ``gyro`` (3,) body-frame rate."""
+        model, data, p = self.model, self.data, self.params
+        t0 = time.perf_counter()
+        q_des, v_des, a_ff = self.ik.step(sample)
+        t1 = time.perf_counter()
+        # dynamics terms at the measured state
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacements(model, data)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(model, data, q, v)
+        qdd_des = a_ff.copy()
+        qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])
+        base_rot = data.oMi[1].rotation
+        n_bal = balance_moment(p.balance, base_rot, gyro)
+        # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
+        com = pin.centerOfMass(model, data, q, v, False)
+        com_vel = data.vcom[0]
+        self.com_meas, self.com_vel_meas = com, com_vel
+        omega = np.sqrt(-GRAVITY[2] / max(sample.com[2] - sample.zmp[2], 0.1))
+        if p.k_dcm > 0.0:
+            shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, sample.com, sample.com_vel)
+        else:
+            shift = np.zeros(3)
+        f_tot = lipm_force(self.mass, com, sample.zmp + shift, sample.com_acc[2])
+        refs = (
+            (
+                sample.w_r,
+                sample.zmp_r,
+                sample.foot_r_pos,
+                sample.foot_r_rot,
+                sample.foot_r_vel,
+                sample.foot_r_angvel,
+                sample.contact_r,
+                sample.pitch_r,
+            ),
+            (
+                sample.w_l,
+                sample.zmp_l,
+                sample.foot_l_pos,
+                sample.foot_l_rot,
+                sample.foot_l_vel,
+                sample.foot_l_angvel,
+                sample.contact_l,
+                sample.pitch_l,
+            ),
+        )
+        Js, Jdvs, a_des, w_des, loaded, geoms = [], [], [], [], [], []
+        for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
+            fid = self.foot_ids[i]
+            Js.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+            Jdvs.append(
+                pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            )
+            v_ref = np.concatenate((vel, angvel))
+            prev = self._prev_ref_vel[i]
+            a_ref = np.zeros(6) if prev is None else (v_ref - prev) / self.dt
+            self._prev_ref_vel[i] = v_ref
+            v_meas = Js[-1] @ v
+            a_des.append(a_ref + p.kd_contact * (v_ref - v_meas))
+            cop = cop_in_sole(zmp, pos, rot)
+            R_meas = data.oMf[fid].rotation
+            w_des.append(desired_wrench(w, f_tot, cop + R_meas.T @ shift, R_meas, n_bal))
+            loaded.append(bool(contact))
+            geoms.append(self._geometry(i, cop, pitch) if contact else None)
+        inp = IdQpInput(
+            M,
+            h,
+            qdd_des,
+            tuple(Js),
+            tuple(Jdvs),
+            tuple(a_des),
+            tuple(w_des),
+            tuple(loaded),
+            tuple(geoms),
+        )
+        t2 = time.perf_counter()
+        x, res = self.qp.solve(inp)
+        t3 = time.perf_counter()
+        tau_des = self.qp.torques(inp, x)[6:]
+        tau = pd_torque(self.gains, self.tau_limit, tau_des, q_des[7:], v_des[6:], q[7:], v[6:])
+        t4 = time.perf_counter()
+        nv = model.nv
+        return ControlOutput(
+            tau=tau,
+            tau_des=tau_des,
+            q_des=q_des.copy(),
+            v_des=v_des.copy(),
+            wrench=x[nv:].copy(),
+            wrench_des=np.concatenate(w_des),
+            qp_status=res.status,
+            qp_solve_time_s=res.solve_time_s,
+            stage_times_s=(t1 - t0, t2 - t1, t3 - t2, t4 - t3),
+        )

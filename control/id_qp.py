@@ -1,0 +1,197 @@
+"""Inverse dynamics as a QP (Section 4, Fig. 6 of the paper).
+
+Variables x = [qdd (nv,); w_r (6,); w_l (6,)]: generalized accelerations and the contact
+wrenches of both feet (world axes, moment about each measured sole-frame origin, see
+:mod:`control.wrench`). The number of variables is fixed (nv + 12) so that back ends with a
+fixed sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of
+contact is bounded to zero.
+
+    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_c (J_i qdd + Jd_i v - a_i,des)|^2
+         + sum_i |W_f (w_i - w_i,des)|^2
+    s.t. M_b qdd + h_b = sum_i J_i,b^T w_i                (6 floating-base rows)
+         per loaded foot, in its contact frame (origin on the ground contact, yaw axes):
+         F_z >= f_min, |F_x|, |F_y| <= mu F_z               (unilateral, friction pyramid)
+         x_min F_z <= -N_y <= x_max F_z                     (CoP x in the contact region)
+         y_min F_z <=  N_x <= y_max F_z                     (CoP y)
+         |N_z| <= mu_z F_z                                  (yaw moment)
+
+A flat foot's contact region is the rectangle of the sole's flat section; a foot rolling on
+its heel or toe touches the ground along a LINE (the contact line of the curved sole at
+x = d): its region is x_min = x_max = 0 about that line, within a small tolerance.
+Output: tau = (M qdd + h - sum_i J_i^T w_i) on the actuated rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from control.qp_backends import QpResult
+
+
+@dataclass(frozen=True)
+class IdQpParams:
+    """Weights of the ID QP (squared weights of the residuals) and contact model."""
+
+    w_qdd: float = 1.0  # (rad/s^2)^-2 on joint accelerations
+    w_qdd_base: float = 1.0e-3  # on base accelerations
+    w_contact: float = 1.0e3  # (m/s^2)^-2 on loaded-foot accelerations
+    w_force: float = 1.0e-3  # N^-2
+    w_moment: float = 1.0e-1  # (N m)^-2
+    mu: float = 0.6  # friction pyramid coefficient (inner pyramid of the true cone)
+    mu_z: float = 0.02  # m, yaw moment bound |N_z| <= mu_z F_z
+    f_min: float = 0.0  # N, unilateral bound
+    cop_margin: float = 0.95  # fraction of the contact region the CoP may use
+    line_tolerance_m: float = 0.003  # half-width of the CoP band on a rolling foot's line
+
+
+@dataclass(frozen=True)
+class ContactGeometry:
+    """Contact region of one loaded foot.
+
+    Attributes:
+        rot: (3, 3) contact-frame axes in world: the foot's yaw frame (z up).
+        offset: (3,) contact-frame origin minus the measured sole-frame origin, world (m).
+        x_min, x_max, y_min, y_max: CoP bounds in the contact frame (m).
+    """
+
+    rot: np.ndarray
+    offset: np.ndarray
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+
+N_CONE_ROWS = 11
+
+
+def cone_rows(geom: ContactGeometry, params: IdQpParams) -> np.ndarray:
+    """(11, 6) rows S T with S [F; N] <= 0 (row 0: -F_z <= -f_min) on a (6,) wrench.
+
+    T maps the wrench (world, about the sole origin) to [F; N] in the contact frame about its
+    origin: F = R^T f, N = R^T (n - r x f), r = offset.
+    """
+    R, r = geom.rot, geom.offset
+    RT = R.T
+    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    T = np.zeros((6, 6))
+    T[:3, :3] = RT
+    T[3:, 3:] = RT
+    T[3:, :3] = -RT @ rx
+    mu, muz = params.mu, params.mu_z
+    S = np.zeros((N_CONE_ROWS, 6))
+    S[0, 2] = -1.0  # -Fz <= -f_min
+    S[1, [0, 2]] = (1.0, -mu)
+    S[2, [0, 2]] = (-1.0, -mu)
+    S[3, [1, 2]] = (1.0, -mu)
+    S[4, [1, 2]] = (-1.0, -mu)
+    S[5, [4, 2]] = (-1.0, -geom.x_max)  # -Ny <= x_max Fz
+    S[6, [4, 2]] = (1.0, geom.x_min)  # x_min Fz <= -Ny
+    S[7, [3, 2]] = (1.0, -geom.y_max)  # Nx <= y_max Fz
+    S[8, [3, 2]] = (-1.0, geom.y_min)  # y_min Fz <= Nx
+    S[9, [5, 2]] = (1.0, -muz)
+    S[10, [5, 2]] = (-1.0, -muz)
+    return S @ T
+
+
+@dataclass
+class IdQpInput:
+    """Everything one ID QP needs (all arrays are views/copies owned by the caller)."""
+
+    M: np.ndarray  # (nv, nv) joint-space inertia
+    h: np.ndarray  # (nv,) nonlinear effects (Coriolis, gravity)
+    qdd_des: np.ndarray  # (nv,)
+    J: tuple[np.ndarray, np.ndarray]  # (6, nv) sole-frame Jacobians (LOCAL_WORLD_ALIGNED)
+    Jdv: tuple[np.ndarray, np.ndarray]  # (6,) drift accelerations J' v (classical)
+    a_des: tuple[np.ndarray, np.ndarray]  # (6,) desired sole accelerations of loaded feet
+    w_des: tuple[np.ndarray, np.ndarray]  # (6,) desired wrenches
+    loaded: tuple[bool, bool]
+    geom: tuple[ContactGeometry | None, ContactGeometry | None]
+
+
+class IdQp:
+    """Builds and solves the ID QP with a given back end; keeps the last feasible solution."""
+
+    def __init__(self, nv: int, backend, params: IdQpParams | None = None) -> None:
+        self.nv = nv
+        self.n = nv + 12
+        self.backend = backend
+        self.params = params or IdQpParams()
+        p = self.params
+        n = self.n
+        self._P0 = np.zeros((n, n))
+        d = np.full(nv, p.w_qdd)
+        d[:6] = p.w_qdd_base
+        self._P0[np.arange(nv), np.arange(nv)] = d
+        self._wq = d
+        wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
+        self._wf = wf
+        self.m = 6 + 2 * N_CONE_ROWS
+        self.last_x: np.ndarray | None = None
+        self.failures = 0
+        self.last_result: QpResult | None = None
+
+    def build(self, inp: IdQpInput):
+        """(P, q, C, lo, hi, lb, ub, n_eq) of the QP for ``inp``."""
+        nv, n, p = self.nv, self.n, self.params
+        P = self._P0.copy()
+        q = np.zeros(n)
+        q[:nv] = -self._wq * inp.qdd_des
+        C = np.zeros((self.m, n))
+        lo = np.full(self.m, -np.inf)
+        hi = np.zeros(self.m)
+        # floating-base rows: M_b qdd - sum J_b^T w = -h_b
+        C[:6, :nv] = inp.M[:6]
+        lo[:6] = -inp.h[:6]
+        hi[:6] = -inp.h[:6]
+        lb = np.full(n, -np.inf)
+        ub = np.full(n, np.inf)
+        for i in range(2):
+            cols = slice(nv + 6 * i, nv + 6 * i + 6)
+            rows = slice(6 + N_CONE_ROWS * i, 6 + N_CONE_ROWS * (i + 1))
+            if not inp.loaded[i]:
+                lb[cols] = 0.0
+                ub[cols] = 0.0
+                lo[rows] = -np.inf
+                hi[rows] = np.inf
+                continue
+            J = inp.J[i]
+            C[:6, cols] = -J[:, :6].T
+            # contact acceleration task
+            JtW = J.T * p.w_contact
+            P[:nv, :nv] += JtW @ J
+            q[:nv] += JtW @ (inp.Jdv[i] - inp.a_des[i])
+            # wrench task
+            P[cols, cols] += np.diag(self._wf)
+            q[cols] -= self._wf * inp.w_des[i]
+            # cone
+            C[rows, cols] = cone_rows(inp.geom[i], p)
+            hi[rows.start] = -p.f_min
+        return P, q, C, lo, hi, lb, ub, 6
+
+    def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
+        """Solve; returns (x (n,), result). On failure x is the last feasible solution."""
+        res = self.backend.solve(*self.build(inp))
+        self.last_result = res
+        if res.status == "solved" and res.x is not None:
+            self.last_x = res.x
+            return res.x, res
+        self.failures += 1
+        if self.last_x is None:
+            # nothing feasible yet: hold the desired accelerations and wrenches
+            x = np.concatenate(
+                (inp.qdd_des, inp.w_des[0] * inp.loaded[0], inp.w_des[1] * inp.loaded[1])
+            )
+            return x, res
+        return self.last_x, res
+
+    def torques(self, inp: IdQpInput, x: np.ndarray) -> np.ndarray:
+        """(nv,) generalized forces M qdd + h - sum_i J_i^T w_i (rows 6: are the joints)."""
+        nv = self.nv
+        tau = inp.M @ x[:nv] + inp.h
+        for i in range(2):
+            if inp.loaded[i]:
+                tau -= inp.J[i].T @ x[nv + 6 * i : nv + 6 * i + 6]
+        return tau

@@ -1,0 +1,223 @@
+"""Whole-body inverse kinematics on generalized velocity (Section 4, Fig. 6 of the paper).
+
+Every control tick the IK solves one weighted least-squares problem on the generalized
+velocity ``v`` (Pinocchio tangent space, size ``nv``) of its own internal, purely kinematic
+configuration (open loop: it is never re-anchored on the measured robot):
+
+    min_v   w_com  |J_com v - (c'_ref + K_com (c_ref - c))|^2
+          + w_foot |J_foot,i v - ([v_ref; w_ref]_i + K_foot e_i)|^2      (i = right, left)
+          + w_base |J_base,rot v - K_base e_base|^2                      (upright trunk)
+          + w_am   |A_ang v|^2                                           (centroidal ang. mom.)
+          + w_post |v_j - K_post (q_j,ref - q_j)|^2                      (posture, joints only)
+          + w_damp |v|^2
+    s.t.    v_min <= v <= v_max   (joint velocity limits and position limits over one period)
+
+``A_ang`` are the angular rows of the centroidal momentum matrix (``computeCentroidalMap``):
+penalising them makes the arms swing against the legs without any scripted arm motion.
+The solution is integrated with ``pinocchio.integrate`` over the control period; its output is
+the desired joint configuration and velocity for the inverse dynamics and the PD drive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from control.qp_backends import solve_box_qp
+
+
+@dataclass(frozen=True)
+class IkParams:
+    """Weights (dimensionless relative weights) and feedback gains (1/s) of the IK."""
+
+    w_com: float = 1.0e4
+    w_foot: float = 1.0e4
+    w_base: float = 10.0
+    w_am: float = 0.05
+    w_posture: float = 1.0e-2
+    w_damp: float = 1.0e-6
+    k_com: float = 200.0
+    k_foot: float = 200.0
+    k_base: float = 20.0
+    k_posture: float = 2.0
+    #: fraction of the distance to a joint position limit that may be covered in one period
+    limit_gain: float = 0.5
+    #: joint velocity limits are scaled by this factor (margin against the hardware limit)
+    velocity_limit_scale: float = 1.0
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """(3, 3) rotation about world z by ``yaw`` (rad)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_yaw(R: np.ndarray) -> float:
+    """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground."""
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def mean_foot_yaw(rot_r: np.ndarray, rot_l: np.ndarray) -> float:
+    """Yaw (rad) halfway between the two feet's yaws (shortest way round)."""
+    yr, yl = rotation_yaw(rot_r), rotation_yaw(rot_l)
+    return yr + 0.5 * float(np.arctan2(np.sin(yl - yr), np.cos(yl - yr)))
+
+
+class WholeBodyIk:
+    """Kinematic whole-body IK on its own configuration, one least-squares solve per tick.
+
+    Args:
+        model: Pinocchio model with a free-flyer root (``nq = nv + 1``, revolute joints).
+        foot_frames: names of the right and left SOLE frames (x forward, z out of the sole).
+        base_frame: name of the frame whose orientation is kept upright (the base link).
+        q_posture: (nq,) posture reference (e.g. ``half_sitting``); its base part is unused.
+        dt: control period (s).
+        params: weights and gains.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        foot_frames: tuple[str, str],
+        base_frame: str,
+        q_posture: np.ndarray,
+        dt: float,
+        params: IkParams | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.params = params or IkParams()
+        self.dt = float(dt)
+        self.foot_ids = tuple(model.getFrameId(n) for n in foot_frames)
+        self.base_id = model.getFrameId(base_frame)
+        for name, fid in zip(
+            (*foot_frames, base_frame), (*self.foot_ids, self.base_id), strict=True
+        ):
+            if fid >= model.nframes:
+                raise ValueError(f"IK: frame {name!r} is not in the Pinocchio model")
+        self.q_posture = np.asarray(q_posture, dtype=float).copy()
+        nv = model.nv
+        self.q = self.q_posture.copy()
+        self.v = np.zeros(nv)
+        self.v_prev = np.zeros(nv)
+        self.a_ff = np.zeros(nv)
+        # joint limits, revolute joints: q index = v index + 1
+        vmax = np.asarray(model.velocityLimit, dtype=float).copy()
+        vmax[:6] = np.inf
+        vmax[vmax > 1e6] = 1e6
+        self.v_max = vmax * self.params.velocity_limit_scale
+        self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
+        self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
+        p = self.params
+        # constant part of the Hessian: posture (joints) and damping
+        self._h_const = np.eye(nv) * p.w_damp
+        self._h_const[6:, 6:] += np.eye(nv - 6) * p.w_posture
+        self.limit_hits = 0
+        self._J = np.zeros((21, nv))
+        self._b = np.zeros(21)
+        w = np.empty(21)
+        w[0:3] = p.w_com
+        w[3:15] = p.w_foot
+        w[15:18] = p.w_base
+        w[18:21] = p.w_am
+        self._sqrt_w = np.sqrt(w)
+
+    def reset(self, q: np.ndarray) -> None:
+        """Restart from configuration ``q`` (nq,) at rest."""
+        self.q = np.asarray(q, dtype=float).copy()
+        self.v[:] = 0.0
+        self.v_prev[:] = 0.0
+        self.a_ff[:] = 0.0
+
+    # ------------------------------------------------------------------ tasks
+    def _foot_error(self, fid: int, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """(6,) [position error; rotation error (world, log map)] of frame ``fid``."""
+        oMf = self.data.oMf[fid]
+        e = np.empty(6)
+        e[:3] = pos - oMf.translation
+        e[3:] = pin.log3(rot @ oMf.rotation.T)
+        return e
+
+    def errors(self, sample) -> dict[str, np.ndarray]:
+        """Task errors of the current internal configuration against ``sample`` (after a step)."""
+        pin.framesForwardKinematics(self.model, self.data, self.q)
+        com = pin.centerOfMass(self.model, self.data, self.q, False)
+        return {
+            "com": sample.com - com,
+            "foot_r": self._foot_error(self.foot_ids[0], sample.foot_r_pos, sample.foot_r_rot),
+            "foot_l": self._foot_error(self.foot_ids[1], sample.foot_l_pos, sample.foot_l_rot),
+        }
+
+    def solve_velocity(self, sample) -> np.ndarray:
+        """(nv,) generalized velocity of the weighted least-squares problem at the current q."""
+        model, data, p, q = self.model, self.data, self.params, self.q
+        J, b = self._J, self._b  # stacked sqrt-weighted task rows, filled in place
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        # CoM (rows 0:3)
+        J[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        b[0:3] = sample.com_vel + p.k_com * (sample.com - data.com[0])
+        # feet (rows 3:9 right, 9:15 left)
+        fr, fl = self.foot_ids
+        J[3:9] = pin.getFrameJacobian(model, data, fr, pin.LOCAL_WORLD_ALIGNED)
+        J[9:15] = pin.getFrameJacobian(model, data, fl, pin.LOCAL_WORLD_ALIGNED)
+        b[3:6] = sample.foot_r_vel
+        b[6:9] = sample.foot_r_angvel
+        b[9:12] = sample.foot_l_vel
+        b[12:15] = sample.foot_l_angvel
+        b[3:9] += p.k_foot * self._foot_error(fr, sample.foot_r_pos, sample.foot_r_rot)
+        b[9:15] += p.k_foot * self._foot_error(fl, sample.foot_l_pos, sample.foot_l_rot)
+        # upright base, yaw halfway between the feet (rows 15:18)
+        J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
+        R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
+        b[15:18] = p.k_base * pin.log3(R_base_ref @ data.oMf[self.base_id].rotation.T)
+        # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
+        if p.w_am > 0.0:
+            J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
+        Jw = J * self._sqrt_w[:, None]
+        bw = b * self._sqrt_w
+        H = Jw.T @ Jw
+        H += self._h_const
+        g = Jw.T @ bw
+        # posture
+        g[6:] += p.w_posture * p.k_posture * (self.q_posture[7:] - q[7:])
+        # bounds: velocity limits and the position limits reached within limit_gain of a period
+        ub = self.v_max.copy()
+        lb = -ub
+        ub[6:] = np.minimum(ub[6:], p.limit_gain * (self.q_upper - q[7:]) / self.dt)
+        lb[6:] = np.maximum(lb[6:], p.limit_gain * (self.q_lower - q[7:]) / self.dt)
+        np.minimum(lb, ub, out=lb)
+        v = np.linalg.solve(H, g)
+        violation = max(float(np.max(v - ub)), float(np.max(lb - v)))
+        if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
+            self.limit_hits += 1
+            vb = solve_box_qp(H, -g, lb, ub)
+            if vb is not None:
+                return vb
+        if violation > 0.0:
+            np.clip(v, lb, ub, out=v)
+        return v
+
+    def step(self, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance the internal configuration by one period towards ``sample``.
+
+        Returns:
+            q_des (nq,), v_des (nv,), a_ff (nv,): desired configuration, velocity and the
+            feed-forward acceleration (finite difference of the IK velocity).
+        """
+        v = self.solve_velocity(sample)
+        self.q = pin.integrate(self.model, self.q, v * self.dt)
+        self.a_ff = (v - self.v) / self.dt
+        self.v_prev = self.v
+        self.v = v
+        return self.q, self.v, self.a_ff
+
+    def converge(self, sample, iterations: int = 200) -> np.ndarray:
+        """Solve the IK for a fixed ``sample`` to convergence (initialisation); returns q."""
+        for _ in range(iterations):
+            self.step(sample)
+        self.v[:] = 0.0
+        self.a_ff[:] = 0.0
+        return self.q

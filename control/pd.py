@@ -1,0 +1,57 @@
+"""PD joint drive with a one-period delay (Section 4 of the paper).
+
+tau = tau_des + Kp (q_des - q) + Kd (qd_des - qd), clipped to the motor limits. The torque
+computed from the state at step k is applied to the simulator at step k+1, as in the paper
+("control input computed in each simulation step was input to the simulator in the next
+simulation step").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PdGains:
+    """Joint PD gains, (n_joints,) arrays in the actuated-joint order (N m/rad, N m s/rad)."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+
+
+def pd_torque(
+    gains: PdGains,
+    tau_limit: np.ndarray,
+    tau_des: np.ndarray,
+    q_des: np.ndarray,
+    qd_des: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+) -> np.ndarray:
+    """(n,) tau_des + Kp (q_des - q) + Kd (qd_des - qd), clipped to +-tau_limit (n,)."""
+    tau = tau_des + gains.kp * (q_des - q) + gains.kd * (qd_des - qd)
+    return np.clip(tau, -tau_limit, tau_limit)
+
+
+class DelayedDrive:
+    """Holds the command for one period: :meth:`push` returns what to apply now.
+
+    ``push(tau_k)`` stores the command computed at step k and returns the one computed at
+    step k-1 (zeros, or ``initial``, before the first), so the simulator applies the torque
+    of step k at step k+1.
+    """
+
+    def __init__(self, n: int, initial: np.ndarray | None = None) -> None:
+        self._pending = np.zeros(n) if initial is None else np.asarray(initial, float).copy()
+
+    @property
+    def pending(self) -> np.ndarray:
+        """The command that the next :meth:`push` will return (apply at the next step)."""
+        return self._pending
+
+    def push(self, tau: np.ndarray) -> np.ndarray:
+        applied = self._pending
+        self._pending = np.asarray(tau, dtype=float).copy()
+        return applied

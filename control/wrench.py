@@ -1,0 +1,87 @@
+"""Desired contact wrenches from the plan (Section 4, Fig. 6 of the paper).
+
+Each foot i carries the weight share w_i of the total contact force that the planned CoM
+motion needs, f_i = w_i m (c''_ref + g), with its centre of pressure at that foot's reference
+ZMP, in double support as well. The balance moment (see :mod:`control.balance`) is added in
+proportion to the weights.
+
+Wrench convention used across ``control``: a (6,) vector [force (3,); moment (3,)] in WORLD
+axes, the moment taken about the MEASURED sole-frame origin of the foot, which is the point
+of Pinocchio's ``LOCAL_WORLD_ALIGNED`` sole-frame Jacobian, so that ``J^T w`` is the
+generalized force of the wrench.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Gravity vector (m/s^2), world frame.
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3,) a x b (numpy's ``np.cross`` costs tens of microseconds on (3,) vectors)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
+    """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)."""
+    return rot_ref.T @ (zmp_ref - pos_ref)
+
+
+def desired_wrench(
+    weight: float,
+    total_force: np.ndarray,
+    cop_sole: np.ndarray,
+    rot_meas: np.ndarray,
+    balance_moment: np.ndarray,
+) -> np.ndarray:
+    """(6,) desired wrench of one foot (world axes, moment about the measured sole origin).
+
+    Args:
+        weight: the foot's planned weight ratio w_i in [0, 1].
+        total_force: (3,) m (c''_ref - g), the total contact force of the plan (N).
+        cop_sole: (3,) the foot's reference CoP in its sole frame (:func:`cop_in_sole`).
+        rot_meas: (3, 3) measured sole-frame rotation (the CoP is carried with the foot).
+        balance_moment: (3,) balance moment (N m, world), shared by weight.
+    """
+    w = np.empty(6)
+    f = weight * total_force
+    w[:3] = f
+    w[3:] = cross(rot_meas @ cop_sole, f) + weight * balance_moment
+    return w
+
+
+def total_contact_force(mass: float, com_acc_ref: np.ndarray) -> np.ndarray:
+    """(3,) total contact force m (c''_ref - g) that the planned CoM acceleration needs (N)."""
+    return mass * (com_acc_ref - GRAVITY)
+
+
+def dcm_zmp_shift(
+    k_dcm: float,
+    omega: float,
+    com: np.ndarray,
+    com_vel: np.ndarray,
+    com_ref: np.ndarray,
+    com_vel_ref: np.ndarray,
+) -> np.ndarray:
+    """(3,) horizontal shift of the desired ZMP from divergent-component-of-motion feedback.
+
+    With xi = c + c'/omega (LIPM, omega = sqrt(g/h), eq. (1)), xi' = omega (xi - p); choosing
+    p = p_ref + (1 + k_dcm/omega) (xi - xi_ref) makes the DCM error decay as exp(-k_dcm t).
+    This feedback is OUR addition to the paper's balance law (which only feeds back the base
+    angular rate): without it nothing brings the measured CoM back to the plan.
+    """
+    e = com - com_ref + (com_vel - com_vel_ref) / omega
+    e[2] = 0.0
+    return (1.0 + k_dcm / omega) * e
+
+
+def lipm_force(mass: float, com: np.ndarray, zmp: np.ndarray, com_acc_z: float) -> np.ndarray:
+    """(3,) total contact force along the line from the ZMP to the CoM (no moment about the
+    CoM), with vertical part m (c''_z + g): f_xy = f_z (c_xy - p_xy) / (c_z - p_z)."""
+    fz = mass * (com_acc_z - GRAVITY[2])
+    s = fz / (com[2] - zmp[2])
+    return np.array([s * (com[0] - zmp[0]), s * (com[1] - zmp[1]), fz])

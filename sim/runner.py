@@ -1,0 +1,349 @@
+"""The 1 kHz run loop: plan -> sample -> controller -> delayed torque -> mj_step -> measure.
+
+Every tick k (t = k dt):
+
+1. read the state as a robot would: joint encoders (MuJoCo joint qpos/qvel), base orientation
+   from the IMU quaternion sensor and base angular rate from the IMU gyro; base POSITION and
+   LINEAR VELOCITY come from the simulator state (a real robot would need an estimator);
+2. sample the plan at t, run the controller (IK -> wrench -> ID QP -> PD);
+3. apply the torque computed at the PREVIOUS tick (one-period delay, :class:`DelayedDrive`)
+   and step MuJoCo;
+4. measure per-foot contact (MuJoCo contact forces), fill a :class:`sim.record.TickRecord`,
+   check for a fall.
+
+A fall is: base height below ``min_base_height_m``, base tilt beyond ``max_tilt_deg``, or a
+body other than the soles touching the floor.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+import models
+from control.controller import ControllerParams, SoleRegion, WholeBodyController
+from control.pd import DelayedDrive
+from planner.errors import HeeltoeError
+from sim.contact import ContactMeasure
+from sim.convert import JointMap
+from sim.mjmodel import build_mujoco_model
+from sim.record import TickRecord
+from sim.summary import RunTrace, summarize
+
+
+@dataclass(frozen=True)
+class FallCriteria:
+    """When the run counts as a fall."""
+
+    min_base_height_m: float = 0.70
+    max_tilt_deg: float = 35.0
+    non_sole_contact: bool = True
+    #: check the (slower) contact list every this many ticks
+    contact_check_every: int = 5
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Options of a run (the controller gains are in ``controller``)."""
+
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    fall: FallCriteria = field(default_factory=FallCriteria)
+    #: extra simulated time after the plan ends (standing still on the last sample)
+    settle_s: float = 0.5
+    records: bool = False  # keep every TickRecord in memory (tests)
+
+
+def foot_pitch(R: np.ndarray) -> float:
+    """Pitch (rad) of a sole frame rotation (3, 3) about its y axis, + when on the toe."""
+    return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
+
+
+class Simulation:
+    """One robot, one plan, one MuJoCo model, stepped tick by tick.
+
+    Args:
+        plan: object with ``sample(t) -> PlanSample`` and ``duration`` (s).
+        robot: ``models.RobotDescription``.
+        sole: the scenario's ``planner.sole.SoleProfile`` (mesh and contact region).
+        options: run options.
+    """
+
+    def __init__(self, plan: Any, robot: Any, sole: Any, options: RunOptions | None = None):
+        self.plan = plan
+        self.robot = robot
+        self.sole = sole
+        self.options = opt = options or RunOptions()
+        self.pin_model = models.build_pinocchio(robot)
+        self.mj_model = build_mujoco_model(robot, sole)
+        self.mj_data = mujoco.MjData(self.mj_model)
+        self.dt = float(self.mj_model.opt.timestep)
+        self.jmap = JointMap(self.mj_model, self.pin_model)
+        self.contact = ContactMeasure(self.mj_model, robot)
+        mjm = self.mj_model
+        tau_limit = np.array([mjm.actuator_ctrlrange[a, 1] for a in self.jmap.ctrl_index])
+        self.tau_limit = tau_limit
+        feet = tuple(f.sole_frame for f in robot.feet)
+        self.foot_sides = tuple(f.side for f in robot.feet)
+        if self.foot_sides != ("right", "left"):
+            raise HeeltoeError(f"robot {robot.name}: feet must be (right, left)")
+        q_ref = models.reference_configuration(robot, self.pin_model)
+        region = SoleRegion(-sole.l_heel, sole.l_toe, 0.5 * sole.width)
+        self.controller = WholeBodyController(
+            self.pin_model,
+            feet,
+            robot.base_link,
+            q_ref,
+            region,
+            tau_limit,
+            self.dt,
+            opt.controller,
+        )
+        # IMU: sensors on a site fixed to the base link
+        sens = {n: mjm.sensor(n) for n in ("imu_gyro", "imu_quat")}
+        self._gyro_adr = int(sens["imu_gyro"].adr[0])
+        self._quat_adr = int(sens["imu_quat"].adr[0])
+        imu_site = int(sens["imu_gyro"].objid[0])
+        # The IMU sits on the torso (Talos: torso_2_link), so the base orientation and rate
+        # follow from the IMU through the measured torso joint angles and rates (Pinocchio
+        # kinematics with the base fixed at the identity).
+        self._imu_frame = self.pin_model.getFrameId(robot.imu_link)
+        self._imu_data = self.pin_model.createData()
+        d0 = mujoco.MjData(mjm)
+        d0.qpos[:] = mjm.qpos0
+        d0.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_forward(mjm, d0)
+        q0, _ = self.jmap.mj_to_pin(d0.qpos, d0.qvel)
+        pin.framesForwardKinematics(self.pin_model, self._imu_data, q0)
+        R_frame = self._imu_data.oMf[self._imu_frame].rotation
+        R_site = d0.site_xmat[imu_site].reshape(3, 3)
+        self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
+        self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
+        self.k = 0
+        self.fell = False
+        self.fall_time_s: float | None = None
+        self.fall_reason = ""
+        self.last_output = None
+        self.last_applied = np.zeros(self.jmap.n_joints)
+        n_ticks = int(round((plan.duration + opt.settle_s) / self.dt)) + 1
+        self.n_ticks = n_ticks
+        self.trace = RunTrace.allocate(n_ticks)
+        self.records: list[TickRecord] = []
+        self._init_state()
+
+    # ------------------------------------------------------------------ setup
+    def _init_state(self) -> None:
+        """IK converged on the first plan sample, set in MuJoCo at rest."""
+        s0 = self.plan.sample(0.0)
+        q_ref = models.reference_configuration(self.robot, self.pin_model)
+        q0 = self.controller.reset(q_ref, s0)
+        qpos, qvel = self.jmap.pin_to_mj(q0, np.zeros(self.pin_model.nv))
+        d = self.mj_data
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.mj_model, d)
+        # start with the gravity-compensating torque of the first tick (no kick at t = 0)
+        q, v, gyro = self.measure_state()
+        out = self.controller.step(s0, q, v, gyro)
+        self.controller.reset(q_ref, s0)
+        self.drive = DelayedDrive(self.jmap.n_joints, out.tau)
+
+    # ------------------------------------------------------------------ state
+    def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q (nq,), v (nv,), gyro (3,)) in Pinocchio conventions from the sensors."""
+        d = self.mj_data
+        q, v = self.jmap.mj_to_pin(d.qpos, d.qvel)
+        # IMU frame relative to the base from the encoders (base at identity, at rest)
+        model, idata = self.pin_model, self._imu_data
+        q_rel = q.copy()
+        q_rel[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        v_rel = v.copy()
+        v_rel[:6] = 0.0
+        pin.forwardKinematics(model, idata, q_rel, v_rel)
+        pin.updateFramePlacement(model, idata, self._imu_frame)
+        R_bI = idata.oMf[self._imu_frame].rotation
+        w_rel = pin.getFrameVelocity(model, idata, self._imu_frame, pin.WORLD).angular
+        # IMU readings, site axes -> Pinocchio IMU frame axes
+        R_site = np.empty(9)
+        mujoco.mju_quat2Mat(R_site, d.sensordata[self._quat_adr : self._quat_adr + 4])
+        R_I = R_site.reshape(3, 3) @ self._R_off.T
+        w_I = self._R_off @ d.sensordata[self._gyro_adr : self._gyro_adr + 3]
+        R_base = R_I @ R_bI.T
+        quat = pin.Quaternion(R_base)
+        quat.normalize()
+        q[3:7] = quat.coeffs()
+        gyro = R_bI @ w_I - w_rel  # base angular rate, base frame
+        v[3:6] = gyro
+        # base linear velocity (simulator state, world) in the base frame
+        v[0:3] = R_base.T @ d.qvel[0:3]
+        return q, v, gyro
+
+    # ------------------------------------------------------------------ one tick
+    def step(self) -> TickRecord | None:
+        """Advance one control period; returns the tick's record (or None when not kept)."""
+        d, mjm = self.mj_data, self.mj_model
+        t = self.k * self.dt
+        s = self.plan.sample(min(t, self.plan.duration))
+        q, v, gyro = self.measure_state()
+        out = self.controller.step(s, q, v, gyro)
+        applied = self.drive.push(out.tau)
+        d.ctrl[:] = self.jmap.tau_to_ctrl(applied)
+        mujoco.mj_step(mjm, d)
+        self.last_output = out
+        self.last_applied = applied
+        meas = self.contact.from_contacts(d)
+        rec = self._record(t, s, q, v, gyro, out, applied, meas)
+        self._check_fall(t, q)
+        self.k += 1
+        return rec
+
+    def _record(self, t, s, q, v, gyro, out, applied, meas) -> TickRecord | None:
+        ctrl = self.controller
+        cr, cl = meas["right"], meas["left"]
+        # reference sole frames
+        zr_f = s.foot_r_rot.T @ (cr.zmp - s.foot_r_pos)
+        zl_f = s.foot_l_rot.T @ (cl.zmp - s.foot_l_pos)
+        zr_ref = s.foot_r_rot.T @ (s.zmp_r - s.foot_r_pos)
+        zl_ref = s.foot_l_rot.T @ (s.zmp_l - s.foot_l_pos)
+        R_r = self.mj_data.site_xmat[self._site_ids[0]].reshape(3, 3)
+        R_l = self.mj_data.site_xmat[self._site_ids[1]].reshape(3, 3)
+        pr, pl = foot_pitch(R_r), foot_pitch(R_l)
+        self.trace.add(
+            self.k,
+            t,
+            s,
+            q[:3],
+            ctrl.com_meas,
+            zr_f,
+            zl_f,
+            zr_ref,
+            zl_ref,
+            cr.weight_ratio,
+            cl.weight_ratio,
+            cr.in_contact,
+            cl.in_contact,
+            out.qp_status != "solved",
+        )
+        if not self.options.records and self.logger is None:
+            return None
+        quat = np.array([q[6], q[3], q[4], q[5]])
+        rec = TickRecord(
+            t=t,
+            ref=s,
+            zmp_r_meas=cr.zmp,
+            zmp_l_meas=cl.zmp,
+            zmp_r_meas_foot=zr_f,
+            zmp_l_meas_foot=zl_f,
+            zmp_r_ref_foot=zr_ref,
+            zmp_l_ref_foot=zl_ref,
+            w_r_meas=cr.weight_ratio,
+            w_l_meas=cl.weight_ratio,
+            contact_r_meas=cr.in_contact,
+            contact_l_meas=cl.in_contact,
+            com_meas=ctrl.com_meas.copy(),
+            com_vel_meas=ctrl.com_vel_meas.copy(),
+            base_pos=q[:3].copy(),
+            base_quat=quat,
+            base_angvel=gyro.copy(),
+            pitch_r_meas=pr,
+            pitch_l_meas=pl,
+            q=q[7:].copy(),
+            qd=v[6:].copy(),
+            tau_des=out.tau_des,
+            tau_applied=applied,
+            qp_status=out.qp_status,
+            qp_solve_time_s=out.qp_solve_time_s,
+        )
+        if self.options.records:
+            self.records.append(rec)
+        return rec
+
+    logger: Any = None
+
+    def _check_fall(self, t: float, q: np.ndarray) -> None:
+        f = self.options.fall
+        reason = ""
+        if q[2] < f.min_base_height_m:
+            reason = f"base height {q[2]:.3f} m below {f.min_base_height_m} m"
+        else:
+            R = pin.Quaternion(q[3:7]).matrix()
+            tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+            if tilt > f.max_tilt_deg:
+                reason = f"base tilted {tilt:.1f} deg beyond {f.max_tilt_deg} deg"
+            elif f.non_sole_contact and self.k % f.contact_check_every == 0:
+                bodies = self.contact.non_sole_ground_contacts(self.mj_data)
+                if bodies:
+                    reason = "non-sole ground contact: " + ", ".join(bodies)
+        if reason:
+            self.fell = True
+            self.fall_time_s = t
+            self.fall_reason = reason
+
+    # ------------------------------------------------------------------ whole run
+    def run(
+        self, logger: Any = None, progress: bool = False, step_period_s: float | None = None
+    ) -> dict[str, Any]:
+        """Simulate the whole plan (plus ``settle_s``); returns the summary fields that the
+        loop measures (see :func:`sim.summary.summarize`). ``step_period_s`` (ssp + dsp) is
+        the averaging window of the peak speed."""
+        self.logger = logger
+        bar = ProgressBar(self.n_ticks) if progress else None
+        ended = "completed"
+        t0 = time.perf_counter()
+        try:
+            while self.k < self.n_ticks:
+                rec = self.step()
+                if logger is not None:
+                    logger.tick(rec, self.mj_data)
+                if bar is not None and self.k % 50 == 0:
+                    bar.update(self.k, self.k * self.dt)
+                if self.fell:
+                    ended = "fell"
+                    break
+        except KeyboardInterrupt:
+            ended = "interrupted"
+        wall = time.perf_counter() - t0
+        if bar is not None:
+            bar.finish(self.k * self.dt)
+        return summarize(
+            self.trace,
+            self.k,
+            self.dt,
+            wall,
+            ended=ended,
+            fell=self.fell,
+            fall_time_s=self.fall_time_s,
+            fall_reason=self.fall_reason,
+            qp_failures=self.controller.qp.failures,
+            step_period_s=step_period_s,
+        )
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: int, width: int = 40) -> None:
+        self.total = max(total, 1)
+        self.width = width
+        self.t0 = time.perf_counter()
+
+    def update(self, k: int, t_sim: float) -> None:
+        frac = min(k / self.total, 1.0)
+        n = int(frac * self.width)
+        wall = time.perf_counter() - self.t0
+        rtf = t_sim / wall if wall > 0 else 0.0
+        sys.stderr.write(
+            f"\r[{'#' * n}{'.' * (self.width - n)}] {100 * frac:5.1f}% "
+            f"t = {t_sim:6.3f} s  x{rtf:4.2f} real time"
+        )
+        sys.stderr.flush()
+
+    def finish(self, t_sim: float) -> None:
+        self.update(self.total if t_sim > 0 else 0, t_sim)
+        sys.stderr.write("\n")
+        sys.stderr.flush()

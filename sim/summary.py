@@ -1,0 +1,157 @@
+"""Run summary: walking speed and tracking metrics (fields as in docs/architecture.md).
+
+Definitions:
+
+- ``distance_m``: forward (world x) displacement of the base from the start to the end.
+- ``mean_speed_kmh``: base forward distance from the first lift-off to the last touch-down of
+  the PLAN (reference contacts), over that time (up to the fall if the robot fell).
+- ``peak_speed_kmh``: the highest forward CoM speed averaged over one step period
+  (ssp + dsp): max over t of (c_x(t + T) - c_x(t)) / T, measured CoM.
+- ZMP tracking: a foot is a SUPPORT foot at a tick when its reference contact is on, its
+  reference weight is at least ``SUPPORT_WEIGHT`` and it is measured in contact; the error is
+  the horizontal distance between its measured and reference ZMP, both in the foot's
+  reference sole frame (mm). ``all`` pools both feet.
+- Weight tracking: |w_r,meas - w_r,ref| over all ticks (w_l = 1 - w_r whenever a foot is
+  loaded, so one foot suffices).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: Reference weight from which a foot in contact counts as a support foot for ZMP tracking.
+SUPPORT_WEIGHT = 0.25
+KMH_PER_MPS = 3.6
+
+
+@dataclass
+class RunTrace:
+    """Per-tick arrays that the summary needs (preallocated, filled by the run loop)."""
+
+    t: np.ndarray
+    base: np.ndarray  # (n, 3)
+    com: np.ndarray  # (n, 3)
+    contact_ref: np.ndarray  # (n, 2) bool, right, left
+    w_ref: np.ndarray  # (n, 2)
+    w_meas: np.ndarray  # (n, 2)
+    contact_meas: np.ndarray  # (n, 2) bool
+    zmp_err_mm: np.ndarray  # (n, 2) horizontal error in the foot frame, NaN if not support
+    qp_failed: np.ndarray  # (n,) bool
+
+    @classmethod
+    def allocate(cls, n: int) -> RunTrace:
+        return cls(
+            t=np.zeros(n),
+            base=np.zeros((n, 3)),
+            com=np.zeros((n, 3)),
+            contact_ref=np.zeros((n, 2), bool),
+            w_ref=np.zeros((n, 2)),
+            w_meas=np.zeros((n, 2)),
+            contact_meas=np.zeros((n, 2), bool),
+            zmp_err_mm=np.full((n, 2), np.nan),
+            qp_failed=np.zeros(n, bool),
+        )
+
+    def add(
+        self, k, t, s, base, com, zr_f, zl_f, zr_ref, zl_ref, w_r, w_l, c_r, c_l, qp_failed
+    ) -> None:
+        """Store tick k (foot-frame ZMPs (3,) measured and reference)."""
+        self.t[k] = t
+        self.base[k] = base
+        self.com[k] = com
+        self.contact_ref[k] = (s.contact_r, s.contact_l)
+        self.w_ref[k] = (s.w_r, s.w_l)
+        self.w_meas[k] = (w_r, w_l)
+        self.contact_meas[k] = (c_r, c_l)
+        for i, (zm, zr, c_ref, w, c) in enumerate(
+            ((zr_f, zr_ref, s.contact_r, s.w_r, c_r), (zl_f, zl_ref, s.contact_l, s.w_l, c_l))
+        ):
+            if c_ref and c and w >= SUPPORT_WEIGHT:
+                self.zmp_err_mm[k, i] = 1e3 * np.hypot(zm[0] - zr[0], zm[1] - zr[1])
+            else:
+                self.zmp_err_mm[k, i] = np.nan
+        self.qp_failed[k] = qp_failed
+
+
+def _rms(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x**2))) if x.size else None
+
+
+def _peak(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.max(np.abs(x))) if x.size else None
+
+
+def walking_window(contact_ref: np.ndarray) -> tuple[int | None, int | None]:
+    """(first lift-off tick, last touch-down tick) of the reference contacts (n, 2)."""
+    both = contact_ref.all(axis=1)
+    off = np.flatnonzero(~both)
+    if off.size == 0:
+        return None, None
+    first = int(off[0])
+    last = int(off[-1]) + 1
+    return first, min(last, contact_ref.shape[0] - 1)
+
+
+def peak_window_speed(t: np.ndarray, x: np.ndarray, window_s: float) -> float:
+    """max over t of (x(t + T) - x(t)) / T (m/s); 0 when the record is shorter than T."""
+    if t.size < 2 or window_s <= 0.0:
+        return 0.0
+    dt = float(t[1] - t[0])
+    n = int(round(window_s / dt))
+    if n < 1 or n >= x.size:
+        return 0.0
+    return float(np.max((x[n:] - x[:-n]) / (n * dt)))
+
+
+def summarize(
+    trace: RunTrace,
+    n: int,
+    dt: float,
+    wall_s: float,
+    *,
+    ended: str,
+    fell: bool,
+    fall_time_s: float | None,
+    fall_reason: str,
+    qp_failures: int,
+    step_period_s: float | None,
+) -> dict[str, Any]:
+    """Summary of the first ``n`` ticks of ``trace`` (the caller adds scenario, robot, qp
+    back end and the longest step)."""
+    n = max(int(n), 1)
+    t = trace.t[:n]
+    base = trace.base[:n]
+    com = trace.com[:n]
+    first, last = walking_window(trace.contact_ref[:n])
+    if first is not None and last is not None and last > first:
+        mean_speed = (base[last, 0] - base[first, 0]) / (t[last] - t[first])
+    else:
+        mean_speed = 0.0
+    peak = peak_window_speed(t, com[:, 0], step_period_s or 0.0)
+    err = trace.zmp_err_mm[:n]
+    werr = trace.w_meas[:n, 0] - trace.w_ref[:n, 0]
+    return {
+        "ended": ended,
+        "fell": bool(fell),
+        "fall_time_s": fall_time_s,
+        "fall_reason": fall_reason,
+        "duration_s": float(n * dt),
+        "distance_m": float(base[-1, 0] - base[0, 0]),
+        "mean_speed_kmh": float(KMH_PER_MPS * mean_speed),
+        "peak_speed_kmh": float(KMH_PER_MPS * peak),
+        "zmp_rms_mm": {"right": _rms(err[:, 0]), "left": _rms(err[:, 1]), "all": _rms(err.ravel())},
+        "zmp_peak_mm": {
+            "right": _peak(err[:, 0]),
+            "left": _peak(err[:, 1]),
+            "all": _peak(err.ravel()),
+        },
+        "weight_rms": _rms(werr),
+        "weight_peak": _peak(werr),
+        "qp_failures": int(qp_failures),
+        "real_time_factor": float(n * dt / wall_s) if wall_s > 0 else None,
+    }
