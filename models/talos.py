@@ -7,8 +7,8 @@ foot collision mesh spans x in [-0.116, 0.105] m, y in [-0.067, 0.067] m around 
 
 Default sole profiles (the planner's sole and the MuJoCo collision mesh), both with the
 sole frame at the sole link (offset 0, the ankle straight above the middle of the flat
-section) and tips at about +/-0.107 m (length ~0.214 m, width 0.13 m, close to the Talos
-foot of 0.22 m x 0.13 m):
+section), length 0.214 m (circular) / 0.220 m (clothoid) and width 0.13 m, the size of the
+Talos foot (0.22 m x 0.13 m):
 
 - circular: flat section 0.05 m either side, toe radius 0.08 m rolled 0.064 m (tip pitch
   45.8 deg), heel radius 0.10 m rolled 0.06 m (tip pitch 34.4 deg);
@@ -119,7 +119,7 @@ def describe(robots_dir=None) -> RobotDescription:
                 leg_joints=_LEG_L,
             ),
         ),
-        foot_length_m=0.214,
+        foot_length_m=0.22,
         foot_width_m=0.13,
         sole_offset=(0.0, 0.0, 0.0),
         sole_thickness_m=0.05,

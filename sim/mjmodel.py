@@ -85,7 +85,7 @@ def urdf_effort_limits(urdf: str | Path) -> dict[str, float]:
     """``<limit effort>`` of every revolute/prismatic/continuous joint of a URDF (N m or N)."""
     root = ET.parse(str(urdf)).getroot()
     out: dict[str, float] = {}
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):
         if j.get("type") in ("revolute", "prismatic", "continuous"):
             lim = j.find("limit")
             if lim is None or lim.get("effort") is None:
