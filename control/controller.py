@@ -54,6 +54,8 @@ class ControllerParams:
     kp_other: float = 20.0
     kd_other: float = 0.5
     qp_backend: str = DEFAULT_BACKEND
+    #: joints the IK holds at the posture (name prefixes): Talos grippers and head
+    locked_prefixes: tuple[str, ...] = ("gripper_", "head_")
 
 
 @dataclass(frozen=True)
@@ -125,15 +127,25 @@ class WholeBodyController:
         self.params = p = params or ControllerParams()
         self.dt = dt
         self.data = model.createData()
-        self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik)
-        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp)
+        locked = tuple(n for n in model.names[2:] if n.startswith(p.locked_prefixes))
+        self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik, locked)
         self.foot_ids = self.ik.foot_ids
+        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs())
         self.mass = float(pin.computeTotalMass(model))
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p)
         self._zero_v = np.zeros(model.nv)
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
+
+    def _leg_dofs(self) -> tuple[np.ndarray, np.ndarray]:
+        """v indices (besides the base) of the joints that move each sole frame."""
+        out = []
+        for fid in self.foot_ids:
+            joint = self.model.frames[fid].parentJoint
+            chain = [j for j in self.model.supports[joint] if j > 1]
+            out.append(np.array([self.model.joints[j].idx_v for j in chain], dtype=int))
+        return out[0], out[1]
 
     def reset(self, q_init: np.ndarray, sample, iterations: int = 300) -> np.ndarray:
         """Initialise the IK on ``q_init`` and converge it on ``sample``; returns q (nq,)."""

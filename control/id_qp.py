@@ -6,9 +6,9 @@ wrenches of both feet (world axes, moment about each measured sole-frame origin,
 fixed sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of
 contact is bounded to zero.
 
-    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_c (J_i qdd + Jd_i v - a_i,des)|^2
-         + sum_i |W_f (w_i - w_i,des)|^2
+    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2
     s.t. M_b qdd + h_b = sum_i J_i,b^T w_i                (6 floating-base rows)
+         J_i qdd + Jd_i v = a_i,des                         (loaded feet: contact)
          per loaded foot, in its contact frame (origin on the ground contact, yaw axes):
          F_z >= f_min, |F_x|, |F_y| <= mu F_z               (unilateral, friction pyramid)
          x_min F_z <= -N_y <= x_max F_z                     (CoP x in the contact region)
@@ -36,7 +36,6 @@ class IdQpParams:
 
     w_qdd: float = 1.0  # (rad/s^2)^-2 on joint accelerations
     w_qdd_base: float = 1.0e-3  # on base accelerations
-    w_contact: float = 1.0e3  # (m/s^2)^-2 on loaded-foot accelerations
     w_force: float = 1.0e-3  # N^-2
     w_moment: float = 1.0e-1  # (N m)^-2
     mu: float = 0.6  # friction pyramid coefficient (inner pyramid of the true cone)
@@ -112,36 +111,65 @@ class IdQpInput:
 
 
 class IdQp:
-    """Builds and solves the ID QP with a given back end; keeps the last feasible solution."""
+    """Builds and solves the ID QP with a given back end; keeps the last feasible solution.
 
-    def __init__(self, nv: int, backend, params: IdQpParams | None = None) -> None:
+    Constraint rows: 0:6 floating base, 6:12 and 12:18 the loaded feet's contact
+    accelerations (equalities; free rows when the foot is not loaded), then 11 cone rows per
+    foot. The Hessian is diagonal (tracking of qdd_des and of the desired wrenches), so the
+    problem is well conditioned for every back end.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        backend,
+        params: IdQpParams | None = None,
+        leg_dofs: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """``leg_dofs``: the v indices that each foot's Jacobian depends on besides the base
+        (structural sparsity for back ends with a fixed pattern; None: dense)."""
         self.nv = nv
+        self.leg_dofs = leg_dofs
         self.n = nv + 12
         self.backend = backend
         self.params = params or IdQpParams()
         p = self.params
-        n = self.n
-        self._P0 = np.zeros((n, n))
         d = np.full(nv, p.w_qdd)
         d[:6] = p.w_qdd_base
-        self._P0[np.arange(nv), np.arange(nv)] = d
         self._wq = d
-        wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
-        self._wf = wf
-        self.m = 6 + 2 * N_CONE_ROWS
+        self._wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
+        self.m = 18 + 2 * N_CONE_ROWS
         self.last_x: np.ndarray | None = None
         self.failures = 0
         self.last_result: QpResult | None = None
+        if hasattr(backend, "set_pattern"):
+            backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
+
+    def _structure_pattern(self) -> np.ndarray:
+        """(m, n) bool structural nonzeros of C for any state (both feet loaded)."""
+        nv, n = self.nv, self.n
+        mask = np.zeros((self.m, n), bool)
+        mask[:6, :nv] = True
+        mask[:6, nv:] = True
+        for i in range(2):
+            cols = slice(nv + 6 * i, nv + 6 * i + 6)
+            mask[6 + 6 * i : 12 + 6 * i, :nv] = True if self.leg_dofs is None else False
+            if self.leg_dofs is not None:
+                mask[6 + 6 * i : 12 + 6 * i, :6] = True
+                mask[6 + 6 * i : 12 + 6 * i, self.leg_dofs[i]] = True
+            mask[18 + N_CONE_ROWS * i : 18 + N_CONE_ROWS * (i + 1), cols] = True
+        return mask
 
     def build(self, inp: IdQpInput):
-        """(P, q, C, lo, hi, lb, ub, n_eq) of the QP for ``inp``."""
+        """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``."""
         nv, n, p = self.nv, self.n, self.params
-        P = self._P0.copy()
+        diag = np.empty(n)
+        diag[:nv] = self._wq
         q = np.zeros(n)
         q[:nv] = -self._wq * inp.qdd_des
         C = np.zeros((self.m, n))
         lo = np.full(self.m, -np.inf)
-        hi = np.zeros(self.m)
+        hi = np.full(self.m, np.inf)
         # floating-base rows: M_b qdd - sum J_b^T w = -h_b
         C[:6, :nv] = inp.M[:6]
         lo[:6] = -inp.h[:6]
@@ -150,26 +178,27 @@ class IdQp:
         ub = np.full(n, np.inf)
         for i in range(2):
             cols = slice(nv + 6 * i, nv + 6 * i + 6)
-            rows = slice(6 + N_CONE_ROWS * i, 6 + N_CONE_ROWS * (i + 1))
             if not inp.loaded[i]:
+                diag[cols] = 1.0
                 lb[cols] = 0.0
                 ub[cols] = 0.0
-                lo[rows] = -np.inf
-                hi[rows] = np.inf
                 continue
             J = inp.J[i]
             C[:6, cols] = -J[:, :6].T
-            # contact acceleration task
-            JtW = J.T * p.w_contact
-            P[:nv, :nv] += JtW @ J
-            q[:nv] += JtW @ (inp.Jdv[i] - inp.a_des[i])
+            # contact acceleration: J qdd + J' v = a_des
+            acc = slice(6 + 6 * i, 12 + 6 * i)
+            C[acc, :nv] = J
+            lo[acc] = inp.a_des[i] - inp.Jdv[i]
+            hi[acc] = lo[acc]
             # wrench task
-            P[cols, cols] += np.diag(self._wf)
-            q[cols] -= self._wf * inp.w_des[i]
-            # cone
+            diag[cols] = self._wf
+            q[cols] = -self._wf * inp.w_des[i]
+            # cone: S T w <= 0, first row -Fz <= -f_min
+            rows = slice(18 + N_CONE_ROWS * i, 18 + N_CONE_ROWS * (i + 1))
             C[rows, cols] = cone_rows(inp.geom[i], p)
+            hi[rows] = 0.0
             hi[rows.start] = -p.f_min
-        return P, q, C, lo, hi, lb, ub, 6
+        return np.diag(diag), q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution."""

@@ -75,6 +75,7 @@ class WholeBodyIk:
         q_posture: (nq,) posture reference (e.g. ``half_sitting``); its base part is unused.
         dt: control period (s).
         params: weights and gains.
+        locked: names of joints held at their posture (v = 0), e.g. grippers.
     """
 
     def __init__(
@@ -85,6 +86,7 @@ class WholeBodyIk:
         q_posture: np.ndarray,
         dt: float,
         params: IkParams | None = None,
+        locked: tuple[str, ...] = (),
     ) -> None:
         self.model = model
         self.data = model.createData()
@@ -115,6 +117,9 @@ class WholeBodyIk:
         self._h_const = np.eye(nv) * p.w_damp
         self._h_const[6:, 6:] += np.eye(nv - 6) * p.w_posture
         self.limit_hits = 0
+        self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
+        if self.locked.size:
+            self.v_max[self.locked] = 0.0
         self._J = np.zeros((21, nv))
         self._b = np.zeros(21)
         w = np.empty(21)
@@ -178,6 +183,8 @@ class WholeBodyIk:
             J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
         Jw = J * self._sqrt_w[:, None]
         bw = b * self._sqrt_w
+        if self.locked.size:
+            Jw[:, self.locked] = 0.0
         H = Jw.T @ Jw
         H += self._h_const
         g = Jw.T @ bw

@@ -3,7 +3,7 @@
 Every back end solves the same dense problem
 
     min_x 1/2 x^T P x + q^T x
-    s.t.  lo <= C x <= hi     (rows 0..n_eq-1 are equalities: lo == hi)
+    s.t.  lo <= C x <= hi     (rows with lo == hi are equalities; +-inf: no bound)
           lb <= x <= ub
 
 Back-end names (``BACKENDS``):
@@ -68,7 +68,7 @@ class DaqpBackend:
         self.primal_tol = primal_tol
         self.iter_limit = iter_limit
 
-    def solve(self, P, q, C, lo, hi, lb, ub, n_eq) -> QpResult:
+    def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
         n = q.size
         m = C.shape[0]
         bu = np.empty(n + m)
@@ -78,9 +78,8 @@ class DaqpBackend:
         bu[n:] = np.minimum(hi, _INF)
         bl[n:] = np.maximum(lo, -_INF)
         sense = np.zeros(n + m, dtype=c_int)
-        sense[n : n + n_eq] = 5  # equality: active + immutable
-        fixed = lb >= ub
-        sense[:n][fixed] = 5
+        sense[n:][lo >= hi] = 5  # equality: active + immutable
+        sense[:n][lb >= ub] = 5
         t0 = time.perf_counter()
         try:
             x, _, exitflag, _ = self._daqp.solve(
@@ -102,7 +101,11 @@ class DaqpBackend:
 
 
 class OsqpBackend:
-    """OSQP native: fixed dense sparsity pattern, value updates and warm start each tick."""
+    """OSQP native: fixed sparsity pattern, value updates and warm start each tick.
+
+    The pattern of P and C is fixed at the first solve: the caller may give the structural
+    nonzeros with :meth:`set_pattern` (the ID QP does); otherwise P and C are taken dense.
+    """
 
     name = "osqp"
 
@@ -123,55 +126,53 @@ class OsqpBackend:
         )
         self._solver = None
         self._shape: tuple[int, int] | None = None
+        self._P_mask: np.ndarray | None = None
+        self._C_mask: np.ndarray | None = None
 
-    def _setup(self, P, q, Cfull, l, u) -> None:
+    def set_pattern(self, P_mask: np.ndarray, C_mask: np.ndarray) -> None:
+        """Structural nonzeros (bool) of P (n, n) and C (m, n); entries outside stay zero."""
+        self._P_mask = np.triu(np.asarray(P_mask, bool))
+        self._C_mask = np.asarray(C_mask, bool)
+        self._solver = None
+
+    def _setup(self, P, q, C, l, u) -> None:
         sp = self._sp
-        n = q.size
-        m = Cfull.shape[0]
-        # dense patterns (explicit ones so that zeros now do not vanish from the structure)
-        self._P_pattern = sp.csc_matrix(np.triu(np.ones((n, n))))
-        self._A_pattern = sp.csc_matrix(np.ones((m, n)))
-        # csc data order: column-major over the stored entries
-        Pp = self._P_pattern.tocoo()
-        self._P_rows, self._P_cols = Pp.row, Pp.col
-        Ap = self._A_pattern.tocoo()
-        self._A_rows, self._A_cols = Ap.row, Ap.col
-        # copies of the patterns keep explicit zeros in the structure
-        P0 = self._P_pattern.copy()
-        P0.data = P[self._P_rows, self._P_cols].astype(float)
-        A0 = self._A_pattern.copy()
-        A0.data = Cfull[self._A_rows, self._A_cols].astype(float)
+        n, m = q.size, C.shape[0]
+        P_mask = self._P_mask if self._P_mask is not None else np.triu(np.ones((n, n), bool))
+        C_mask = self._C_mask if self._C_mask is not None else np.ones((m, n), bool)
+        A_mask = np.vstack((C_mask, np.eye(n, dtype=bool)))
+        # csc order (column-major) of the stored entries; explicit zeros stay in the pattern
+        self._P_idx = np.nonzero(P_mask.T)[::-1]
+        self._A_idx = np.nonzero(A_mask.T)[::-1]
+        P0 = sp.csc_matrix((np.ones(self._P_idx[0].size), self._P_idx), shape=(n, n))
+        A0 = sp.csc_matrix((np.ones(self._A_idx[0].size), self._A_idx), shape=(m + n, n))
+        P0.data[:] = P[self._P_idx]
+        Cfull = np.vstack((C, np.eye(n)))
+        A0.data[:] = Cfull[self._A_idx]
         s = self._osqp.OSQP()
         s.setup(P0, q, A0, l, u, **self.settings)
         self._solver = s
         self._shape = (n, m)
 
-    def solve(self, P, q, C, lo, hi, lb, ub, n_eq) -> QpResult:
+    def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
         n = q.size
-        Cfull = np.vstack((C, np.eye(n)))
         l = np.maximum(np.concatenate((lo, lb)), -_INF)
         u = np.minimum(np.concatenate((hi, ub)), _INF)
         t0 = time.perf_counter()
         try:
-            if self._solver is None or self._shape != (n, Cfull.shape[0]):
-                self._setup(P, q, Cfull, l, u)
+            if self._solver is None or self._shape != (n, C.shape[0]):
+                self._setup(P, q, C, l, u)
             else:
-                self._solver.update(
-                    q=q,
-                    l=l,
-                    u=u,
-                    Px=P[self._P_rows, self._P_cols],
-                    Ax=Cfull[self._A_rows, self._A_cols],
-                )
+                Cfull = np.vstack((C, np.eye(n)))
+                self._solver.update(q=q, l=l, u=u, Px=P[self._P_idx], Ax=Cfull[self._A_idx])
             res = self._solver.solve()
         except Exception as exc:
             self._solver = None
             return QpResult(None, "error", time.perf_counter() - t0, f"osqp: {exc}")
         dt = time.perf_counter() - t0
         status = str(res.info.status).lower()
-        if res.x is not None and "solved" in status and "inaccurate" not in status:
-            return QpResult(np.asarray(res.x).copy(), "solved", dt)
-        if res.x is not None and "inaccurate" in status and np.all(np.isfinite(res.x)):
+        ok = res.x is not None and np.all(np.isfinite(res.x))
+        if ok and "solved" in status:
             return QpResult(np.asarray(res.x).copy(), "solved", dt, status)
         return QpResult(None, "infeasible", dt, f"osqp status {res.info.status}")
 
@@ -191,9 +192,10 @@ class QpsolversBackend:
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
 
-    def solve(self, P, q, C, lo, hi, lb, ub, n_eq) -> QpResult:
-        A, b = C[:n_eq], hi[:n_eq]
-        Ci, loi, hii = C[n_eq:], lo[n_eq:], hi[n_eq:]
+    def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
+        eq = lo >= hi
+        A, b = C[eq], hi[eq]
+        Ci, loi, hii = C[~eq], lo[~eq], hi[~eq]
         up = hii < _INF
         dn = loi > -_INF
         G = np.vstack((Ci[up], -Ci[dn]))
@@ -234,5 +236,5 @@ def solve_box_qp(P: np.ndarray, q: np.ndarray, lb: np.ndarray, ub: np.ndarray):
     global _BOX
     if _BOX is None:
         _BOX = DaqpBackend()
-    res = _BOX.solve(P, q, np.zeros((0, q.size)), np.zeros(0), np.zeros(0), lb, ub, 0)
+    res = _BOX.solve(P, q, np.zeros((0, q.size)), np.zeros(0), np.zeros(0), lb, ub)
     return res.x

@@ -30,7 +30,7 @@ import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.pd import DelayedDrive
 from planner.errors import HeeltoeError
-from sim.contact import ContactMeasure
+from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
 from sim.convert import JointMap
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
@@ -64,6 +64,49 @@ def foot_pitch(R: np.ndarray) -> float:
     return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
 
 
+class SoleWrenches:
+    """Per-foot measured contact from MuJoCo's external body forces (``cfrc_ext``).
+
+    Same quantities as :meth:`sim.contact.ContactMeasure.from_contacts` (that loops over the
+    contacts in Python, ~1 ms per tick here) from one ``mj_rnePostConstraint`` call (~4 us):
+    the total external wrench on each sole body, which only the floor touches. The test
+    suite checks both agree.
+    """
+
+    def __init__(self, model: mujoco.MjModel, robot: Any, ground_z: float = 0.0) -> None:
+        self.model = model
+        self.bodies = tuple(
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.sole_link) for f in robot.feet
+        )
+        if min(self.bodies) < 0:
+            raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
+        self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
+        self.ground_z = ground_z
+
+    def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
+        """(right, left) contact after ``mj_step`` (computes ``cfrc_ext``)."""
+        mujoco.mj_rnePostConstraint(self.model, data)
+        forces, torques = [], []
+        for b, r in zip(self.bodies, self.roots, strict=True):
+            c = data.cfrc_ext[b]  # [torque about subtree_com[root]; force]
+            f = c[3:].copy()
+            p = data.subtree_com[r]
+            # torque about the world origin: tau + p x f
+            t = c[:3] + np.array(
+                [p[1] * f[2] - p[2] * f[1], p[2] * f[0] - p[0] * f[2], p[0] * f[1] - p[1] * f[0]]
+            )
+            forces.append(f)
+            torques.append(t)
+        total = max(forces[0][2], 0.0) + max(forces[1][2], 0.0)
+        out = []
+        for f, t in zip(forces, torques, strict=True):
+            loaded = f[2] > MIN_CONTACT_FORCE_N
+            zmp = cop_on_plane(f, t, np.zeros(3), self.ground_z) if loaded else np.full(3, np.nan)
+            ratio = max(f[2], 0.0) / total if total > MIN_CONTACT_FORCE_N else 0.0
+            out.append(FootContact(force=f, zmp=zmp, weight_ratio=ratio, in_contact=loaded))
+        return out[0], out[1]
+
+
 class Simulation:
     """One robot, one plan, one MuJoCo model, stepped tick by tick.
 
@@ -85,6 +128,7 @@ class Simulation:
         self.dt = float(self.mj_model.opt.timestep)
         self.jmap = JointMap(self.mj_model, self.pin_model)
         self.contact = ContactMeasure(self.mj_model, robot)
+        self.soles = SoleWrenches(self.mj_model, robot)
         mjm = self.mj_model
         tau_limit = np.array([mjm.actuator_ctrlrange[a, 1] for a in self.jmap.ctrl_index])
         self.tau_limit = tau_limit
@@ -196,7 +240,7 @@ class Simulation:
         mujoco.mj_step(mjm, d)
         self.last_output = out
         self.last_applied = applied
-        meas = self.contact.from_contacts(d)
+        meas = self.soles.measure(d)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1
@@ -204,7 +248,7 @@ class Simulation:
 
     def _record(self, t, s, q, v, gyro, out, applied, meas) -> TickRecord | None:
         ctrl = self.controller
-        cr, cl = meas["right"], meas["left"]
+        cr, cl = meas
         # reference sole frames
         zr_f = s.foot_r_rot.T @ (cr.zmp - s.foot_r_pos)
         zl_f = s.foot_l_rot.T @ (cl.zmp - s.foot_l_pos)

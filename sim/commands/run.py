@@ -1,0 +1,138 @@
+"""``heeltoe run [SCENARIO]``: plan, then simulate the walk in MuJoCo at 1 kHz, print a summary.
+
+Exit status: 0 when the robot walked the whole scenario, 1 when it fell (or the run was
+interrupted), 2 on bad input (via ``sim.cli``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+#: The scenario ``heeltoe run`` walks when none is given (a Talos walk that must succeed).
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "talos_flat.toml"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run",
+        help="plan and simulate a scenario in MuJoCo, print the run summary",
+        description="Plan the scenario, simulate it headless at 1 ms with the whole-body "
+        "controller and print the run summary (JSON). Exit status 1 if the robot falls.",
+    )
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        default=str(DEFAULT_SCENARIO),
+        help=f"scenario TOML (default: {DEFAULT_SCENARIO.name})",
+    )
+    p.add_argument("--summary", metavar="OUT.json", help="also write the summary to this file")
+    p.add_argument(
+        "--qp",
+        metavar="BACKEND",
+        default=None,
+        help="QP back end of the inverse dynamics: daqp (default), osqp (native, "
+        "warm-started), qpsolvers:<solver>",
+    )
+    p.add_argument("--log", metavar="RUN.mcap", help="write an MCAP log of the run")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run_command)
+
+
+def longest_step(footsteps: Any) -> float:
+    """Longest forward distance between consecutive footsteps (m)."""
+    xs = [f.x for f in footsteps]
+    return max((abs(b - a) for a, b in zip(xs[:-1], xs[1:], strict=True)), default=0.0)
+
+
+def run_scenario(
+    path: str, qp: str | None = None, log: str | None = None, progress: bool = True
+) -> dict[str, Any]:
+    """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md)."""
+    from dataclasses import replace
+
+    import models
+    from control.controller import ControllerParams
+    from control.qp_backends import DEFAULT_BACKEND, make_backend
+    from planner.plan import plan as make_plan
+    from planner.scenario import load_scenario
+    from sim.runner import RunOptions, Simulation
+
+    sc = load_scenario(path)
+    robot_name = sc.robot.get("name", "talos")
+    robot = models.get_robot(str(robot_name))
+    backend = qp or DEFAULT_BACKEND
+    make_backend(backend)  # unknown name: one-line error before planning
+    pl = make_plan(sc)
+    options = RunOptions(controller=replace(ControllerParams(), qp_backend=backend))
+    sim = Simulation(pl, robot, sc.sole, options)
+    logger = None
+    if log:
+        from sim.mcap_log import McapLogger
+
+        logger = McapLogger(
+            log,
+            mj_model=sim.mj_model,
+            scenario_text=sc.text,
+            scenario_path=sc.path,
+            plan=pl,
+            joint_names=sim.jmap.joint_names,
+            metadata={"robot": robot.name, "qp_backend": backend},
+        )
+    summary: dict[str, Any] = {"scenario": sc.path, "robot": robot.name, "qp_backend": backend}
+    try:
+        res = sim.run(
+            logger=logger,
+            progress=progress,
+            step_period_s=sc.timing.ssp + sc.timing.dsp,
+        )
+        summary.update(res)
+    except Exception:
+        if logger is not None:
+            logger.close({**summary, "ended": "error"})
+            logger = None
+        raise
+    summary["longest_step_m"] = longest_step(sc.footsteps)
+    order = (
+        "scenario",
+        "robot",
+        "qp_backend",
+        "ended",
+        "fell",
+        "fall_time_s",
+        "fall_reason",
+        "duration_s",
+        "distance_m",
+        "mean_speed_kmh",
+        "peak_speed_kmh",
+        "longest_step_m",
+        "zmp_rms_mm",
+        "zmp_peak_mm",
+        "weight_rms",
+        "weight_peak",
+        "qp_failures",
+        "real_time_factor",
+    )
+    summary = {k: summary[k] for k in order}
+    if logger is not None:
+        logger.close(summary)
+    return summary
+
+
+def run_command(args: argparse.Namespace) -> int:
+    summary = run_scenario(args.scenario, args.qp, args.log, progress=not args.no_progress)
+    text = json.dumps(summary, indent=2)
+    print(text)
+    if args.summary:
+        Path(args.summary).write_text(text + "\n", encoding="utf-8")
+    if summary["fell"]:
+        print(
+            f"heeltoe run: the robot fell at t = {summary['fall_time_s']:.3f} s "
+            f"({summary['fall_reason']})",
+            file=sys.stderr,
+        )
+        return 1
+    return 0 if summary["ended"] == "completed" else 1
