@@ -1,0 +1,328 @@
+"""The walking plan: both stages of the pattern generator behind one object.
+
+``plan(scenario)`` runs stage 1 (CoM and per-foot ZMP, Section 3.2, ``planner.com_zmp``) and
+stage 2 (foot trajectories, Section 3.3, ``planner.feet``) and returns a :class:`Plan`:
+
+- ``Plan.sample(t) -> PlanSample``: the reference at one time (the controller calls it every
+  1 ms); ``Plan.evaluate(t)``: the same fields as arrays for any array of times;
+- ``Plan.to_arrays(dt)``: the npz arrays of ``heeltoe plan --out``;
+- ``Plan.gait_table()``: per footstep, heel strike, toe-off and when the heel comes off.
+
+``sample`` is exact at every t. To be fast it reads a table of ``evaluate`` computed once, on
+first use, on the grid t = i * ``sample_dt`` (1 ms): a time within 1e-9 s of a grid point
+returns that row (the pose moves by < 1e-8 m in 1e-9 s); any other time is evaluated.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from planner.com_zmp import ComZmpTrajectory, solve_com_zmp
+from planner.feet import FootTrajectories, yaw_pitch_quat
+from planner.footsteps import FOOTS, Footstep, step_lengths
+from planner.phases import Phase, make_phases
+from planner.scenario import Scenario, com_zmp_params
+from planner.sole import SoleProfile
+
+#: Grid of the table behind :meth:`Plan.sample` (s) and the snap tolerance (s).
+SAMPLE_DT = 1e-3
+SNAP_TOL = 1e-9
+
+#: Keys of :meth:`Plan.to_arrays` (the npz of ``heeltoe plan --out``).
+NPZ_KEYS = (
+    "t", "com", "com_vel", "zmp", "zmp_r", "zmp_l", "w_r", "w_l", "foot_r_pos", "foot_l_pos",
+    "foot_r_quat", "foot_l_quat", "pitch_r", "pitch_l", "contact_r", "contact_l", "phase",
+    "com_height",
+)  # fmt: skip
+
+_KINDS = np.array(["D", "R", "L"])
+
+
+@dataclass(frozen=True, slots=True)
+class PlanSample:
+    """The reference at time t, world frame (docs/architecture.md).
+
+    Attributes:
+        t: time (s); phase: ``"D"``, ``"R"`` or ``"L"``; phase_index: k.
+        com, com_vel, com_acc: (3,) CoM position (m), velocity, acceleration.
+        zmp, zmp_r, zmp_l: (3,) total and per-foot ZMP (m), z = 0.
+        w_r, w_l: weight ratios, w_r + w_l = 1.
+        foot_r_pos, foot_r_rot, foot_r_quat: (3,), (3, 3), (4,) wxyz pose of the right SOLE
+            FRAME (origin on the sole at the middle of the flat section, z up).
+        foot_r_vel, foot_r_angvel: (3,) its world linear (m/s) and angular (rad/s) velocity.
+        pitch_r, pitch_rate_r: pitch phi (rad, + on the toe) and its rate (rad/s).
+        d_r: contact coordinate on the sole (m); eq. (17) for a support foot.
+        contact_r: the right foot is a support foot. ``*_l``: the same for the left foot.
+    """
+
+    t: float
+    phase: str
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp: np.ndarray
+    zmp_r: np.ndarray
+    zmp_l: np.ndarray
+    w_r: float
+    w_l: float
+    foot_r_pos: np.ndarray
+    foot_r_rot: np.ndarray
+    foot_r_vel: np.ndarray
+    foot_r_angvel: np.ndarray
+    foot_l_pos: np.ndarray
+    foot_l_rot: np.ndarray
+    foot_l_vel: np.ndarray
+    foot_l_angvel: np.ndarray
+    pitch_r: float
+    pitch_l: float
+    contact_r: bool
+    contact_l: bool
+    foot_r_quat: np.ndarray
+    foot_l_quat: np.ndarray
+    pitch_rate_r: float
+    pitch_rate_l: float
+    d_r: float
+    d_l: float
+    phase_index: int
+
+
+_SCALARS = ("w_r", "w_l", "pitch_r", "pitch_l", "pitch_rate_r", "pitch_rate_l", "d_r", "d_l")
+
+
+@dataclass(frozen=True)
+class GaitRow:
+    """One support of one foot (footsteps 2 .. n-3, the ones both landed on and left).
+
+    Attributes:
+        footstep: global footstep index; foot: its foot.
+        step_length: l_s of eq. (18), to the next footstep (m).
+        heel_strike_deg: pitch at touchdown (deg, <= 0 heel first).
+        toe_off_deg: pitch at lift-off (deg, >= 0 toe first).
+        max_loaded_pitch_deg: largest pitch while the foot carries weight (deg).
+        heel_off: ``"flat"`` (no heel-off while loaded), ``"SSP"`` or ``"DSP"`` (the phase in
+            which the heel first comes off while the foot carries weight).
+    """
+
+    footstep: int
+    foot: str
+    step_length: float
+    heel_strike_deg: float
+    toe_off_deg: float
+    max_loaded_pitch_deg: float
+    heel_off: str
+
+
+class Plan:
+    """Both stages of the plan of one scenario (see the module docstring).
+
+    Attributes:
+        scenario: the scenario; footsteps, phases, sole: its walk and sole.
+        com_zmp: the stage-1 result; feet: the stage-2 trajectories.
+        duration: plan length (s); com_height: h (m).
+        stage1_time_s, stage2_time_s: wall-clock time of each stage when planned.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        com_zmp: ComZmpTrajectory,
+        feet: FootTrajectories,
+        stage1_time_s: float = math.nan,
+        stage2_time_s: float = math.nan,
+        sample_dt: float = SAMPLE_DT,
+    ) -> None:
+        self.scenario = scenario
+        self.com_zmp = com_zmp
+        self.feet = feet
+        self.stage1_time_s = stage1_time_s
+        self.stage2_time_s = stage2_time_s
+        self.sample_dt = float(sample_dt)
+        self._table_built = False
+
+    @property
+    def footsteps(self) -> tuple[Footstep, ...]:
+        return self.com_zmp.footsteps
+
+    @property
+    def phases(self) -> tuple[Phase, ...]:
+        return self.com_zmp.phases
+
+    @property
+    def sole(self) -> SoleProfile:
+        return self.feet.sole
+
+    @property
+    def duration(self) -> float:
+        return self.com_zmp.duration
+
+    @property
+    def com_height(self) -> float:
+        return self.com_zmp.com_height
+
+    @property
+    def iterations(self) -> int:
+        return self.com_zmp.iterations
+
+    @property
+    def converged(self) -> bool:
+        return self.com_zmp.converged
+
+    def evaluate(self, t: ArrayLike) -> dict[str, np.ndarray]:
+        """All :class:`PlanSample` fields (except ``t``) as arrays over times ``t``, shape S.
+
+        Vectors get a trailing (3,), rotations (3, 3), quaternions (4,); ``phase`` is a
+        ``<U1`` array of D/R/L. Times are clipped to [0, duration].
+        """
+        t = np.asarray(t, dtype=float)
+        c = self.com_zmp.evaluate(t)
+        f = self.feet.evaluate(t)
+        q = yaw_pitch_quat(f.yaw, f.pitch)
+        kinds = np.array([{"D": 0, "R": 1, "L": 2}[p.kind] for p in self.phases])
+        out = {
+            "phase": _KINDS[kinds[c.phase]],
+            "phase_index": c.phase,
+            "com": c.com,
+            "com_vel": c.com_vel,
+            "com_acc": c.com_acc,
+            "zmp": c.zmp,
+            "zmp_r": c.zmp_r,
+            "zmp_l": c.zmp_l,
+            "w_r": c.w_r,
+            "w_l": c.w_l,
+        }
+        for i, s in enumerate("rl"):
+            out[f"foot_{s}_pos"] = f.pos[..., i, :]
+            out[f"foot_{s}_rot"] = f.rot[..., i, :, :]
+            out[f"foot_{s}_quat"] = q[..., i, :]
+            out[f"foot_{s}_vel"] = f.vel[..., i, :]
+            out[f"foot_{s}_angvel"] = f.angvel[..., i, :]
+            out[f"pitch_{s}"] = f.pitch[..., i]
+            out[f"pitch_rate_{s}"] = f.pitch_rate[..., i]
+            out[f"d_{s}"] = f.d[..., i]
+            out[f"contact_{s}"] = f.contact[..., i]
+        return out
+
+    def _grid(self, dt: float) -> np.ndarray:
+        n = int(math.floor(self.duration / dt + 1e-9)) + 1
+        return np.arange(n) * dt
+
+    def _build_table(self) -> None:
+        """Evaluate the plan on the sample grid (read-only arrays, scalars as Python values)."""
+        tab = self.evaluate(self._grid(self.sample_dt))
+        self._n_table = len(tab["w_r"])
+        self._scalar_keys = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
+        self._scalars = list(zip(*(tab[k].tolist() for k in self._scalar_keys), strict=True))
+        self._vectors = []
+        for k, v in tab.items():
+            if k not in self._scalar_keys:
+                v = np.ascontiguousarray(v)
+                v.flags.writeable = False
+                self._vectors.append((k, v))
+        self._table_built = True
+
+    def sample(self, t: float) -> PlanSample:
+        """The reference at time ``t`` (s), clipped to [0, duration] for the values."""
+        t = float(t)
+        if not self._table_built:
+            self._build_table()
+        i = round(t / self.sample_dt)
+        if 0 <= i < self._n_table and abs(t - i * self.sample_dt) <= SNAP_TOL:
+            kw = dict(zip(self._scalar_keys, self._scalars[i], strict=True))
+            for k, v in self._vectors:
+                kw[k] = v[i]
+        else:
+            ev = self.evaluate(np.array([t]))
+            kw = {k: v[0] for k, v in ev.items()}
+            for k in self._scalar_keys:
+                kw[k] = kw[k].item()
+        return PlanSample(t=t, **kw)
+
+    def to_arrays(self, dt: float = 1e-3) -> dict[str, np.ndarray]:
+        """The plan sampled every ``dt`` from 0 to the duration, with the keys of NPZ_KEYS.
+
+        Shapes: t, w_r, w_l, pitch_r, pitch_l (N,) float; com, com_vel, zmp, zmp_r, zmp_l,
+        foot_r_pos, foot_l_pos (N, 3); foot_r_quat, foot_l_quat (N, 4) wxyz; contact_r,
+        contact_l (N,) bool; phase (N,) ``<U1`` D/R/L; com_height a 0-d float array (m).
+        """
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be > 0 s, got {dt!r}")
+        t = self._grid(dt)
+        ev = self.evaluate(t)
+        out = {"t": t}
+        for key in NPZ_KEYS[1:-1]:
+            out[key] = np.ascontiguousarray(ev[key])
+        out["com_height"] = np.array(self.com_height)
+        return out
+
+    def gait_table(self, dt: float = 1e-3, pitch_tol: float = 1e-4) -> list[GaitRow]:
+        """Heel strike, toe-off and heel-off phase of each footstep that is landed on and left.
+
+        A heel-off is the first time the pitch exceeds ``pitch_tol`` (rad) while the foot is in
+        contact with weight above 1e-3 (NOTES.md: an unloaded foot's pitch does not count).
+        """
+        t = self._grid(dt)
+        ev = self.evaluate(t)
+        ls = step_lengths(self.footsteps)
+        rows = []
+        for j in range(2, len(self.footsteps) - 2):
+            foot = self.footsteps[j].foot
+            s = foot[0]
+            land = next(p for p in self.phases if p.swing_to == j).t_end
+            leave = next(p for p in self.phases if p.swing_foot == foot and p.foothold(foot) == j)
+            inside = (t >= land) & (t <= leave.t_start)
+            pitch = ev[f"pitch_{s}"]
+            loaded = inside & (ev[f"w_{s}"] > 1e-3)
+            a = self.feet.evaluate(np.array([land, leave.t_start]))
+            i = FOOTS.index(foot)
+            up = np.nonzero(loaded & (pitch > pitch_tol))[0]
+            if len(up) == 0:
+                kind = "flat"
+            else:
+                kind = "DSP" if ev["phase"][up[0]] == "D" else "SSP"
+            rows.append(
+                GaitRow(
+                    j,
+                    foot,
+                    float(ls[j]),
+                    math.degrees(a.pitch[0, i]),
+                    math.degrees(a.pitch[1, i]),
+                    math.degrees(float(pitch[loaded].max())) if loaded.any() else 0.0,
+                    kind,
+                )
+            )
+        return rows
+
+
+def plan(scenario: Scenario, solver: str = "banded") -> Plan:
+    """Plan a scenario: stage 1 (``solver`` "banded" or "dense") then stage 2.
+
+    Raises:
+        PlannerError: footsteps or parameters the planner cannot use. A stage-1 Gauss-Newton
+            that did not converge is reported by ``Plan.converged`` (no exception).
+    """
+    sc = scenario
+    t0 = time.perf_counter()
+    tm = sc.timing
+    phases = make_phases(sc.footsteps, tm.ssp, tm.dsp, tm.initial_dsp, tm.final_dsp)
+    traj = solve_com_zmp(
+        sc.footsteps, phases, sc.sole, com_zmp_params(sc.planner), sc.planner.com_height, solver
+    )
+    t1 = time.perf_counter()
+    n = len(traj.phases)
+    feet = FootTrajectories(
+        traj.footsteps,
+        traj.phases,
+        traj.t_knots,
+        traj.x[:, 6:12].reshape(n + 1, 2, 3),  # eq. (7): [p_com, v_com, p_zmp_r, p_zmp_l]
+        traj.u.reshape(n, 2, 3),  # [v_zmp_r, v_zmp_l]
+        sc.sole,
+        sc.planner.h_lift,
+        sc.planner.swing_pitch_order,
+    )
+    t2 = time.perf_counter()
+    return Plan(sc, traj, feet, t1 - t0, t2 - t1)
