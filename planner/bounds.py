@@ -38,6 +38,9 @@ from planner.footsteps import Footstep, step_lengths
 from planner.phases import Phase
 from planner.sole import SoleProfile
 
+STEP_TOLERANCE = 1e-9
+"""Steps longer than l_flat by at most this (m) count as flat (rounding of positions)."""
+
 
 class BoundParams(Protocol):
     """The fields of ``planner.com_zmp.ComZmpParams`` that the bounds use."""
@@ -59,9 +62,13 @@ def pitch_limits_eq19(
         ``(lower, upper)``, each (n,) rad; ``lower <= 0 <= upper``.
     """
     ls = step_lengths(footsteps)
-    l_prev = np.concatenate([[0.0], ls[:-1]])
-    lower = -math.radians(k_heel_deg_per_m) * np.maximum(0.0, l_prev - l_flat)
-    upper = math.radians(k_toe_deg_per_m) * np.maximum(0.0, ls - l_flat)
+    # max(0, l - l_flat), with steps within STEP_TOLERANCE of l_flat counted as flat: footstep
+    # positions are sums of step lengths, so a 0.3 m step can come out as 0.30000000000000004
+    over = ls - l_flat
+    over = np.where(over > STEP_TOLERANCE, over, 0.0)
+    over_prev = np.concatenate([[0.0], over[:-1]])
+    lower = -math.radians(k_heel_deg_per_m) * over_prev
+    upper = math.radians(k_toe_deg_per_m) * over
     return lower, upper
 
 
