@@ -98,6 +98,14 @@ def run(args: argparse.Namespace) -> int:
         raise HeeltoeError(f"--dt: {args.dt!r}; must be a step > 0 s")
     out = _target(args.out, "--out") if args.out else None
     plot = _target(args.plot, "--plot") if args.plot else None
+    if plot is not None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        kinds = FigureCanvasAgg.get_supported_filetypes()
+        if plot.suffix.lstrip(".").lower() not in kinds:
+            raise HeeltoeError(
+                f"--plot {args.plot}: unknown image type; allowed: {', '.join(sorted(kinds))}"
+            )
     sc = load_scenario(args.scenario)
     p = plan(sc, solver=args.solver)
     arrays = p.to_arrays(args.dt) if out else None
@@ -106,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     if plot is not None:
         from planner.plot import save_plot
 
-        fmt = plot.suffix.lstrip(".").lower() or "png"
+        fmt = plot.suffix.lstrip(".").lower()
         _write_atomic(plot, lambda f: save_plot(p, f, fmt=fmt))
         print(f"wrote      {plot}")
     if out is not None:
