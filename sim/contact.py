@@ -76,6 +76,15 @@ def cop_on_plane(
     return np.array([point[0] - rx, point[1] - ry, ground_z])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross costs ~30 us of overhead)."""
+    out = np.empty_like(b)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 class ContactMeasure:
     """Per-foot measured contact for one model (ids looked up once; cheap per tick)."""
 
@@ -93,11 +102,14 @@ class ContactMeasure:
         name2id = mujoco.mj_name2id
         self.floor_id = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR)
         self._geom_side = {}
-        for f in robot.feet:
+        #: (ngeom,) index in ``sides`` of the foot a geom belongs to, -1 if not a sole piece
+        self._side_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
+        for j, f in enumerate(robot.feet):
             for part in SOLE_PARTS:
                 g = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, sole_part_geom_name(f.side, part))
                 if g >= 0:
                     self._geom_side[g] = f.side
+                    self._side_of_geom[g] = j
         self.ft_site = {
             f.side: name2id(model, mujoco.mjtObj.mjOBJ_SITE, f.ft_site) for f in robot.feet
         }
@@ -133,22 +145,35 @@ class ContactMeasure:
     # -- from MuJoCo contacts ----------------------------------------------------------
     def contact_wrenches(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """side -> (force (3,), torque about the world origin (3,)) of the floor on that sole."""
-        acc = {s: [np.zeros(3), np.zeros(3)] for s in self.sides}
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if g1 == self.floor_id and g2 in self._geom_side:
-                side, sign = self._geom_side[g2], 1.0
-            elif g2 == self.floor_id and g1 in self._geom_side:
-                side, sign = self._geom_side[g1], -1.0
-            else:
-                continue
-            mujoco.mj_contactForce(self.model, data, i, self._f6)
-            # contact frame rows: normal (geom1 -> geom2), tangents; force on geom2 by geom1
-            f = sign * (c.frame.reshape(3, 3).T @ self._f6[:3])
-            acc[side][0] += f
-            acc[side][1] += np.cross(c.pos, f)
-        return {s: (v[0], v[1]) for s, v in acc.items()}
+        out = {s: (np.zeros(3), np.zeros(3)) for s in self.sides}
+        n = data.ncon
+        if n == 0:
+            return out
+        con = data.contact
+        g1, g2 = con.geom1, con.geom2
+        side_of = self._side_of_geom
+        s1, s2 = side_of[g1], side_of[g2]
+        floor1, floor2 = g1 == self.floor_id, g2 == self.floor_id
+        # sole index (0, 1) of each floor-sole contact and the sign of the force on the sole:
+        # mj_contactForce gives the force of geom1 on geom2 in the contact frame (normal first)
+        sole = np.where(floor1, s2, np.where(floor2, s1, -1))
+        sign = np.where(floor1, 1.0, -1.0)
+        idx = np.flatnonzero(sole >= 0)
+        if idx.size == 0:
+            return out
+        f6 = self._f6
+        local = np.empty((idx.size, 3))
+        for k, i in enumerate(idx):
+            mujoco.mj_contactForce(self.model, data, int(i), f6)
+            local[k] = f6[:3]
+        frames = con.frame[idx].reshape(-1, 3, 3)  # rows: normal, tangent 1, tangent 2
+        forces = np.einsum("kji,kj->ki", frames, local) * sign[idx, None]
+        torques = _cross(con.pos[idx], forces)
+        for j, side in enumerate(self.sides):
+            sel = sole[idx] == j
+            if sel.any():
+                out[side] = (forces[sel].sum(axis=0), torques[sel].sum(axis=0))
+        return out
 
     def from_contacts(self, data: mujoco.MjData) -> dict[str, FootContact]:
         """Per-foot contact from MuJoCo's contact forces (call after mj_step/mj_forward)."""
@@ -172,7 +197,7 @@ class ContactMeasure:
             weight = m * self.gravity
             # static balance of the foot: f_ground + f_parent + m g = 0, torques about p
             f_ground = -f_parent - weight
-            t_ground = -t_parent - np.cross(c - p, weight)
+            t_ground = -t_parent - _cross((c - p)[None], weight[None])[0]
             out[s] = (f_ground, t_ground, p.copy())
         return out
 

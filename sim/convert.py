@@ -97,6 +97,8 @@ class JointMap:
         if missing:
             raise HeeltoeError(f"MuJoCo model has no actuator for joints: {', '.join(missing)}")
         self.ctrl_index = ctrl
+        self._qbuf = np.zeros(4)
+        self._vbuf = np.zeros(3)
 
     def mj_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo (qpos (nq_mj,), qvel (nv_mj,)) -> Pinocchio (q (nq,), v (nv,))."""
@@ -106,8 +108,9 @@ class JointMap:
         quat = qpos[3:7]
         q[3:6] = quat[1:4]
         q[6] = quat[0]
-        R = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
-        v[0:3] = R.T @ qvel[0:3]
+        mujoco.mju_negQuat(self._qbuf, quat / np.sqrt(quat @ quat))  # conjugate: world -> base
+        mujoco.mju_rotVecQuat(self._vbuf, qvel[0:3], self._qbuf)
+        v[0:3] = self._vbuf
         v[3:6] = qvel[3:6]
         q[self.pin_qadr] = qpos[self.mj_qadr]
         v[self.pin_dadr] = qvel[self.mj_dadr]
@@ -120,8 +123,10 @@ class JointMap:
         qpos[0:3] = q[0:3]
         quat = np.array([q[6], q[3], q[4], q[5]])
         qpos[3:7] = quat
-        R = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
-        qvel[0:3] = R @ v[0:3]
+        mujoco.mju_rotVecQuat(
+            self._vbuf, np.ascontiguousarray(v[0:3], dtype=float), quat / np.sqrt(quat @ quat)
+        )
+        qvel[0:3] = self._vbuf
         qvel[3:6] = v[3:6]
         qpos[self.mj_qadr] = q[self.pin_qadr]
         qvel[self.mj_dadr] = v[self.pin_dadr]
