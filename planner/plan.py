@@ -43,7 +43,7 @@ NPZ_KEYS = (
 _KINDS = np.array(["D", "R", "L"])
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class PlanSample:
     """The reference at time t, world frame (docs/architecture.md).
 
@@ -92,6 +92,8 @@ class PlanSample:
 
 
 _SCALARS = ("w_r", "w_l", "pitch_r", "pitch_l", "pitch_rate_r", "pitch_rate_l", "d_r", "d_l")
+#: Slot setters of the frozen PlanSample, used by the fast path of Plan.sample.
+_SETTERS = {name: getattr(PlanSample, name).__set__ for name in PlanSample.__slots__}
 
 
 @dataclass(frozen=True)
@@ -215,14 +217,15 @@ class Plan:
         """Evaluate the plan on the sample grid (read-only arrays, scalars as Python values)."""
         tab = self.evaluate(self._grid(self.sample_dt))
         self._n_table = len(tab["w_r"])
-        self._scalar_keys = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
-        self._scalars = list(zip(*(tab[k].tolist() for k in self._scalar_keys), strict=True))
-        self._vectors = []
+        scalar_keys = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
+        self._scalars = list(zip(*(tab[k].tolist() for k in scalar_keys), strict=True))
+        self._scalar_set = [(_SETTERS[k], j) for j, k in enumerate(scalar_keys)]
+        self._vector_set = []
         for k, v in tab.items():
-            if k not in self._scalar_keys:
+            if k not in scalar_keys:
                 v = np.ascontiguousarray(v)
                 v.flags.writeable = False
-                self._vectors.append((k, v))
+                self._vector_set.append((_SETTERS[k], v))
         self._table_built = True
 
     def sample(self, t: float) -> PlanSample:
@@ -232,14 +235,19 @@ class Plan:
             self._build_table()
         i = round(t / self.sample_dt)
         if 0 <= i < self._n_table and abs(t - i * self.sample_dt) <= SNAP_TOL:
-            kw = dict(zip(self._scalar_keys, self._scalars[i], strict=True))
-            for k, v in self._vectors:
-                kw[k] = v[i]
-        else:
-            ev = self.evaluate(np.array([t]))
-            kw = {k: v[0] for k, v in ev.items()}
-            for k in self._scalar_keys:
-                kw[k] = kw[k].item()
+            # fast path: fill the frozen slots directly from the table row
+            out = object.__new__(PlanSample)
+            _SETTERS["t"](out, t)
+            row = self._scalars[i]
+            for setter, j in self._scalar_set:
+                setter(out, row[j])
+            for setter, v in self._vector_set:
+                setter(out, v[i])
+            return out
+        ev = self.evaluate(np.array([t]))
+        kw = {k: v[0] for k, v in ev.items()}
+        for k in ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS):
+            kw[k] = kw[k].item()
         return PlanSample(t=t, **kw)
 
     def to_arrays(self, dt: float = 1e-3) -> dict[str, np.ndarray]:

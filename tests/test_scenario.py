@@ -187,3 +187,34 @@ def test_missing_file(tmp_path):
     with pytest.raises(ScenarioError) as exc:
         load_scenario(tmp_path / "nope.toml")
     assert str(exc.value).endswith("nope.toml: file: not found")
+
+
+def test_readme_documents_every_key_and_default():
+    from planner.scenario import (
+        FOOTSTEP_KEYS,
+        PLANNER_REQUIRED,
+        SOLE_COMMON_REQUIRED,
+        SOLE_KIND_REQUIRED,
+        SOLE_OPTIONAL,
+        TIMING_KEYS,
+        TOP_LEVEL_KEYS,
+        WALK_KEYS,
+        cost_keys,
+    )
+
+    readme = (SCENARIOS.parent / "README.md").read_text()
+    keys = [*PLANNER_REQUIRED, "swing_pitch_order", *SOLE_COMMON_REQUIRED, *SOLE_OPTIONAL,
+            *WALK_KEYS, *TIMING_KEYS, *FOOTSTEP_KEYS, "description", "kind"]  # fmt: skip
+    for kind_keys in SOLE_KIND_REQUIRED.values():
+        keys += kind_keys
+    for key in keys:
+        assert f"`{key}`" in readme, key
+    for table in set(TOP_LEVEL_KEYS) - {"description"}:
+        assert f"`[{table}]`" in readme or f"`[[{table}]]`" in readme, table
+    rows = {
+        line.split("|")[1].strip(): [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in readme.splitlines()
+        if line.startswith("| `")
+    }
+    for key, default in cost_keys().items():
+        assert float(rows[f"`{key}`"][2]) == float(default), key
