@@ -370,16 +370,51 @@ def scene_update(entities: list[dict[str, Any]]) -> dict[str, Any]:
     return {"deletions": [], "entities": entities}
 
 
-def frame_transform_template(child_frames: Sequence[str], parent: str = WORLD_FRAME) -> str:
+class SphereMarkers:
+    """Fast JSON of a SceneUpdate with one entity of spheres at given positions.
+
+    ``styles``: (name, rgba, diameter) of each sphere; ``__call__(t_ns, positions)`` takes a
+    (len(styles), 3) array and leaves out the spheres whose position is not finite.
+    """
+
+    def __init__(self, entity_id: str, styles: Sequence[tuple[str, dict[str, float], float]]):
+        import json
+
+        marker = "@SPHERES@"
+        ent = scene_entity(entity_id, 0, spheres=[])
+        ent["timestamp"] = {"sec": "@SEC@", "nsec": "@NSEC@"}
+        text = json.dumps(scene_update([ent]), separators=(",", ":"))
+        text = text.replace('"spheres":[]', '"spheres":[' + marker + "]")
+        text = text.replace('"@SEC@"', "%d").replace('"@NSEC@"', "%d")
+        self.head, self.tail = text.split(marker)
+        self.spheres = []
+        for _name, rgba, diameter in styles:
+            sph = sphere((0.0, 0.0, 0.0), diameter, rgba)
+            sph["pose"]["position"] = {"x": "@N@", "y": "@N@", "z": "@N@"}
+            self.spheres.append(json.dumps(sph, separators=(",", ":")).replace('"@N@"', "%de-9"))
+
+    def __call__(self, t_ns: int, positions: np.ndarray) -> str:
+        ok = np.all(np.abs(positions) < 1e9, axis=1)  # False for NaN
+        nano = np.rint(np.where(ok[:, None], positions, 0.0) * 1e9).astype(np.int64).tolist()
+        body = ",".join(
+            tmpl % tuple(p) for tmpl, p, k in zip(self.spheres, nano, ok, strict=True) if k
+        )
+        return self.head % divmod(int(t_ns), 1_000_000_000) + body + self.tail
+
+
+def frame_transform_template(
+    child_frames: Sequence[str], parent: str = WORLD_FRAME, number: str = "%.9g"
+) -> str:
     """A ``%``-format template of a FrameTransforms message with one transform per child frame.
 
-    Fill it with, per frame: sec (int), nsec (int), x, y, z, qx, qy, qz, qw (floats). Floats are
-    written with 9 significant digits, enough for micrometres at 1 km.
+    Fill it with, per frame: sec (int), nsec (int), x, y, z, qx, qy, qz, qw, each written with
+    the ``number`` conversion (e.g. ``"%.9g"`` for floats, ``"%de-9"`` for integer nano-units).
     """
+    n = number
     one = (
         '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"' + parent + '",'
-        '"child_frame_id":"{name}","translation":{"x":%.9g,"y":%.9g,"z":%.9g},'
-        '"rotation":{"x":%.9g,"y":%.9g,"z":%.9g,"w":%.9g}}'
+        f'"child_frame_id":"{{name}}","translation":{{"x":{n},"y":{n},"z":{n}}},'
+        f'"rotation":{{"x":{n},"y":{n},"z":{n},"w":{n}}}}}'
     )
     for name in child_frames:
         if '"' in name or "\\" in name or "%" in name:

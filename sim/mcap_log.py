@@ -9,8 +9,10 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
   soles as exact meshes, each locked to its body frame), then at ``rate_hz`` the ``markers``
   entity: reference and measured ZMP of each foot, total reference ZMP, reference and
   measured CoM and the CoM's ground projection.
-- ``/ts/contact``, ``/ts/body``, ``/ts/joints``: one message per control tick (1 kHz), see
-  :data:`TS_FIELDS`; floats have 9 significant digits, NaN is written as ``null``.
+- ``/ts`` (``heeltoe.TickSample``): one message per control tick (1 kHz) with the fields of
+  :func:`ts_fields` (reference and measured ZMP, weights, contacts, pitch, CoM, base, joints,
+  QP); numbers have a resolution of 1e-9 of their unit (see :class:`_TopicFormatter`), NaN
+  is written as ``null``.
 - ``/sim/state`` (``heeltoe.SimState``): ``t``, ``qpos``, ``qvel`` exactly (shortest repr) at
   ``rate_hz``, for replay without re-simulating.
 - metadata records ``scenario`` (path, text), ``versions``, ``git``, ``run`` (robot, joint
@@ -55,9 +57,9 @@ if TYPE_CHECKING:
 TF_TOPIC = "/tf"
 SCENE_TOPIC = "/scene"
 STATE_TOPIC = "/sim/state"
-TS_CONTACT = "/ts/contact"
-TS_BODY = "/ts/body"
-TS_JOINTS = "/ts/joints"
+#: The 1 kHz time series: one message per tick with every field (one message per tick, not
+#: one per group, because the mcap writer costs ~40 us per message here).
+TS_TOPIC = "/ts"
 
 PHASES = ("D", "R", "L")
 #: How a run ended (summary ``ended``); "aborted": the logger's owner died without closing it.
@@ -110,7 +112,6 @@ def _contact_fields() -> list[Field]:
 
 def _body_fields() -> list[Field]:
     return [
-        Field("t", unit="s"),
         Field("com_ref", 3, unit="m"),
         Field("com_vel_ref", 3, unit="m/s"),
         Field("com_meas", 3, unit="m"),
@@ -125,7 +126,6 @@ def _body_fields() -> list[Field]:
 
 def _joint_fields(n_joints: int) -> list[Field]:
     return [
-        Field("t", unit="s"),
         Field("q", n_joints, unit="rad"),
         Field("qd", n_joints, unit="rad/s"),
         Field("tau_des", n_joints, unit="N m"),
@@ -137,18 +137,10 @@ def _joint_fields(n_joints: int) -> list[Field]:
 
 def ts_fields(n_joints: int) -> dict[str, list[Field]]:
     """The time-series topics and their fields, in row order."""
-    return {
-        TS_CONTACT: _contact_fields(),
-        TS_BODY: _body_fields(),
-        TS_JOINTS: _joint_fields(n_joints),
-    }
+    return {TS_TOPIC: _contact_fields() + _body_fields() + _joint_fields(n_joints)}
 
 
-TS_SCHEMA_NAMES = {
-    TS_CONTACT: "heeltoe.ContactSample",
-    TS_BODY: "heeltoe.BodySample",
-    TS_JOINTS: "heeltoe.JointSample",
-}
+TS_SCHEMA_NAMES = {TS_TOPIC: "heeltoe.TickSample"}
 
 _PHASE_CODE = {p: float(i) for i, p in enumerate(PHASES)}
 _QP_CODE = {s: float(i) for i, s in enumerate(QP_STATUSES)}
@@ -182,7 +174,6 @@ def record_row(rec: TickRecord) -> np.ndarray:
                 r.pitch_l,
                 rec.pitch_r_meas,
                 rec.pitch_l_meas,
-                rec.t,
             ),
             r.com,
             r.com_vel,
@@ -193,7 +184,6 @@ def record_row(rec: TickRecord) -> np.ndarray:
             rec.base_angvel,
             r.foot_r_pos,
             r.foot_l_pos,
-            (rec.t,),
             rec.q,
             rec.qd,
             rec.tau_des,
@@ -241,42 +231,62 @@ SIM_STATE_SCHEMA = {
 }
 
 
+#: Rows whose values are all below this magnitude are written as integer nano-units.
+_FIXED_LIMIT = 1e9
+
+
 class _TopicFormatter:
-    """Formats one topic's slice of a row into compact JSON with a ``%`` template."""
+    """Formats one topic's slice of a row into compact JSON with ``%`` templates.
+
+    Floats are written as integers of 1e-9 of their unit with an exponent (``-3163900e-9``,
+    a valid JSON number): formatting integers costs half as much as formatting floats in
+    CPython. A row holding a NaN/inf or a magnitude >= 1e9 is written with 9 significant
+    digits instead, non-finite values as ``null``.
+    """
 
     def __init__(self, fields: Sequence[Field], offset: int) -> None:
-        parts = []
+        fixed, floating = [], []
         self.bools: list[int] = []
         self.enums: list[tuple[int, tuple[str, ...]]] = []
         i = 0
         for f in fields:
             if f.kind == "b":
                 self.bools.append(i)
-                spec = "%s"
+                specs = ("%s", "%s")
             elif f.kind == "e":
                 self.enums.append((i, f.choices))
-                spec = '"%s"'
+                specs = ('"%s"', '"%s"')
             else:
-                spec = "%.12g" if f.key == "t" else "%.9g"
-            if f.size == 1:
-                parts.append(f'"{f.key}":{spec}')
-            else:
-                parts.append(f'"{f.key}":[' + ",".join([spec] * f.size) + "]")
+                specs = ("%de-9", "%.12g" if f.key == "t" else "%.9g")
+            for parts, spec in zip((fixed, floating), specs, strict=True):
+                if f.size == 1:
+                    parts.append(f'"{f.key}":{spec}')
+                else:
+                    parts.append(f'"{f.key}":[' + ",".join([spec] * f.size) + "]")
             i += f.size
-        self.template = "{" + ",".join(parts) + "}"
+        self.fixed = "{" + ",".join(fixed) + "}"
+        self.floating = "{" + ",".join(floating) + "}"
         self.start = offset
         self.stop = offset + i
 
-    def __call__(self, row: list[float]) -> str:
-        vals = row[self.start : self.stop]
+    def __call__(self, row: np.ndarray) -> str:
+        seg = row[self.start : self.stop]
+        if np.all(np.abs(seg) < _FIXED_LIMIT):  # False for NaN
+            vals = np.rint(seg * 1e9).astype(np.int64).tolist()
+            template, scale = self.fixed, 1_000_000_000
+        else:
+            vals = seg.tolist()
+            template, scale = self.floating, 1
         for i in self.bools:
             vals[i] = "true" if vals[i] else "false"
         for i, choices in self.enums:
-            vals[i] = choices[int(vals[i])]
-        return self.template % tuple(vals)
+            vals[i] = choices[round(vals[i] / scale)]
+        text = template % tuple(vals)
+        return text if scale != 1 else _NONFINITE.sub("null", text)
 
 
-_NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan)")
+#: Non-finite numbers as ``%`` formatting (nan, inf) and json.dumps (NaN, Infinity) write them.
+_NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan|NaN|-?Infinity)")
 
 
 # --------------------------------------------------------------------------- wire protocol
@@ -554,6 +564,19 @@ class McapLogger:
 
 
 # --------------------------------------------------------------------------- the writer child
+#: ``/scene`` markers: time-series key, colour, diameter (m); plus the CoM's ground projection.
+MARKER_STYLES = (
+    ("zmp_ref", fx.color(1.0, 1.0, 0.0), 0.03),
+    ("zmp_r_ref", fx.color(1.0, 0.3, 0.3, 0.8), 0.02),
+    ("zmp_l_ref", fx.color(0.3, 0.5, 1.0, 0.8), 0.02),
+    ("zmp_r_meas", fx.color(0.8, 0.0, 0.0), 0.025),
+    ("zmp_l_meas", fx.color(0.0, 0.1, 0.8), 0.025),
+    ("com_ref", fx.color(0.2, 0.9, 0.2, 0.6), 0.05),
+    ("com_meas", fx.color(0.0, 0.6, 0.0), 0.05),
+)
+COM_GROUND_STYLE = ("com_ground", fx.color(0.0, 0.6, 0.0, 0.5), 0.03)
+
+
 def _writer_main(fd: int) -> int:
     """Read frames from stdin and write the MCAP file on ``fd`` (the child process)."""
     from mcap.writer import CompressionType, Writer
@@ -604,37 +627,24 @@ def _writer_main(fd: int) -> int:
     state_ch = channel(STATE_TOPIC, SIM_STATE_SCHEMA)
     names = setup["body_names"]
     nb, nq = len(names), setup["nq"]
-    tf_template = fx.frame_transform_template(names)
+    tf_fixed = fx.frame_transform_template(names, number="%de-9")
+    tf_float = fx.frame_transform_template(names)
     raw_channels = [scene_ch]
     seq = {"n": 0}
-    last_row: list[float] | None = None
+    last_row: np.ndarray | None = None
 
     def add(ch: int, t_ns: int, data: bytes) -> None:
         seq["n"] += 1
         writer.add_message(ch, t_ns, data, t_ns, seq["n"])
 
-    def markers(row: list[float], t_ns: int) -> bytes:
-        def p(key: str) -> list[float]:
-            i = index[key]
-            return row[i : i + 3]
+    marker_keys = [k for k, _rgba, _d in MARKER_STYLES]
+    marker_idx = np.array([np.arange(index[k], index[k] + 3) for k in marker_keys])
+    com_idx = np.arange(index["com_meas"], index["com_meas"] + 3)
+    marker_json = fx.SphereMarkers("markers", [*MARKER_STYLES, COM_GROUND_STYLE])
 
-        spheres = []
-        for key, rgba, diameter in (
-            ("zmp_ref", fx.color(1.0, 1.0, 0.0), 0.03),
-            ("zmp_r_ref", fx.color(1.0, 0.3, 0.3, 0.8), 0.02),
-            ("zmp_l_ref", fx.color(0.3, 0.5, 1.0, 0.8), 0.02),
-            ("zmp_r_meas", fx.color(0.8, 0.0, 0.0), 0.025),
-            ("zmp_l_meas", fx.color(0.0, 0.1, 0.8), 0.025),
-            ("com_ref", fx.color(0.2, 0.9, 0.2, 0.6), 0.05),
-            ("com_meas", fx.color(0.0, 0.6, 0.0), 0.05),
-        ):
-            xyz = p(key)
-            if all(math.isfinite(v) for v in xyz):
-                spheres.append(fx.sphere(xyz, diameter, rgba))
-        com = p("com_meas")
-        spheres.append(fx.sphere((com[0], com[1], 0.0), 0.03, fx.color(0.0, 0.6, 0.0, 0.5)))
-        ent = fx.scene_entity("markers", t_ns, spheres=spheres)
-        return json.dumps(fx.scene_update([ent]), separators=(",", ":")).encode()
+    def markers(row: np.ndarray, t_ns: int) -> bytes:
+        com_ground = row[com_idx] * (1.0, 1.0, 0.0)
+        return marker_json(t_ns, np.vstack((row[marker_idx], com_ground))).encode()
 
     summary: dict[str, str] | None = None
     while True:
@@ -643,14 +653,9 @@ def _writer_main(fd: int) -> int:
             break
         kind, t_ns, payload = frame
         if kind == _ROW:
-            row_arr = np.frombuffer(payload, dtype=np.float64)
-            row = row_arr.tolist()
-            finite = bool(np.isfinite(row_arr).all())
+            row = np.frombuffer(payload, dtype=np.float64)
             for ch, fmt in formatters:
-                text = fmt(row)
-                if not finite:
-                    text = _NONFINITE.sub("null", text)
-                add(ch, t_ns, text.encode())
+                add(ch, t_ns, fmt(row).encode())
             last_row = row
         elif kind == _STATE:
             v = np.frombuffer(payload, dtype=np.float64)
@@ -660,15 +665,20 @@ def _writer_main(fd: int) -> int:
             qpos = v[1 + 7 * nb : 1 + 7 * nb + nq]
             qvel = v[1 + 7 * nb + nq :]
             sec, nsec = divmod(t_ns, 1_000_000_000)
-            poses = np.hstack((xpos, xquat[:, 1:], xquat[:, :1])).tolist()
-            vals: list[Any] = []
-            for pose in poses:
-                vals.append(sec)
-                vals.append(nsec)
-                vals.extend(pose)
-            add(tf_ch, t_ns, (tf_template % tuple(vals)).encode())
+            poses = np.hstack((xpos, xquat[:, 1:], xquat[:, :1]))
+            stamp = np.tile([sec, nsec], (nb, 1))
+            if np.all(np.abs(poses) < _FIXED_LIMIT):
+                vals = np.hstack((stamp, np.rint(poses * 1e9).astype(np.int64))).ravel().tolist()
+                add(tf_ch, t_ns, (tf_fixed % tuple(vals)).encode())
+            else:
+                rows = zip(stamp.tolist(), poses.tolist(), strict=True)
+                vals = [x for st, pose in rows for x in (*st, *pose)]
+                add(tf_ch, t_ns, _NONFINITE.sub("null", tf_float % tuple(vals)).encode())
             state = {"t": float(t_sim), "qpos": qpos.tolist(), "qvel": qvel.tolist()}
-            add(state_ch, t_ns, json.dumps(state, separators=(",", ":")).encode())
+            text = json.dumps(state, separators=(",", ":"))
+            if not (np.isfinite(qpos).all() and np.isfinite(qvel).all()):
+                text = _NONFINITE.sub("null", text)
+            add(state_ch, t_ns, text.encode())
             if last_row is not None:
                 add(scene_ch, t_ns, markers(last_row, t_ns))
         elif kind == _RAW:
@@ -719,6 +729,11 @@ class RunLog:
     body_names: list[str]
     counts: dict[str, int] = field(default_factory=dict)
     complete: bool = True
+
+    @property
+    def ts(self) -> dict[str, np.ndarray]:
+        """The ``/ts`` time series: field key -> (N,) or (N, size)."""
+        return self.series[TS_TOPIC]
 
     @property
     def run(self) -> dict[str, Any]:

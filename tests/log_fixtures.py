@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import types
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -63,18 +64,10 @@ def _to_foot(p: np.ndarray, origin: np.ndarray, R: np.ndarray) -> np.ndarray:
     return R.T @ (p - origin)
 
 
-def stand(
-    path: str | Path,
-    n_ticks: int,
-    *,
-    rate_hz: float = 100.0,
-    raise_at: int | None = None,
-    exc: BaseException | None = None,
-) -> StandingRun:
-    """Simulate ``n_ticks`` ms of standing and log them to ``path``.
+def standing_ticks(n_ticks: int) -> Iterator[tuple[TickRecord, mujoco.MjData]]:
+    """Simulate ``n_ticks`` ms of standing; yield each tick's record and the live MjData.
 
-    ``raise_at``: raise ``exc`` inside the ``with McapLogger`` block at that tick (the
-    logger's context manager must then leave a complete file).
+    The caller may log the tick before the generator steps MuJoCo (on the next ``next``).
     """
     robot, _sole, m, pm = talos()
     d = mujoco.MjData(m)
@@ -92,7 +85,7 @@ def stand(
     com0 = d.subtree_com[1].copy()
     zero = np.zeros(3)
     # The standing reference: CoM over its start, each foot's ZMP under its ankle, 50/50.
-    ref = types.SimpleNamespace(
+    ref = dict(
         t=0.0, phase="D", com=com0, com_vel=zero, com_acc=zero,
         zmp=np.array([com0[0], com0[1], 0.0]),
         zmp_r=np.array([feet0["right"][0][0], feet0["right"][0][1], 0.0]),
@@ -103,69 +96,90 @@ def stand(
         foot_l_vel=zero, foot_l_angvel=zero, pitch_r=0.0, pitch_l=0.0,
         contact_r=True, contact_l=True,
     )  # fmt: skip
-    out = StandingRun(joint_names=list(jm.joint_names), mj_model=m)
-    lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    lo, hi = m.actuator_ctrlrange[jm.ctrl_index, 0], m.actuator_ctrlrange[jm.ctrl_index, 1]
     tau_prev = np.zeros(jm.n_joints)
+    for k in range(n_ticks):
+        mujoco.mj_forward(m, d)  # kinematics and contacts of the current state
+        mujoco.mj_subtreeVel(m, d)
+        meas = contact.from_contacts(d)
+        q = jm.joint_positions_mj(d.qpos).copy()
+        qd = jm.joint_velocities_mj(d.qvel).copy()
+        tau_des = d.qfrc_bias[jm.mj_dadr].copy()
+        tau = np.clip(tau_des + KP * (qj0 - q) - KD * qd, lo, hi)
+        sample = types.SimpleNamespace(**{**ref, "t": float(d.time)})
+        rec = TickRecord(
+            t=float(d.time),
+            ref=sample,
+            zmp_r_meas=meas["right"].zmp,
+            zmp_l_meas=meas["left"].zmp,
+            zmp_r_meas_foot=_to_foot(meas["right"].zmp, *feet0["right"]),
+            zmp_l_meas_foot=_to_foot(meas["left"].zmp, *feet0["left"]),
+            zmp_r_ref_foot=_to_foot(sample.zmp_r, *feet0["right"]),
+            zmp_l_ref_foot=_to_foot(sample.zmp_l, *feet0["left"]),
+            w_r_meas=meas["right"].weight_ratio,
+            w_l_meas=meas["left"].weight_ratio,
+            contact_r_meas=meas["right"].in_contact,
+            contact_l_meas=meas["left"].in_contact,
+            com_meas=d.subtree_com[1].copy(),
+            com_vel_meas=d.subtree_linvel[1].copy(),
+            base_pos=d.qpos[0:3].copy(),
+            base_quat=d.qpos[3:7].copy(),
+            base_angvel=d.qvel[3:6].copy(),
+            pitch_r_meas=_sole_pitch(d, sites["right"]),
+            pitch_l_meas=_sole_pitch(d, sites["left"]),
+            q=q,
+            qd=qd,
+            tau_des=tau_des,
+            tau_applied=tau_prev.copy(),
+            qp_status="solved" if k % 97 else "infeasible",
+            qp_solve_time_s=1e-5 * (1 + k % 7),
+        )
+        yield rec, d
+        d.ctrl[:] = jm.tau_to_ctrl(tau_prev)  # applied one tick late, like the run loop
+        tau_prev = tau
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    yield None, d  # the final state
+
+
+def stand(
+    path: str | Path,
+    n_ticks: int,
+    *,
+    rate_hz: float = 100.0,
+    raise_at: int | None = None,
+    exc: BaseException | None = None,
+) -> StandingRun:
+    """Simulate ``n_ticks`` ms of standing and log them to ``path``.
+
+    ``raise_at``: raise ``exc`` inside the ``with McapLogger`` block at that tick (the
+    logger's context manager must then leave a complete file).
+    """
+    robot, _sole, m, pm = talos()
+    out = StandingRun(joint_names=list(JointMap(m, pm).joint_names), mj_model=m)
+
+    def keep(d: mujoco.MjData) -> None:
+        out.states.append(
+            (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
+        )
+
     with McapLogger(
         path,
         mj_model=m,
         scenario_text=SCENARIO_TEXT,
         scenario_path="tests/stand.toml",
         plan=None,
-        joint_names=jm.joint_names,
+        joint_names=out.joint_names,
         rate_hz=rate_hz,
         metadata={"robot": robot.name, "sole": "circular", "qp_backend": "none"},
     ) as log:
-        for k in range(n_ticks):
+        for k, (rec, d) in enumerate(standing_ticks(n_ticks)):
             if raise_at is not None and k == raise_at:
                 raise exc if exc is not None else RuntimeError("test: failure in the middle")
-            mujoco.mj_forward(m, d)  # kinematics and contacts of the current state
-            mujoco.mj_subtreeVel(m, d)
-            meas = contact.from_contacts(d)
-            q = jm.joint_positions_mj(d.qpos).copy()
-            qd = jm.joint_velocities_mj(d.qvel).copy()
-            tau_des = d.qfrc_bias[jm.mj_dadr].copy()
-            tau = tau_des + KP * (qj0 - q) - KD * qd
-            tau = np.clip(tau, lo[jm.ctrl_index], hi[jm.ctrl_index])
-            ref.t = d.time
-            rec = TickRecord(
-                t=float(d.time),
-                ref=types.SimpleNamespace(**vars(ref)),
-                zmp_r_meas=meas["right"].zmp,
-                zmp_l_meas=meas["left"].zmp,
-                zmp_r_meas_foot=_to_foot(meas["right"].zmp, *feet0["right"]),
-                zmp_l_meas_foot=_to_foot(meas["left"].zmp, *feet0["left"]),
-                zmp_r_ref_foot=_to_foot(ref.zmp_r, *feet0["right"]),
-                zmp_l_ref_foot=_to_foot(ref.zmp_l, *feet0["left"]),
-                w_r_meas=meas["right"].weight_ratio,
-                w_l_meas=meas["left"].weight_ratio,
-                contact_r_meas=meas["right"].in_contact,
-                contact_l_meas=meas["left"].in_contact,
-                com_meas=d.subtree_com[1].copy(),
-                com_vel_meas=d.subtree_linvel[1].copy(),
-                base_pos=d.qpos[0:3].copy(),
-                base_quat=d.qpos[3:7].copy(),
-                base_angvel=d.qvel[3:6].copy(),
-                pitch_r_meas=_sole_pitch(d, sites["right"]),
-                pitch_l_meas=_sole_pitch(d, sites["left"]),
-                q=q,
-                qd=qd,
-                tau_des=tau_des,
-                tau_applied=tau_prev.copy(),
-                qp_status="solved" if k % 97 else "infeasible",
-                qp_solve_time_s=1e-5 * (1 + k % 7),
-            )
+            keep(d)
+            if rec is None:
+                break
             log.tick(rec, d)
             out.records.append(rec)
-            out.states.append(
-                (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
-            )
-            d.ctrl[:] = jm.tau_to_ctrl(tau_prev)  # applied one tick late, like the run loop
-            tau_prev = tau
-            mujoco.mj_step(m, d)
-        mujoco.mj_forward(m, d)  # the final state, which close() logs
-        out.states.append(
-            (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
-        )
         log.close({"ended": "completed", "fell": False, "duration_s": float(d.time)})
     return out

@@ -24,9 +24,7 @@ from sim.mcap_log import (
     SCENE_TOPIC,
     STATE_TOPIC,
     TF_TOPIC,
-    TS_BODY,
-    TS_CONTACT,
-    TS_JOINTS,
+    TS_TOPIC,
     Field,
     LogError,
     McapLogger,
@@ -38,8 +36,9 @@ from sim.mcap_log import (
 
 N_TICKS = 250
 RATE_HZ = 100.0
-# Time series are written with 9 significant digits.
+# Time series are written to 1e-9 of their unit (9 significant digits in rows with a NaN).
 RTOL = 1e-8
+ATOL = 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +68,7 @@ def test_channels_use_foxglove_schema_names(standing):
         assert c.message_encoding == "json"
         assert c.schema_encoding == "jsonschema"
         assert c.schema["title"] == c.schema_name
-    assert info[TS_CONTACT].count == N_TICKS
-    assert info[TS_JOINTS].count == N_TICKS
+    assert info[TS_TOPIC].count == N_TICKS
     n_state = int(N_TICKS / 1000 * RATE_HZ) + 1  # every 10 ms from t = 0, plus the final state
     assert info[TF_TOPIC].count == info[STATE_TOPIC].count == n_state
 
@@ -102,13 +100,12 @@ def test_time_series_equal_the_records(standing):
     log = read_log(path)
     recs = run.records
     t = np.array([r.t for r in recs])
-    contact, body, joints = log.series[TS_CONTACT], log.series[TS_BODY], log.series[TS_JOINTS]
-    for s in (contact, body, joints):
-        np.testing.assert_allclose(s["t"], t, rtol=0, atol=1e-12)
+    contact = body = joints = log.ts
+    np.testing.assert_allclose(log.ts["t"], t, rtol=0, atol=1e-12)
 
     def same(logged, values):
         values = np.array(values, dtype=float)
-        np.testing.assert_allclose(logged, values, rtol=RTOL, atol=1e-12, equal_nan=True)
+        np.testing.assert_allclose(logged, values, rtol=RTOL, atol=ATOL, equal_nan=True)
 
     for side in ("r", "l"):
         same(contact[f"zmp_{side}_meas"], [getattr(r, f"zmp_{side}_meas") for r in recs])
@@ -196,14 +193,15 @@ def test_nan_is_written_as_null():
         Field("s", kind="e", choices=("a", "b")),
     ]
     fmt = _TopicFormatter(fields, 0)
-    text = fmt([0.5, float("nan"), -float("inf"), 2.0, 1.0, 1.0])
-    import re
-
-    from sim.mcap_log import _NONFINITE
-
-    doc = json.loads(_NONFINITE.sub("null", text), parse_constant=lambda c: pytest.fail(c))
+    text = fmt(np.array([0.5, float("nan"), -float("inf"), 2.0, 1.0, 1.0]))
+    doc = json.loads(text, parse_constant=_reject_constant)
     assert doc == {"t": 0.5, "v": [None, None, 2.0], "ok": True, "s": "b"}
-    assert not re.search("nan|inf", _NONFINITE.sub("null", text))
+    # finite rows: integer nano-units with an exponent, parsed back to the same floats
+    text = fmt(np.array([0.003, -0.123456789, 1e-10, 2.5, 0.0, 0.0]))
+    assert '"v":[-123456789e-9,0e-9,2500000000e-9]' in text
+    assert json.loads(text) == {"t": 0.003, "v": [-0.123456789, 0.0, 2.5], "ok": False, "s": "a"}
+    # magnitudes of 1e9 and more fall back to 9 significant digits
+    assert json.loads(fmt(np.array([1.0, 3e9, 0.0, 0.0, 1.0, 0.0])))["v"][0] == 3e9
 
 
 @pytest.mark.parametrize(
@@ -218,7 +216,7 @@ def test_run_cut_short_leaves_a_complete_file(tmp_path, exc, ended):
     assert log.complete
     assert log.summary["ended"] == ended
     assert log.summary["log_ticks"] == 60
-    assert log.counts[TS_CONTACT] == 60 and log.counts[TS_BODY] == 60
+    assert log.counts[TS_TOPIC] == 60
     # the last state the loop reached (stepped after tick 59, t = 60 ms) closes /sim/state
     assert log.state_t[-1] == pytest.approx(0.060, abs=1e-12)
     assert log.state_t[-2] == pytest.approx(0.050, abs=1e-12)
@@ -256,7 +254,7 @@ def test_run_loop_killed_without_closing(tmp_path):
         time.sleep(0.05)
     assert log.complete
     assert log.summary["ended"] == "aborted"
-    assert log.counts[TS_JOINTS] == 40
+    assert log.counts[TS_TOPIC] == 40
 
 
 def test_bad_output_path_is_a_clear_error(tmp_path):
