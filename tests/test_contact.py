@@ -28,7 +28,7 @@ def _gains(names, kp_leg):
     kp = np.array(
         [kp_leg if n.startswith("leg") else (1.0 if "gripper" in n else 300.0) for n in names]
     )
-    return kp, kp / 100.0
+    return kp, kp / 30.0
 
 
 def _static_feedforward(pm, q0):
@@ -124,7 +124,7 @@ def test_standing_weight_ratio_half(standing):
 
 def test_standing_zmp_inside_feet_and_sources_agree(standing):
     zc, zf = standing["zmp_c"], standing["zmp_ft"]
-    np.testing.assert_allclose(zc, zf, atol=2e-3)  # contact forces vs ankle F/T
+    np.testing.assert_allclose(zc, zf, atol=5e-4)  # contact forces vs ankle F/T (0.04 mm seen)
     sole = standing["sole"]
     for i in range(2):  # right, left
         rel = zc[:, i, :2] - standing["soles"][i, :2]
@@ -134,7 +134,7 @@ def test_standing_zmp_inside_feet_and_sources_agree(standing):
     # PD-held robot sways by about +/-1 mm, which moves the CoP by a few mm)
     w = standing["w_c"]
     cop = w[:, 0, None] * zc[:, 0, :2] + w[:, 1, None] * zc[:, 1, :2]
-    assert np.abs(cop - standing["com"][:, :2]).max() < 5e-3
+    assert np.abs(cop - standing["com"][:, :2]).max() < 4e-3  # 2.5 mm seen
 
 
 def _held_robot(sole_kind, ankle_pitch, pen=0.002):
