@@ -75,6 +75,13 @@ class ComZmpParams:
             the CoM at rest over the target, the ZMP must be there too for the CoM to stay.
         penalty_weight: W, weight of the squared bound violations (m^-2).
         reg_u: weight of the time integral of each loaded foot's squared ZMP speed (s/m^2).
+            Larger values make the ZMP of a loaded foot move less (shorter heel-to-toe
+            roll, first lost on the decelerating steps: above about 2e-5 the 0.4 m
+            decelerating step of the DSP 0.2 s paper walk loses its toe-off). In a scan of
+            epsilon 0.003-0.1, reg_zmp 1e-6-1e-2, reg_u 1e-6-1e-2 at DSP 0.2 and 0.3 s the
+            support heel always came off during single support, never first in double
+            support (NOTES.md open question). With 1e-5 the banded and dense solutions
+            agree to ~1e-8 m.
         reg_zmp: weight of |foot ZMP - foothold centre|^2 at every knot (m^-2).
         l_flat: eq. (19) step length below which the foot stays flat (m).
         k_heel_deg_per_m, k_toe_deg_per_m: eq. (19) pitch-limit rates (deg/m).

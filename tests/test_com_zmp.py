@@ -207,31 +207,65 @@ def test_flat_walk_is_flat(dsp: float) -> None:
         assert np.all(SOLE.phi(loc[:, 0]) == 0.0)
 
 
-@pytest.mark.parametrize("dsp", [0.05, 0.2])
-def test_toe_pitch_grows_with_step_length(dsp: float) -> None:
-    """Longer steps give more toe-off, within the eq. (19) limits."""
-    fs = straight_walk(PAPER_STEPS, 0.205, "right")
-    tr = _solve(fs, dsp)
+def _stance_table(tr):
+    """Per footstep: max and min pitch while loaded on it (dense samples), and the pitch at
+    the end of its single support and at its lift-off (from the knot states)."""
     t = _grid(tr)
     s = tr.evaluate(t)
-    ls = step_lengths(fs)
-    top = np.zeros(len(fs))
-    low = np.zeros(len(fs))
+    n = len(tr.footsteps)
+    top, low = np.zeros(n), np.zeros(n)
     for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
         loaded = w > 0.0
         loc, f = _local(tr, foot, t[loaded], zmp[loaded])
         pitch = SOLE.phi(loc[:, 0])
         np.maximum.at(top, f, pitch)
         np.minimum.at(low, f, pitch)
+    end_ssp, liftoff = np.zeros(n), np.zeros(n)
+    for k, p in enumerate(tr.phases):
+        if p.kind == "D" or k + 2 > len(tr.phases):
+            continue
+        support = "right" if p.kind == "R" else "left"
+        j = p.foothold(support)
+        zmp = tr.evaluate(np.array([p.t_end, tr.phases[k + 1].t_end]))
+        z = zmp.zmp_r if support == "right" else zmp.zmp_l
+        loc, _ = _local(tr, support, np.array([p.t_start] * 2), z)  # frame of footstep j
+        end_ssp[j], liftoff[j] = SOLE.phi(loc[:, 0])
+    return top, low, end_ssp, liftoff
+
+
+@pytest.mark.parametrize("dsp", [0.05, 0.2])
+def test_pitch_grows_with_step_length_within_limits(dsp: float) -> None:
+    """Longer steps give more toe-off and heel strike, within the eq. (19) limits."""
+    fs = straight_walk(PAPER_STEPS, 0.205, "right")
+    tr = _solve(fs, dsp)
+    top, low, _, _ = _stance_table(tr)
     b = tr.bounds
     assert np.all(top <= b.pitch_upper + 1e-12) and np.all(low >= b.pitch_lower - 1e-12)
-    assert np.all(top[ls <= PARAMS.l_flat + 1e-9] == 0.0)
+    ls = step_lengths(fs)
+    assert np.all(top[ls <= PARAMS.l_flat + 1e-9] == 0.0)  # eq. (19): no toe-off, short step
     assert np.all(top[ls > PARAMS.l_flat + 1e-9] > 0.0)
-    # strictly more toe pitch for every strictly longer step
     lengths = np.unique(np.round(ls, 9))
     for short, long in zip(lengths[:-1], lengths[1:], strict=True):
         if long > PARAMS.l_flat + 1e-9:
             assert top[np.isclose(ls, long)].min() > top[np.isclose(ls, short)].max()
+    # heel strike on every footstep reached by a step longer than l_flat
+    l_prev = np.insert(ls[:-1], 0, 0.0)
+    assert np.all(low[l_prev > PARAMS.l_flat + 1e-9] < 0.0)
+    assert np.all(low[l_prev <= PARAMS.l_flat + 1e-9] == 0.0)
+
+
+def test_gait_of_fig9a() -> None:
+    """DSP 0.05 s: flat contact at the short steps, then heel-off during single support
+    (the heel is already up at the end of the SSP, not first in the following DSP)."""
+    fs = straight_walk(PAPER_STEPS, 0.205, "right")
+    tr = _solve(fs, 0.05)
+    _, _, end_ssp, liftoff = _stance_table(tr)
+    ls = step_lengths(fs)
+    for j in range(1, len(fs) - 2):  # footsteps that support a single-support phase
+        if ls[j] <= PARAMS.l_flat + 1e-9:
+            assert end_ssp[j] == 0.0 and liftoff[j] == 0.0, j
+        else:
+            assert end_ssp[j] > math.radians(5.0), j
 
 
 @pytest.mark.parametrize("name", sorted(WALKS))
