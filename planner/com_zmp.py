@@ -5,15 +5,19 @@ The problem over the N phases is
     minimise   J = 1/2 [ eps^2 sum_{k=1}^{N-1} |v_com,k|^2 + |p_com,N - p_com,f|^2 + |v_com,N|^2 ]
                    + 1/2 reg_zmp sum_{k=1}^{N} sum_i |p_zmp,i,k - p_foot,i,k|^2
                    + 1/2 reg_u sum_{k=0}^{N-1} tau_k sum_{i loaded in k} |v_zmp,i,k|^2
+                   + 1/2 w_zmp |w_r,N p_zmp,r,N + w_l,N p_zmp,l,N - p_com,f|^2
                    + 1/2 W sum (violation of the eq. (11) bounds)^2
     subject to x_{k+1} = A_k x_k + B_k u_k + c_k    (eqs. (8)-(10), exact and linear)
                x_0 fixed,
 
-eq. (12) plus the bounds of eq. (11) as quadratic penalties of weight ``W`` (the paper's
-treatment) and a small regularisation. The regularisation is needed because the cost of
-eq. (12) does not involve the ZMP of an unloaded foot (NOTES.md): ``reg_zmp`` pulls each
-foot's ZMP at every knot towards the centre of the foothold it is bounded in, ``reg_u``
-keeps the input Hessian positive definite. Both are small next to ``eps^2``.
+eq. (12) (its terminal |v_com,N|^2 counted once) plus the bounds of eq. (11) as quadratic
+penalties of weight ``W`` (the paper's treatment), a terminal ZMP term (ours: with the CoM
+at rest over the target, the ZMP must be there too for it to stay at rest after t_f) and a
+small regularisation. The regularisation is needed because the cost of eq. (12) does not
+involve the ZMP of an unloaded foot (NOTES.md): ``reg_zmp`` pulls each foot's ZMP at every
+knot towards the centre of the foothold it is bounded in, ``reg_u`` penalises the ZMP speed
+of the loaded feet (a swing foot's ZMP velocity is fixed by its lift-off and landing points).
+Both are small next to ``eps^2``; see ``ComZmpParams``.
 
 p_foot,i,k is the foothold of foot i at knot k (``ZmpBounds.foothold``). The initial state
 is the CoM at rest over the midpoint of footsteps 0 and 1 with each foot's ZMP at its
@@ -23,14 +27,16 @@ Decision variables are the states AND the inputs with the dynamics as equality c
 (condensing the states away is hopelessly ill-conditioned, NOTES.md). The penalties are
 piecewise quadratic, so the problem is solved by Gauss-Newton: at each iterate the bounds
 that are strictly violated are frozen as quadratic terms, the resulting equality-constrained
-LQ problem is solved exactly, and a backtracking line search on the true penalised cost picks
-the step. It stops when the minimiser of the model violates exactly the bounds it was built
-with (then it is the minimiser of the true cost, which is convex).
+LQ problem is solved exactly, and an exact line search on the true penalised cost (convex and
+piecewise quadratic along the step) picks the step. It stops when the minimiser of the model
+violates exactly the bounds it was built with (then it is the minimiser of the true cost,
+which is convex). Counting only strictly violated bounds as active lets a bound the line
+search has just crossed enter the model.
 
 Two linear solvers for the LQ problem, which must agree:
 - ``"banded"``: the KKT system in the stage-wise order [u_0, lambda_1, x_1, u_1, lambda_2, x_2,
-  ...] is banded with half-bandwidth m + 2n - 1, solved by LAPACK gbsv
-  (``scipy.linalg.solve_banded``) in O(N).
+  ...] is banded with half-bandwidth m + 2n - 1, solved by LAPACK gbsv in O(N); with no
+  rotated foothold the x and y problems are separate and solved one by one (n = 4, m = 2).
 - ``"dense"``: the same KKT system assembled as a dense matrix in the plain order [x, u,
   lambda] and solved by ``numpy.linalg.solve``, O(N^3); the reference.
 
