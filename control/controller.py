@@ -31,9 +31,11 @@ class ControllerParams:
 
     ``kp_acc``/``kd_acc`` (1/s^2, 1/s) make the ID QP's desired joint accelerations
     qdd_des = a_ff + kp_acc (q_des - q) + kd_acc (qd_des - qd). ``kd_contact`` (1/s) damps the
-    loaded feet's velocity error. ``rolling_pitch_rad``: above this |pitch| a foot's contact
-    region is its contact line. ``k_dcm`` (1/s): DCM feedback on the desired ZMP
-    (:func:`control.wrench.dcm_zmp_shift`; 0 disables it, leaving the paper's law).
+    loaded feet's velocity error. ``kp_base``/``kd_base``: the same for the base
+    orientation (towards the IK's upright base; weighted by ``IdQpParams.w_qdd_base_ang``).
+    ``rolling_pitch_rad``: above this |pitch| a foot's contact region is its contact line.
+    ``k_dcm`` (1/s): DCM feedback on the desired ZMP (:func:`control.wrench.dcm_zmp_shift`;
+    0 disables it, leaving the paper's law).
     PD gains per joint group (N m/rad, N m s/rad).
     """
 
@@ -41,6 +43,8 @@ class ControllerParams:
     qp: IdQpParams = field(default_factory=IdQpParams)
     balance: BalanceParams = field(default_factory=BalanceParams)
     k_dcm: float = 3.0
+    kp_base: float = 100.0
+    kd_base: float = 20.0
     kp_acc: float = 100.0
     kd_acc: float = 20.0
     kd_contact: float = 20.0
@@ -159,7 +163,7 @@ class WholeBodyController:
         oMf = self.data.oMf[self.foot_ids[i]]
         R = oMf.rotation
         rot = yaw_rotation(rotation_yaw(R))
-        s, p = self.sole, self.params.qp
+        s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
         if abs(pitch) > self.params.rolling_pitch_rad:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
@@ -186,6 +190,9 @@ class WholeBodyController:
         qdd_des = a_ff.copy()
         qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])
         base_rot = data.oMi[1].rotation
+        # base orientation towards the IK's (upright) base, local frame
+        R_ik = pin.Quaternion(q_des[3:7]).matrix()
+        qdd_des[3:6] += p.kp_base * pin.log3(base_rot.T @ R_ik) + p.kd_base * (v_des[3:6] - v[3:6])
         n_bal = balance_moment(p.balance, base_rot, gyro)
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = pin.centerOfMass(model, data, q, v, False)

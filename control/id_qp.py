@@ -35,7 +35,8 @@ class IdQpParams:
     """Weights of the ID QP (squared weights of the residuals) and contact model."""
 
     w_qdd: float = 1.0  # (rad/s^2)^-2 on joint accelerations
-    w_qdd_base: float = 1.0e-3  # on base accelerations
+    w_qdd_base: float = 1.0e-3  # on base linear accelerations
+    w_qdd_base_ang: float = 1.0  # on base angular accelerations (orientation tracking)
     w_force: float = 1.0e-3  # N^-2
     w_moment: float = 1.0e-1  # (N m)^-2
     mu: float = 0.6  # friction pyramid coefficient (inner pyramid of the true cone)
@@ -135,7 +136,8 @@ class IdQp:
         self.params = params or IdQpParams()
         p = self.params
         d = np.full(nv, p.w_qdd)
-        d[:6] = p.w_qdd_base
+        d[:3] = p.w_qdd_base
+        d[3:6] = p.w_qdd_base_ang
         self._wq = d
         self._wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
         self.m = 18 + 2 * N_CONE_ROWS

@@ -208,18 +208,23 @@ class WholeBodyIk:
         return v
 
     def step(self, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance the internal configuration by one period towards ``sample``.
+        """Desired state at the sample's time, then advance the configuration one period.
+
+        The internal configuration q_k (integrated at the previous tick) is the IK's pose at
+        the sample's time t_k; the velocity v_k tracks the sample from there, and
+        q_{k+1} = integrate(q_k, v_k dt) is the pose for the next tick.
 
         Returns:
-            q_des (nq,), v_des (nv,), a_ff (nv,): desired configuration, velocity and the
-            feed-forward acceleration (finite difference of the IK velocity).
+            q_des (nq,) = q_k, v_des (nv,) = v_k, a_ff (nv,): feed-forward acceleration
+            (v_k - v_{k-1}) / dt. The arrays are fresh copies.
         """
         v = self.solve_velocity(sample)
-        self.q = pin.integrate(self.model, self.q, v * self.dt)
+        q_k = self.q
+        self.q = pin.integrate(self.model, q_k, v * self.dt)
         self.a_ff = (v - self.v) / self.dt
         self.v_prev = self.v
         self.v = v
-        return self.q, self.v, self.a_ff
+        return q_k, v, self.a_ff
 
     def converge(self, sample, iterations: int = 200) -> np.ndarray:
         """Solve the IK for a fixed ``sample`` to convergence (initialisation); returns q."""

@@ -165,7 +165,7 @@ class OsqpBackend:
             else:
                 Cfull = np.vstack((C, np.eye(n)))
                 self._solver.update(q=q, l=l, u=u, Px=P[self._P_idx], Ax=Cfull[self._A_idx])
-            res = self._solver.solve()
+            res = self._solver.solve(raise_error=False)
         except Exception as exc:
             self._solver = None
             return QpResult(None, "error", time.perf_counter() - t0, f"osqp: {exc}")

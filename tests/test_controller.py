@@ -1,0 +1,105 @@
+"""The controller in the MuJoCo loop: one-period torque delay, motor limits, wrench and balance
+laws checked against independent computations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import models
+from control.balance import BalanceParams, balance_moment
+from control.pd import DelayedDrive
+from control.wrench import cop_in_sole, desired_wrench, lipm_force
+from planner.plan import plan as make_plan
+from planner.scenario import load_scenario
+from sim.contact import cop_on_plane
+from sim.runner import RunOptions, Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def sim():
+    sc = load_scenario(ROOT / "scenarios" / "talos_short.toml")
+    return Simulation(make_plan(sc), models.get_robot("talos"), sc.sole, RunOptions())
+
+
+def test_delayed_drive_returns_previous_command():
+    d = DelayedDrive(2, initial=np.array([1.0, 2.0]))
+    np.testing.assert_array_equal(d.push(np.array([3.0, 4.0])), [1.0, 2.0])
+    np.testing.assert_array_equal(d.push(np.array([5.0, 6.0])), [3.0, 4.0])
+    np.testing.assert_array_equal(d.pending, [5.0, 6.0])
+
+
+def test_applied_torque_is_previous_output_within_limits(sim):
+    """Through 1.5 s of walking (lift-off included): what MuJoCo applies at step k+1 is what
+    the controller computed at step k, and never exceeds the actuators' ctrlrange."""
+    m, d = sim.mj_model, sim.mj_data
+    lim = np.array([m.actuator_ctrlrange[a, 1] for a in sim.jmap.ctrl_index])
+    prev = None
+    saturated = 0
+    for _ in range(1500):
+        sim.step()
+        applied = sim.jmap.ctrl_to_tau(d.ctrl)
+        # MuJoCo's own actuator force (motor, gear 1) is the torque that acted on the joints
+        force = d.actuator_force[sim.jmap.ctrl_index]
+        np.testing.assert_allclose(force, applied, rtol=0, atol=1e-9)
+        if prev is not None:
+            np.testing.assert_array_equal(applied, prev)
+        out = sim.last_output.tau
+        assert np.all(np.abs(out) <= lim + 1e-12)
+        assert np.all(np.abs(applied) <= lim + 1e-12)
+        saturated += int(np.any(np.abs(out) >= lim - 1e-9))
+        prev = out.copy()
+    assert not sim.fell
+
+
+def test_balance_moment_opposes_base_rate():
+    p = BalanceParams(k_roll=10.0, k_pitch=20.0, k_yaw=0.0)
+    # base yawed by 90 deg: a body-x rate is a world-y rate
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    n = balance_moment(p, R, np.array([0.5, 0.0, 0.0]))
+    np.testing.assert_allclose(n, [0.0, -10.0, 0.0], atol=1e-12)
+
+
+def test_desired_wrenches_sum_and_centres_of_pressure():
+    """Per-foot wrenches: forces add up to the LIPM force through the CoM, each foot's CoP
+    (recovered by sim.contact.cop_on_plane) is its reference ZMP."""
+    mass = 90.0
+    com = np.array([0.05, 0.02, 0.88])
+    zmp = np.array([0.03, -0.01, 0.0])
+    f_tot = lipm_force(mass, com, zmp, 0.3)
+    # the force points from the ZMP to the CoM: no moment about the CoM
+    np.testing.assert_allclose(np.cross(zmp - com, f_tot), 0.0, atol=1e-9)
+    assert f_tot[2] == pytest.approx(mass * (9.81 + 0.3))
+    feet = [
+        (0.3, np.array([0.0, -0.085, 0.0]), np.array([0.02, -0.09, 0.0])),
+        (0.7, np.array([0.1, 0.085, 0.0]), np.array([0.12, 0.07, 0.0])),
+    ]
+    rot = np.eye(3)
+    total = np.zeros(3)
+    for w, pos, zmp_i in feet:
+        wr = desired_wrench(w, f_tot, cop_in_sole(zmp_i, pos, rot), rot, np.zeros(3))
+        total += wr[:3]
+        cop = cop_on_plane(wr[:3], wr[3:], pos, 0.0)
+        np.testing.assert_allclose(cop, zmp_i, atol=1e-12)
+    np.testing.assert_allclose(total, f_tot, atol=1e-9)
+
+
+def test_imu_state_matches_simulator(sim):
+    """Base orientation and rate from the torso IMU (through the encoders) equal MuJoCo's
+    free-joint state. (``mj_step`` evaluates the sensors before integrating, so in the loop
+    the IMU reading is one step older than the encoders; ``mj_forward`` aligns them here.)"""
+    d = sim.mj_data
+    mujoco.mj_forward(sim.mj_model, d)
+    q, v, gyro = sim.measure_state()
+    quat_mj = d.qpos[3:7]
+    quat_est = np.array([q[6], q[3], q[4], q[5]])
+    assert min(np.abs(quat_mj - quat_est).max(), np.abs(quat_mj + quat_est).max()) < 1e-6
+    np.testing.assert_allclose(gyro, d.qvel[3:6], atol=1e-6)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat_mj)
+    np.testing.assert_allclose(R.reshape(3, 3) @ v[:3], d.qvel[:3], atol=1e-9)

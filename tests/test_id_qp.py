@@ -1,0 +1,195 @@
+"""The inverse-dynamics QP on the real Talos model: physics checked independently.
+
+- floating-base equations: Pinocchio's RNEA on the QP's accelerations minus J^T w of the QP's
+  wrenches has zero base rows, and its joint rows are the QP's torques;
+- contact: the loaded soles' classical accelerations (Pinocchio forward kinematics with the
+  QP's qdd) equal the requested ones;
+- cone: each wrench's centre of pressure (``sim.contact.cop_on_plane``, another module's code)
+  lies in the sole's region (rectangle, or the contact line of a rolling foot), friction and
+  unilateral bounds hold;
+- back ends agree; an infeasible QP is reported and the last feasible solution kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import models
+from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
+from control.ik import rotation_yaw, yaw_rotation
+from control.qp_backends import QpBackendError, make_backend
+from sim.contact import cop_on_plane
+
+X_MIN, X_MAX, HALF_W = -0.04, 0.04, 0.065
+
+
+@pytest.fixture(scope="module")
+def talos():
+    robot = models.get_robot("talos")
+    model = models.build_pinocchio(robot)
+    q0 = models.reference_configuration(robot, model)
+    feet = tuple(model.getFrameId(f.sole_frame) for f in robot.feet)
+    legs = []
+    for fid in feet:
+        joint = model.frames[fid].parentJoint
+        legs.append(np.array([model.joints[j].idx_v for j in model.supports[joint] if j > 1]))
+    return model, q0, feet, tuple(legs)
+
+
+def make_input(model, q0, feet, *, rolling_right=False, seed=0, params=None):
+    """A perturbed double-support state and desired quantities (cone-violating CoP left)."""
+    rng = np.random.default_rng(seed)
+    data = model.createData()
+    q = q0.copy()
+    q[7:] += 0.02 * rng.standard_normal(model.nv - 6)
+    v = 0.1 * rng.standard_normal(model.nv)
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, data)
+    pin.updateFramePlacements(model, data)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nonLinearEffects(model, data, q, v)
+    mg = pin.computeTotalMass(model) * 9.81
+    Js, Jdv, a_des, w_des, geoms = [], [], [], [], []
+    for i, fid in enumerate(feet):
+        Js.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED).copy())
+        Jdv.append(
+            pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+        )
+        a_des.append(0.05 * rng.standard_normal(6))
+        R = data.oMf[fid].rotation
+        w = np.zeros(6)
+        w[:3] = (0.1 * mg, 0.02 * mg, 0.5 * mg)  # friction-violating and CoP outside
+        w[3:] = np.cross(R @ np.array([0.08 if i == 0 else -0.02, 0.01, 0.0]), w[:3])
+        w_des.append(w)
+        rot = yaw_rotation(rotation_yaw(R))
+        if rolling_right and i == 0:
+            r_c = np.array([0.07, 0.0, 0.012])  # a toe contact point in the sole frame
+            geoms.append(ContactGeometry(rot, R @ r_c, -0.003, 0.003, -HALF_W, HALF_W))
+        else:
+            geoms.append(ContactGeometry(rot, np.zeros(3), X_MIN, X_MAX, -HALF_W, HALF_W))
+    qdd_des = rng.standard_normal(model.nv)
+    inp = IdQpInput(
+        M, h, qdd_des, tuple(Js), tuple(Jdv), tuple(a_des), tuple(w_des), (True, True), tuple(geoms)
+    )
+    return q, v, data, inp
+
+
+def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet):
+    nv = model.nv
+    qdd = x[:nv]
+    wr = (x[nv : nv + 6], x[nv + 6 :])
+    # floating-base equations, independently with RNEA
+    tau = pin.rnea(model, model.createData(), q, v, qdd).copy()
+    for i in range(2):
+        tau -= inp.J[i].T @ wr[i]
+    scale = np.abs(inp.h[:6]).max()
+    assert np.abs(tau[:6]).max() < 1e-5 * scale
+    # contact accelerations
+    d2 = model.createData()
+    pin.forwardKinematics(model, d2, q, v, qdd)
+    pin.updateFramePlacements(model, d2)
+    for i, fid in enumerate(feet):
+        acc = pin.getFrameClassicalAcceleration(model, d2, fid, pin.LOCAL_WORLD_ALIGNED).vector
+        np.testing.assert_allclose(acc, inp.a_des[i], atol=1e-5)
+    # cone of each foot, about its contact point, in its yaw frame
+    for i, fid in enumerate(feet):
+        g = inp.geom[i]
+        p_sole = data.oMf[fid].translation
+        c = p_sole + g.offset
+        f, n = wr[i][:3], wr[i][3:]
+        F = g.rot.T @ f
+        assert F[2] >= params.f_min - 1e-6
+        assert abs(F[0]) <= params.mu * F[2] + 1e-6
+        assert abs(F[1]) <= params.mu * F[2] + 1e-6
+        cop = cop_on_plane(f, n, p_sole, c[2])  # on the plane through the contact point
+        cop_local = g.rot.T @ (cop - c)
+        assert g.x_min - 1e-6 <= cop_local[0] <= g.x_max + 1e-6
+        assert g.y_min - 1e-6 <= cop_local[1] <= g.y_max + 1e-6
+        n_c = n + np.cross(p_sole - c, f)
+        assert abs((g.rot.T @ n_c)[2]) <= params.mu_z * F[2] + 1e-6
+    return tau
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp", "qpsolvers:proxqp"])
+@pytest.mark.parametrize("rolling", [False, True])
+def test_qp_satisfies_dynamics_and_cones(talos, backend, rolling):
+    model, q0, feet, legs = talos
+    params = IdQpParams()
+    qp = IdQp(model.nv, make_backend(backend), params, legs)
+    q, v, data, inp = make_input(model, q0, feet, rolling_right=rolling)
+    x, res = qp.solve(inp)
+    assert res.status == "solved", res.message
+    tau = check_solution(model, q, v, data, inp, x, params, feet)
+    np.testing.assert_allclose(qp.torques(inp, x)[6:], tau[6:], atol=1e-6 * np.abs(tau).max())
+    # the desired wrench violated the cone: the solution must differ from it
+    assert np.abs(x[model.nv : model.nv + 3] - inp.w_des[0][:3]).max() > 1.0
+
+
+def test_backends_agree(talos):
+    model, q0, feet, legs = talos
+    sols = {}
+    for name in ("daqp", "osqp", "qpsolvers:daqp", "qpsolvers:proxqp"):
+        qp = IdQp(model.nv, make_backend(name), IdQpParams(), legs)
+        _, _, _, inp = make_input(model, q0, feet, seed=3)
+        x, res = qp.solve(inp)
+        assert res.status == "solved", (name, res.message)
+        sols[name] = x
+    ref = sols["daqp"]
+    for name, x in sols.items():
+        np.testing.assert_allclose(x[: model.nv], ref[: model.nv], atol=2e-3, err_msg=name)
+        np.testing.assert_allclose(x[model.nv :], ref[model.nv :], atol=0.05, err_msg=name)
+
+
+def test_unloaded_foot_has_zero_wrench(talos):
+    model, q0, feet, legs = talos
+    qp = IdQp(model.nv, make_backend("daqp"), IdQpParams(), legs)
+    q, v, data, inp = make_input(model, q0, feet)
+    inp.loaded = (True, False)
+    inp.geom = (inp.geom[0], None)
+    x, res = qp.solve(inp)
+    assert res.status == "solved"
+    assert np.all(x[model.nv + 6 :] == 0.0)
+    tau = (
+        pin.rnea(model, model.createData(), q, v, x[: model.nv])
+        - inp.J[0].T @ x[model.nv : model.nv + 6]
+    )
+    assert np.abs(tau[:6]).max() < 1e-5 * np.abs(inp.h[:6]).max()
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp", "qpsolvers:proxqp"])
+def test_infeasible_qp_is_reported_and_last_solution_kept(talos, backend):
+    model, q0, feet, legs = talos
+    qp = IdQp(model.nv, make_backend(backend), IdQpParams(f_min=10.0), legs)
+    q, v, data, inp = make_input(model, q0, feet)
+    x_ok, res = qp.solve(inp)
+    assert res.status == "solved"
+    # empty CoP region with a positive minimum normal force: no wrench satisfies the cone
+    rot = inp.geom[0].rot
+    inp.geom = (ContactGeometry(rot, np.zeros(3), 0.05, -0.05, -HALF_W, HALF_W), inp.geom[1])
+    x_bad, res = qp.solve(inp)
+    assert res.status in ("infeasible", "error")
+    assert qp.failures == 1
+    np.testing.assert_array_equal(x_bad, x_ok)
+
+
+def test_backend_errors():
+    with pytest.raises(QpBackendError, match="allowed"):
+        make_backend("nope")
+    with pytest.raises(QpBackendError, match="not available"):
+        make_backend("qpsolvers:nope")
+    # a malformed problem (C has 5 columns for 3 variables) is a status, not an exception
+    for name in ("daqp", "osqp", "qpsolvers:proxqp"):
+        b = make_backend(name)
+        res = b.solve(
+            np.eye(3),
+            np.zeros(3),
+            np.ones((2, 5)),
+            np.zeros(2),
+            np.ones(2),
+            -np.ones(3),
+            np.ones(3),
+        )
+        assert res.status in ("error", "infeasible") and res.x is None, name

@@ -1,0 +1,84 @@
+"""The whole-body IK fed a real plan kinematically (no dynamics) tracks CoM and sole poses.
+
+The errors are measured independently of the IK's own bookkeeping: Pinocchio forward
+kinematics and centre of mass on the IK's integrated configuration, compared with the plan
+sample at every tick, for a flat-contact plan and a heel-to-toe plan (pitched soles).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import models
+from control.ik import WholeBodyIk
+from planner.plan import plan as make_plan
+from planner.scenario import load_scenario, parse_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+LOCKED = ("gripper_", "head_")
+
+HEELTOE = (
+    (ROOT / "scenarios" / "talos_short.toml")
+    .read_text()
+    .replace("step_lengths = [0.2, 0.2, 0.2, 0.0]", "step_lengths = [0.3, 0.5, 0.6, 0.0]")
+)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    robot = models.get_robot("talos")
+    model = models.build_pinocchio(robot)
+    q0 = models.reference_configuration(robot, model)
+    return robot, model, q0
+
+
+def run_ik(robot, model, q0, pl):
+    feet = tuple(f.sole_frame for f in robot.feet)
+    locked = tuple(n for n in model.names[2:] if n.startswith(LOCKED))
+    ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, locked=locked)
+    ik.reset(q0)
+    ik.converge(pl.sample(0.0), 300)
+    data = model.createData()
+    fids = [model.getFrameId(f) for f in feet]
+    n = int(pl.duration / 1e-3)
+    worst = np.zeros(3)  # com (m), foot position (m), foot rotation (rad)
+    max_pitch = 0.0
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    vmax = model.velocityLimit[6:]
+    for k in range(1, n + 1):
+        s = pl.sample(k * 1e-3)
+        q, v, _ = ik.step(s)
+        pin.framesForwardKinematics(model, data, q)
+        com = pin.centerOfMass(model, data, q, False)
+        worst[0] = max(worst[0], np.abs(com - s.com).max())
+        for fid, pos, rot in (
+            (fids[0], s.foot_r_pos, s.foot_r_rot),
+            (fids[1], s.foot_l_pos, s.foot_l_rot),
+        ):
+            M = data.oMf[fid]
+            worst[1] = max(worst[1], np.abs(M.translation - pos).max())
+            worst[2] = max(worst[2], np.linalg.norm(pin.log3(rot.T @ M.rotation)))
+        max_pitch = max(max_pitch, abs(s.pitch_r), abs(s.pitch_l))
+        assert np.all(q[7:] >= lo - 1e-9) and np.all(q[7:] <= hi + 1e-9)
+        assert np.all(np.abs(v[6:]) <= vmax + 1e-9)
+    return worst, max_pitch
+
+
+@pytest.mark.parametrize("which", ["flat", "heeltoe"])
+def test_ik_reproduces_plan(talos, which):
+    robot, model, q0 = talos
+    if which == "flat":
+        sc = load_scenario(ROOT / "scenarios" / "talos_short.toml")
+    else:
+        sc = parse_scenario(HEELTOE, "heeltoe-test")
+    pl = make_plan(sc)
+    worst, max_pitch = run_ik(robot, model, q0, pl)
+    assert worst[0] < 1e-3, f"CoM error {worst[0] * 1e3:.2f} mm"
+    assert worst[1] < 1e-3, f"foot position error {worst[1] * 1e3:.2f} mm"
+    assert worst[2] < 0.01, f"foot rotation error {worst[2]:.4f} rad"
+    if which == "heeltoe":
+        assert max_pitch > np.radians(10.0)  # the plan really pitches the soles
