@@ -104,6 +104,7 @@ class ContactMeasure:
         self._geom_side = {}
         #: (ngeom,) index in ``sides`` of the foot a geom belongs to, -1 if not a sole piece
         self._side_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
+        self._foot_index = np.arange(len(robot.feet))
         for j, f in enumerate(robot.feet):
             for part in SOLE_PARTS:
                 g = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, sole_part_geom_name(f.side, part))
@@ -125,6 +126,7 @@ class ContactMeasure:
             tid = name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{f.ft_site}_torque")
             self._ft_adr[f.side] = (int(model.sensor_adr[fid]), int(model.sensor_adr[tid]))
         self.gravity = np.array(model.opt.gravity)
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         self._f6 = np.zeros(6)
 
     # -- shared ------------------------------------------------------------------------
@@ -145,34 +147,57 @@ class ContactMeasure:
     # -- from MuJoCo contacts ----------------------------------------------------------
     def contact_wrenches(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """side -> (force (3,), torque about the world origin (3,)) of the floor on that sole."""
-        out = {s: (np.zeros(3), np.zeros(3)) for s in self.sides}
         n = data.ncon
         if n == 0:
-            return out
+            return {s: (np.zeros(3), np.zeros(3)) for s in self.sides}
         con = data.contact
-        g1, g2 = con.geom1, con.geom2
-        side_of = self._side_of_geom
-        s1, s2 = side_of[g1], side_of[g2]
-        floor1, floor2 = g1 == self.floor_id, g2 == self.floor_id
-        # sole index (0, 1) of each floor-sole contact and the sign of the force on the sole:
-        # mj_contactForce gives the force of geom1 on geom2 in the contact frame (normal first)
-        sole = np.where(floor1, s2, np.where(floor2, s1, -1))
-        sign = np.where(floor1, 1.0, -1.0)
-        idx = np.flatnonzero(sole >= 0)
-        if idx.size == 0:
+        g = con.geom  # (n, 2)
+        side = self._side_of_geom[g]  # (n, 2): foot index of each geom, -1 if not a sole
+        is_floor = g == self.floor_id
+        # floor-sole pairs; mj_contactForce gives the force of geom1 on geom2 in the contact
+        # frame (normal first), so the force on the sole is + that when the floor is geom1
+        sign = np.where(is_floor[:, 0] & (side[:, 1] >= 0), 1.0, 0.0) - np.where(
+            is_floor[:, 1] & (side[:, 0] >= 0), 1.0, 0.0
+        )
+        foot = np.maximum(side[:, 0], side[:, 1])
+        local = self._contact_frame_forces(data, con, n) * sign[:, None]
+        frames = con.frame.reshape(n, 3, 3)  # rows: normal, tangent 1, tangent 2
+        w = np.empty((n, 6))
+        w[:, :3] = np.einsum("kji,kj->ki", frames, local)
+        w[:, 3:] = _cross(con.pos, w[:, :3])
+        onehot = (foot[:, None] == self._foot_index[None, :]) & (sign[:, None] != 0.0)
+        sums = onehot.T.astype(float) @ w  # (2, 6)
+        return {s: (sums[j, :3], sums[j, 3:]) for j, s in enumerate(self.sides)}
+
+    def _contact_frame_forces(self, data: mujoco.MjData, con, n: int) -> np.ndarray:
+        """(n, 3) normal and two tangential forces of each contact, in its contact frame.
+
+        What ``mj_contactForce`` returns (its first three components), decoded from
+        ``efc_force`` for all contacts at once: with pyramidal cones (MuJoCo's default) a
+        condim-3 contact has 4 pyramid-edge rows e0..e3 and f_n = sum(e), f_t1 = mu1 (e0 - e1),
+        f_t2 = mu2 (e2 - e3); with elliptic cones the rows are the forces. Only condim 3 is
+        decoded here (the soles' and floor's); tests compare with ``mj_contactForce``.
+        """
+        out = np.zeros((n, 3))
+        adr = con.efc_address
+        act = np.flatnonzero(adr >= 0)
+        if act.size == 0:
             return out
-        f6 = self._f6
-        local = np.empty((idx.size, 3))
-        for k, i in enumerate(idx):
-            mujoco.mj_contactForce(self.model, data, int(i), f6)
-            local[k] = f6[:3]
-        frames = con.frame[idx].reshape(-1, 3, 3)  # rows: normal, tangent 1, tangent 2
-        forces = np.einsum("kji,kj->ki", frames, local) * sign[idx, None]
-        torques = _cross(con.pos[idx], forces)
-        for j, side in enumerate(self.sides):
-            sel = sole[idx] == j
-            if sel.any():
-                out[side] = (forces[sel].sum(axis=0), torques[sel].sum(axis=0))
+        if np.any(con.dim[act] != 3):
+            for i in act:  # general case: let MuJoCo decode
+                mujoco.mj_contactForce(self.model, data, int(i), self._f6)
+                out[i] = self._f6[:3]
+            return out
+        a = adr[act]
+        f = data.efc_force
+        if self._elliptic:
+            out[act] = np.column_stack([f[a], f[a + 1], f[a + 2]])
+        else:
+            e0, e1, e2, e3 = f[a], f[a + 1], f[a + 2], f[a + 3]
+            mu = con.friction[act]
+            out[act, 0] = e0 + e1 + e2 + e3
+            out[act, 1] = mu[:, 0] * (e0 - e1)
+            out[act, 2] = mu[:, 1] * (e2 - e3)
         return out
 
     def from_contacts(self, data: mujoco.MjData) -> dict[str, FootContact]:

@@ -216,3 +216,41 @@ def test_cop_on_plane_matches_moment_balance():
         cop[:2], (pts[:, :2] * fz[:, None]).sum(axis=0) / fz.sum(), atol=1e-12
     )
     assert cop[2] == 0.0
+
+
+def test_contact_forces_decoded_like_mj_contact_force():
+    """The vectorised decoding of efc_force equals MuJoCo's mj_contactForce, contact by contact,
+    also while the feet slide (tangential forces at the friction limit)."""
+    sole = ROBOT.default_sole("clothoid")
+    mj = build_mujoco_model(ROBOT, sole)
+    pm = models.build_pinocchio(ROBOT)
+    jm = JointMap(mj, pm)
+    q0 = models.reference_configuration(ROBOT, pm)
+    d = mujoco.MjData(mj)
+    d.qpos[:], d.qvel[:] = jm.pin_to_mj(q0, np.zeros(pm.nv))
+    d.qpos[2] -= 3e-4
+    d.qvel[0:2] = [0.3, -0.2]  # sliding
+    mujoco.mj_forward(mj, d)
+    cm = ContactMeasure(mj, ROBOT)
+    assert d.ncon >= 8
+    local = cm._contact_frame_forces(d, d.contact, d.ncon)
+    f6 = np.zeros(6)
+    forces = {"right": np.zeros(3), "left": np.zeros(3)}
+    torques = {"right": np.zeros(3), "left": np.zeros(3)}
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(mj, d, i, f6)
+        np.testing.assert_allclose(local[i], f6[:3], atol=1e-9)
+        c = d.contact[i]
+        floor_first = mj.geom(c.geom1).name == "floor"
+        sole_geom = c.geom2 if floor_first else c.geom1
+        body = mj.body(mj.geom_bodyid[sole_geom]).name
+        side = "right" if body == "right_sole_link" else "left"
+        # mj_contactForce: force of geom1 on geom2 in the contact frame
+        f = (1.0 if floor_first else -1.0) * (c.frame.reshape(3, 3).T @ f6[:3])
+        forces[side] += f
+        torques[side] += np.cross(c.pos, f)
+    assert np.abs(np.concatenate([local[:, 1], local[:, 2]])).max() > 1.0  # friction active
+    w = cm.contact_wrenches(d)
+    for side in ("right", "left"):
+        np.testing.assert_allclose(w[side][0], forces[side], atol=1e-9)
+        np.testing.assert_allclose(w[side][1], torques[side], atol=1e-9)
