@@ -10,12 +10,16 @@ Prints the median and 99th percentile (microseconds) of:
 2. baseline in the same process: ``mj_step`` of the same robot whose soles are a single box
    per foot (plane-box contact only); prints the ratio curved / box;
 3. ``JointMap.mj_to_pin`` + ``tau_to_ctrl`` (the state/torque conversion of every tick), and
-   ``ContactMeasure.from_contacts`` / ``from_ft`` (measured ZMP and weight ratio).
+   ``ContactMeasure.from_contacts`` / ``from_ft`` / ``from_body_wrenches`` (measured ZMP and
+   weight ratio).
+
+The machine is shared: run it when the load average is low (``uptime``); it prints the load.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import mujoco
@@ -58,7 +62,14 @@ def _stand(model, robot, pm, ticks: int, measure: bool = False) -> dict[str, lis
     kp[["gripper" in n for n in jm.joint_names]] = 1.0
     kd = kp / 100.0
     cm = ContactMeasure(model, robot)
-    out: dict[str, list[float]] = {"step": [], "convert": [], "contacts": [], "ft": [], "ncon": []}
+    out: dict[str, list[float]] = {
+        "step": [],
+        "convert": [],
+        "contacts": [],
+        "ft": [],
+        "body": [],
+        "ncon": [],
+    }
     for _ in range(ticks):
         t0 = time.perf_counter()
         q, v = jm.mj_to_pin(d.qpos, d.qvel)
@@ -76,8 +87,11 @@ def _stand(model, robot, pm, ticks: int, measure: bool = False) -> dict[str, lis
             t4 = time.perf_counter()
             cm.from_ft(d)
             t5 = time.perf_counter()
+            cm.from_body_wrenches(d)
+            t6 = time.perf_counter()
             out["contacts"].append(t4 - t3)
             out["ft"].append(t5 - t4)
+            out["body"].append(t6 - t5)
     return out
 
 
@@ -87,7 +101,7 @@ def main() -> None:
     args = ap.parse_args()
     robot = models.get_robot("talos")
     pm = models.build_pinocchio(robot)
-    print(f"Talos standing, {args.ticks} ticks of 1 ms per case")
+    print(f"Talos standing, {args.ticks} ticks of 1 ms per case; load average {os.getloadavg()}")
     base = _stand(_box_sole_model(robot, robot.default_sole("clothoid")), robot, pm, args.ticks)
     print(
         f"mj_step, box soles (baseline)   {_stats(base['step'])}   "
@@ -105,6 +119,7 @@ def main() -> None:
             print(f"mj_to_pin + tau_to_ctrl          {_stats(r['convert'])}")
             print(f"ContactMeasure.from_contacts     {_stats(r['contacts'])}")
             print(f"ContactMeasure.from_ft           {_stats(r['ft'])}")
+            print(f"ContactMeasure.from_body_wrenches{_stats(r['body'])}")
 
 
 if __name__ == "__main__":

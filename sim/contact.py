@@ -5,9 +5,11 @@ on the ground plane z = ``ground_z``) (3,) in the world, the weight ratio (this 
 force over both feet's) and whether the foot is in contact (vertical force above
 ``min_force_n``). Two independent sources:
 
-- :meth:`ContactMeasure.from_contacts`: MuJoCo's contact forces (``mj_contactForce``) between
-  the floor and each sole geom; the wrench of all contact points is reduced to a centre of
-  pressure on the ground plane.
+- :meth:`ContactMeasure.from_contacts`: MuJoCo's contact forces between the floor and each
+  sole geom (``efc_force`` decoded for all contacts at once, as ``mj_contactForce`` does);
+  the wrench of all contact points is reduced to a centre of pressure on the ground plane.
+  :meth:`ContactMeasure.from_body_wrenches` gives the same from the sole bodies' ``cfrc_ext``
+  (the sum of those contact forces, computed by MuJoCo), for the 1 kHz loop.
 - :meth:`ContactMeasure.from_ft`: the 6-axis force/torque sensor at each ankle (MuJoCo
   ``force``/``torque`` sensors at site ``<side>_ankle_ft``). The reading is the wrench that the
   ankle link's parent exerts on the ankle link's subtree, in the site frame, torque about the
@@ -117,6 +119,10 @@ class ContactMeasure:
         self.ankle_body = {
             f.side: name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.ankle_link) for f in robot.feet
         }
+        self.sole_body = {
+            f.side: name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.sole_link) for f in robot.feet
+        }
+        self._root = {s: int(model.body_rootid[b]) for s, b in self.sole_body.items()}
         self.mass_below_ft = {
             s: float(model.body_subtreemass[b]) for s, b in self.ankle_body.items()
         }
@@ -204,6 +210,25 @@ class ContactMeasure:
         """Per-foot contact from MuJoCo's contact forces (call after mj_step/mj_forward)."""
         w = self.contact_wrenches(data)
         return self._finish({s: (f, t, np.zeros(3)) for s, (f, t) in w.items()})
+
+    # -- from MuJoCo's per-body external forces -------------------------------------------
+    def from_body_wrenches(self, data: mujoco.MjData) -> dict[str, FootContact]:
+        """Per-foot contact from ``cfrc_ext`` of the sole bodies (the fast path, ~5 us).
+
+        ``cfrc_ext[b]`` is the total external wrench on body b, ``[torque about
+        subtree_com[root]; force]``; only the floor touches the sole bodies, so it is the sum
+        of their contact forces. MuJoCo computes it (``mj_rnePostConstraint``) in every
+        ``mj_forward``/``mj_step`` of this model because of the ankle force sensors; like the
+        contacts it belongs to the state at the start of the last step.
+        """
+        out = {}
+        for s in self.sides:
+            b = self.sole_body[s]
+            c = data.cfrc_ext[b]
+            f = c[3:].copy()
+            p = data.subtree_com[self._root[s]]
+            out[s] = (f, c[:3] + _cross(p[None], f[None])[0], np.zeros(3))
+        return self._finish(out)
 
     # -- from the ankle force/torque sensors --------------------------------------------
     def ft_wrenches(

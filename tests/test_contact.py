@@ -220,7 +220,8 @@ def test_cop_on_plane_matches_moment_balance():
 
 def test_contact_forces_decoded_like_mj_contact_force():
     """The vectorised decoding of efc_force equals MuJoCo's mj_contactForce, contact by contact,
-    also while the feet slide (tangential forces at the friction limit)."""
+    also while the feet slide (tangential forces at the friction limit); the cfrc_ext fast path
+    gives the same per-foot wrench."""
     sole = ROBOT.default_sole("clothoid")
     mj = build_mujoco_model(ROBOT, sole)
     pm = models.build_pinocchio(ROBOT)
@@ -251,6 +252,17 @@ def test_contact_forces_decoded_like_mj_contact_force():
         torques[side] += np.cross(c.pos, f)
     assert np.abs(np.concatenate([local[:, 1], local[:, 2]])).max() > 1.0  # friction active
     w = cm.contact_wrenches(d)
+    fast = cm.from_body_wrenches(d)  # cfrc_ext of the sole bodies, computed by mj_forward
     for side in ("right", "left"):
         np.testing.assert_allclose(w[side][0], forces[side], atol=1e-9)
         np.testing.assert_allclose(w[side][1], torques[side], atol=1e-9)
+        np.testing.assert_allclose(fast[side].force, forces[side], atol=1e-9)
+        p = cop_on_plane(forces[side], torques[side], np.zeros(3), 0.0)
+        np.testing.assert_allclose(fast[side].zmp, p, atol=1e-12)
+    # and after mj_step (contacts, forces and cfrc_ext all from the step's start state)
+    for _ in range(3):
+        mujoco.mj_step(mj, d)
+    a, b = cm.from_contacts(d), cm.from_body_wrenches(d)
+    for side in ("right", "left"):
+        np.testing.assert_allclose(a[side].force, b[side].force, atol=1e-9)
+        np.testing.assert_allclose(a[side].zmp, b[side].zmp, atol=1e-12)
