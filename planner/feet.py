@@ -24,8 +24,14 @@ footbase x axis) makes dp''/dt depend on the pitch rate only:
     dp''/dt = -(d R(-phi) / d phi) p~(d) phi_dot
 
 The world angular velocity of R_z(theta) R_y(phi) is theta_dot e_z + phi_dot R_z(theta) e_y.
-Within a support interval the pitch rate changes where the foot's ZMP velocity changes (the
-knots between phases), as eq. (17) implies; at lift-off and touchdown the swing polynomial
+The per-foot ZMP is linear within each phase, so with eq. (17) taken literally the support
+foot's pitch rate jumps at the knots inside a support interval where the ZMP rate changes
+(7 rad/s at the end of the paper walk's long single supports). ``support_blend_s`` = delta
+> 0 replaces d(t) on [t_k - h, t_k + h], h = min(delta/2, tau_{k-1}/2, tau_k/2), by the
+quadratic that matches d and its rate at both ends (adds ``dv (h - |t - t_k|)^2 / (4 h)``,
+dv the change of rate), so that velocities are continuous everywhere; the contact point
+then departs from the ZMP by at most ``|dv| h / 4`` at the knot and nowhere else.
+``support_blend_s = 0`` is eq. (17) exactly. At lift-off and touchdown the swing polynomial
 matches angle and rate, and the cycloid starts and ends at rest.
 """
 
@@ -145,6 +151,8 @@ class FootTrajectories:
         sole: the sole profile.
         h_lift: swing height of the footbase (m), eq. (15).
         swing_pitch_order: 3 or 5.
+        support_blend_s: width (s) of the C1 blend of a support foot's d(t) at the knots
+            inside a support interval (module docstring); 0 for eq. (17) exactly.
     """
 
     def __init__(
@@ -157,6 +165,7 @@ class FootTrajectories:
         sole: SoleProfile,
         h_lift: float,
         swing_pitch_order: int = 5,
+        support_blend_s: float = 0.0,
     ) -> None:
         self.footsteps = tuple(footsteps)
         self.phases = tuple(phases)
@@ -204,6 +213,20 @@ class FootTrajectories:
         self._d0 = c * rel[..., 0] + s * rel[..., 1]
         self._dd = c * zmp_vel[..., 0] + s * zmp_vel[..., 1]
 
+        # C1 blend at knots inside a support interval: change of rate dv and half-width h
+        if not (math.isfinite(support_blend_s) and support_blend_s >= 0.0):
+            raise PlannerError(f"support_blend_s: {support_blend_s!r}; must be >= 0 s")
+        self.support_blend_s = float(support_blend_s)
+        self._blend_dv = np.zeros((N + 1, 2))
+        self._blend_h = np.zeros(N + 1)
+        if N > 1 and support_blend_s > 0.0:
+            inner = ~swing[:-1] & ~swing[1:]  # (N-1, 2): in contact on both sides of knot k
+            self._blend_dv[1:-1] = np.where(inner, self._dd[1:] - self._dd[:-1], 0.0)
+            self._blend_h[1:-1] = np.minimum(
+                0.5 * support_blend_s, 0.5 * np.minimum(self._tau[:-1], self._tau[1:])
+            )
+        self._blend_h_safe = np.where(self._blend_h > 0.0, self._blend_h, 1.0)
+
         # swing pitch polynomials in s = (t - t_k) / tau_k
         self._coef = np.zeros((N, 2, 6))
         self.swing_boundaries: list[tuple[int, str, float, float, float, float]] = []
@@ -231,6 +254,16 @@ class FootTrajectories:
         # support foot: d linear in time (eqs. (10), (17)), phi = phi(d)
         dd = self._dd[k]
         d_sup = self._d0[k] + dd * dt[..., None]
+        dd_sup = dd
+        if self.support_blend_s > 0.0:
+            dd_sup = dd + 0.0
+            for knot, dist, sign in ((k, dt, -1.0), (k + 1, tau - dt, 1.0)):
+                h = self._blend_h[knot][..., None]
+                hs = self._blend_h_safe[knot][..., None]
+                gap = np.maximum(h - dist[..., None], 0.0)
+                dv = self._blend_dv[knot]
+                d_sup = d_sup + dv * gap**2 / (4.0 * hs)
+                dd_sup = dd_sup + sign * dv * gap / (2.0 * hs)
         # swing foot: pitch polynomial, d = phi^-1(phi)
         coef = self._coef[k]  # (S, 2, 6)
         n = np.arange(6)
@@ -240,7 +273,7 @@ class FootTrajectories:
         rate_sw = np.sum(coef * dsp, -1) / tau[..., None]
         d = np.where(sw, self.sole.phi_inv(phi_sw), d_sup)
         phi = np.where(sw, phi_sw, self.sole.phi(d_sup))
-        phi_dot = np.where(sw, rate_sw, self.sole.dphi_dd(d_sup) * dd)
+        phi_dot = np.where(sw, rate_sw, self.sole.dphi_dd(d_sup) * dd_sup)
 
         # footbase: foothold, or the cycloid of eqs. (15)-(16)
         c_h, c_v, dc_h, dc_v = cycloid(s)

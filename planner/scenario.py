@@ -6,7 +6,8 @@ documented in README.md, section "Scenario files"; in short::
 
     description = "..."                 # optional
     [planner]  com_height, l_flat, k_heel_deg_per_m, k_toe_deg_per_m, h_lift,
-               swing_pitch_order (3 | 5, default 5), optional stage-1 cost weights
+               swing_pitch_order (3 | 5, default 5), support_blend_s (s, default 0.01),
+               optional stage-1 cost weights
                (the fields of planner.com_zmp.ComZmpParams other than l_flat, k_*)
     [sole]     kind = "clothoid" | "circular", l_heel, l_toe, width,
                kappa_heel, kappa_toe (clothoid) | r_heel, r_toe (circular),
@@ -46,6 +47,8 @@ PLANNER_REQUIRED: dict[str, str] = {
 #: Allowed pitch interpolation orders of the swing foot (Section 3.3).
 SWING_PITCH_ORDERS = (3, 5)
 DEFAULT_SWING_PITCH_ORDER = 5
+#: Default C1 blend width (s) of the support foot's contact coordinate (planner.feet).
+DEFAULT_SUPPORT_BLEND_S = 0.01
 #: ComZmpParams fields that ``[planner]`` gives under their own names (required above).
 _PLANNER_SHARED = ("l_flat", "k_heel_deg_per_m", "k_toe_deg_per_m")
 
@@ -75,6 +78,8 @@ class PlannerSettings:
         k_toe_deg_per_m: toe-off pitch per metre of step beyond l_flat, eq. (19).
         h_lift: swing height of the footbase, eq. (15) (m).
         swing_pitch_order: order of the swing-foot pitch polynomial, 3 or 5 (Section 3.3).
+        support_blend_s: width of the C1 blend of the support foot's d(t) at the knots
+            inside a support (s); 0 follows eq. (17) exactly (``planner.feet``).
         cost: overrides of ``planner.com_zmp.ComZmpParams`` fields (name, value), sorted.
     """
 
@@ -84,6 +89,7 @@ class PlannerSettings:
     k_toe_deg_per_m: float
     h_lift: float
     swing_pitch_order: int = DEFAULT_SWING_PITCH_ORDER
+    support_blend_s: float = DEFAULT_SUPPORT_BLEND_S
     cost: tuple[tuple[str, float], ...] = ()
 
 
@@ -301,7 +307,7 @@ class _Validator:
     # -- tables ---------------------------------------------------------------------------
     def planner(self, t: dict[str, Any]) -> PlannerSettings:
         costs = cost_keys()
-        allowed = (*PLANNER_REQUIRED, "swing_pitch_order", *costs)
+        allowed = (*PLANNER_REQUIRED, "swing_pitch_order", "support_blend_s", *costs)
         self.keys(t, "planner.", allowed, tuple(PLANNER_REQUIRED))
         vals = {}
         for key, unit in PLANNER_REQUIRED.items():
@@ -316,6 +322,10 @@ class _Validator:
         order = t.get("swing_pitch_order", DEFAULT_SWING_PITCH_ORDER)
         if isinstance(order, bool) or order not in SWING_PITCH_ORDERS:
             self.fail("planner.swing_pitch_order", f"must be 3 or 5, got {_show(order)}")
+        blend = self.number(
+            t.get("support_blend_s", DEFAULT_SUPPORT_BLEND_S), "planner.support_blend_s", "s",
+            ge=0.0,
+        )  # fmt: skip
         cost: list[tuple[str, float]] = []
         for key in sorted(set(t) & set(costs)):
             default = costs[key]
@@ -330,7 +340,9 @@ class _Validator:
                 cost.append((key, t[key]))
             else:
                 cost.append((key, self.number(t[key], fname, "see README", ge=0.0)))
-        return PlannerSettings(**vals, swing_pitch_order=int(order), cost=tuple(cost))
+        return PlannerSettings(
+            **vals, swing_pitch_order=int(order), support_blend_s=blend, cost=tuple(cost)
+        )
 
     def sole(self, t: dict[str, Any]) -> SoleProfile:
         kind = t.get("kind")

@@ -280,3 +280,41 @@ def test_quaternion_matches_scipy():
     ref = Rotation.from_matrix(R).as_quat(scalar_first=True)
     ref *= np.sign(ref[:, :1]) * np.sign(q[:, :1])
     np.testing.assert_allclose(q, ref, atol=1e-12)
+
+
+@pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
+def test_support_blend_makes_velocities_continuous(sole):
+    steps, phases, tk, knots, vel, exact = make_walk(sole)
+    blend = 0.02
+    feet = FootTrajectories(steps, phases, tk, knots, vel, sole, H_LIFT, 5, support_blend_s=blend)
+    eps = 1e-9
+    a, b = feet.evaluate(tk[1:-1] - eps), feet.evaluate(tk[1:-1] + eps)
+    np.testing.assert_allclose(a.pos, b.pos, atol=1e-8)
+    np.testing.assert_allclose(a.vel, b.vel, atol=1e-6)
+    np.testing.assert_allclose(a.angvel, b.angvel, atol=1e-6)
+    # velocities are still the derivatives of the poses, inside the blend windows too
+    t = np.concatenate([tk[1:-1, None] + np.linspace(-0.012, 0.012, 9)[None, :]]).ravel()
+    t = t[(t > 0) & (t < feet.duration)]
+    t = t[np.min(np.abs(t[:, None] - tk[None, :]), axis=1) > 1e-5]
+    h = 1e-6
+    s, sp, sm = feet.evaluate(t), feet.evaluate(t + h), feet.evaluate(t - h)
+    np.testing.assert_allclose(s.vel, (sp.pos - sm.pos) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(s.pitch_rate, (sp.pitch - sm.pitch) / (2 * h), atol=1e-5)
+    # the contact coordinate leaves eq. (17) only within h of a knot inside a support, by at
+    # most |dv| h / 4 (dv: change of the foothold-frame ZMP rate, yaw 0 here)
+    tt = np.linspace(0.0, feet.duration, 20001)
+    d, d0 = feet.evaluate(tt).d, exact.evaluate(tt).d
+    contact = exact.evaluate(tt).contact
+    bound = np.zeros_like(d)
+    for k in range(1, len(phases)):
+        hk = min(blend / 2, phases[k - 1].duration / 2, phases[k].duration / 2)
+        near = np.abs(tt - tk[k]) < hk
+        for i, foot in enumerate(FOOTS):
+            if foot in (phases[k - 1].swing_foot, phases[k].swing_foot):
+                continue
+            bound[near, i] = abs(vel[k, i, 0] - vel[k - 1, i, 0]) * hk / 4
+    dev = np.abs(d - d0)[contact]
+    assert np.all(dev <= bound[contact] + 1e-12)
+    assert dev.max() > 1e-4  # the blend is active in this walk
+    # and the sole still rolls on the ground at d: pitch from the profile
+    np.testing.assert_allclose(feet.evaluate(tt).pitch[contact], sole.phi(d[contact]), atol=0)

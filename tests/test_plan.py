@@ -27,6 +27,20 @@ def paper_plan(request):
     return plan(load_scenario(SCENARIOS / f"{request.param}.toml"))
 
 
+@pytest.fixture(scope="module", params=NAMES)
+def exact_plan(request):
+    """The paper plans with support_blend_s = 0: eq. (17) exactly."""
+    return exact(request.param)
+
+
+def exact(name):
+    path = SCENARIOS / f"{name}.toml"
+    text = path.read_text()
+    assert "support_blend_s = 0.01 " in text
+    return plan(parse_scenario(text.replace("support_blend_s = 0.01 ", "support_blend_s = 0.0 "),
+                               str(path)))  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def fig8():
     return plan(load_scenario(SCENARIOS / "paper_fig8.toml"))
@@ -69,8 +83,8 @@ def test_public_imports():
         assert hasattr(planner, name)
 
 
-def test_support_foot_rolls_on_its_zmp(paper_plan):
-    p = paper_plan
+def test_support_foot_rolls_on_its_zmp(exact_plan):
+    p = exact_plan
     t = np.arange(0.0, p.duration, 4e-3)
     e = p.evaluate(t)
     pts = outline(p.sole)
@@ -128,19 +142,24 @@ def test_feet_continuous_and_velocities_are_derivatives(paper_plan):
         step = np.linalg.norm(np.diff(f[f"foot_{s}_pos"], axis=0), axis=-1)
         vmax = np.linalg.norm(f[f"foot_{s}_vel"], axis=-1).max()
         assert step.max() <= 2e-4 * vmax * 1.02 + 1e-12
-    # at lift-off and touchdown the velocities are continuous (footbase at rest, pitch
-    # rate matched); inside a support the pitch rate may change with the ZMP rate (eq. (17))
-    eps = 1e-9
+    # at every phase boundary position and velocity are continuous (lift-off, touchdown: the
+    # footbase at rest and the pitch rate matched; inside a support: the C1 blend)
+    eps = 1e-10  # angular accelerations reach ~1e3 rad/s^2 in the blends
     a, b = p.evaluate(knots[1:-1] - eps), p.evaluate(knots[1:-1] + eps)
-    for m, k in enumerate(range(1, len(p.phases))):
-        for s, foot in (("r", "right"), ("l", "left")):
-            if foot in (p.phases[k - 1].swing_foot, p.phases[k].swing_foot):
-                np.testing.assert_allclose(a[f"foot_{s}_vel"][m], b[f"foot_{s}_vel"][m], atol=1e-6)
-                np.testing.assert_allclose(
-                    a[f"foot_{s}_angvel"][m], b[f"foot_{s}_angvel"][m], atol=1e-6
-                )
-        np.testing.assert_allclose(a["foot_r_pos"][m], b["foot_r_pos"][m], atol=1e-8)
-        np.testing.assert_allclose(a["foot_l_pos"][m], b["foot_l_pos"][m], atol=1e-8)
+    for s in "rl":
+        for key, tol in (("pos", 1e-8), ("vel", 1e-6), ("angvel", 1e-6)):
+            np.testing.assert_allclose(a[f"foot_{s}_{key}"], b[f"foot_{s}_{key}"], atol=tol)
+
+
+def test_blended_support_stays_within_a_millimetre_of_its_zmp(paper_plan):
+    p = paper_plan
+    t = np.arange(0.0, p.duration, 1e-3)
+    e, x = p.evaluate(t), exact(p.scenario.name).evaluate(t)
+    for s in "rl":
+        c = e[f"contact_{s}"]
+        dev = np.abs(e[f"d_{s}"] - x[f"d_{s}"])[c]
+        assert dev.max() < 1e-3
+        assert np.mean(dev == 0.0) > 0.9  # eq. (17) exactly outside the short blend windows
 
 
 def test_swing_lifts_to_h_lift_and_never_penetrates(paper_plan):
