@@ -80,6 +80,8 @@ class ComZmpParams:
         terminal_zmp_weight: weight of |p_zmp,N - p_com,f|^2 (m^-2), not in eq. (12): with
             the CoM at rest over the target, the ZMP must be there too for the CoM to stay.
         penalty_weight: W, weight of the squared bound violations (m^-2).
+        penalty_start: Gauss-Newton first converges with this softer weight, then continues
+            with W from there (about a third fewer iterations on the paper walks); 0 = off.
         reg_u: weight of the time integral of each loaded foot's squared ZMP speed (s/m^2).
             Larger values make the ZMP of a loaded foot move less (shorter heel-to-toe
             roll, first lost on the decelerating steps: above about 2e-5 the 0.4 m
@@ -101,6 +103,7 @@ class ComZmpParams:
     epsilon: float = 0.01
     terminal_zmp_weight: float = 1.0
     penalty_weight: float = 1e3
+    penalty_start: float = 1e-3
     reg_u: float = 1e-5
     reg_zmp: float = 1e-6
     l_flat: float = 0.3
@@ -322,10 +325,9 @@ def _line_search(r0: np.ndarray, dr: np.ndarray, v0: np.ndarray, dv: np.ndarray,
     return float(min(max(a, pos[i]), pos[i + 1]))
 
 
-def _model(prob: _Problem, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _model(prob: _Problem, active: np.ndarray, W: float) -> tuple[np.ndarray, np.ndarray]:
     """State Hessian and gradient (N+1, 8, 8), (N+1, 8) with the penalties of the bounds in
-    ``active`` (2, N+1, 2, 2) [lo/hi, ...] added."""
-    W = prob.params.penalty_weight
+    ``active`` (2, N+1, 2, 2) [lo/hi, ...] added with weight W."""
     act_lo, act_hi = active[0], active[1]
     act = (act_lo | act_hi).astype(float)
     b = np.where(act_lo, prob.b_lo, prob.b_hi) * act
@@ -369,6 +371,9 @@ def _solve_lq_dense(prob: _Problem, Q: np.ndarray, q: np.ndarray) -> tuple[np.nd
     return X, U
 
 
+_GBSV = scipy.linalg.get_lapack_funcs(("gbsv",), (np.zeros(1),))[0]
+
+
 class _BandedKKT:
     """O(N): banded KKT in the stage-wise order [u_k, lambda_{k+1}, x_{k+1}] for k = 0..N-1.
 
@@ -380,60 +385,69 @@ class _BandedKKT:
     kl + ku + i - j holds entry (i, j), with kl extra rows for the LU fill-in); only the
     Q blocks change between Gauss-Newton iterations.
 
+    Several independent chains (the x and y problems) are stacked into one band matrix, one
+    after the other with no coupling between them, and solved by one gbsv call.
+
     Args:
-        A: (N, n, n), B: (N, n, m), R: (N, m, m) of the LQ problem; x0: (n,) fixed x_0.
+        A: (C, N, n, n), B: (C, N, n, m), R: (C, N, m, m) of C LQ problems; x0: (C, n).
     """
 
     def __init__(self, A: np.ndarray, B: np.ndarray, R: np.ndarray, x0: np.ndarray) -> None:
-        N, n, m = B.shape
+        C, N, n, m = B.shape
         b = m + 2 * n
-        self.N, self.b, self.bw, self.M = N, b, b - 1, N * b
+        K = C * N  # stages of all chains
+        self.C, self.N, self.b, self.bw, self.M = C, N, b, b - 1, K * b
         self.x0 = x0
         off = 2 * self.bw  # kl + ku
         U_, L_, X_ = slice(0, m), slice(m, m + n), slice(m + n, b)
-        D = np.zeros((N, b, b))
-        D[:, U_, U_] = R
-        D[:, U_, L_] = -np.swapaxes(B, 1, 2)
-        D[:, L_, U_] = -B
+        Af = A.reshape(K, n, n)
+        Bf = B.reshape(K, n, m)
+        D = np.zeros((K, b, b))
+        D[:, U_, U_] = R.reshape(K, m, m)
+        D[:, U_, L_] = -np.swapaxes(Bf, 1, 2)
+        D[:, L_, U_] = -Bf
         D[:, L_, X_] = np.eye(n)
         D[:, X_, L_] = np.eye(n)
         ab = np.zeros((3 * self.bw + 1, self.M))
         ii, jj = np.indices((b, b))
-        cols = (np.arange(N) * b)[:, None, None] + jj
-        rows = np.broadcast_to(off + ii - jj, (N, b, b))
+        cols = (np.arange(K) * b)[:, None, None] + jj
+        rows = np.broadcast_to(off + ii - jj, (K, b, b))
         ab[rows, cols] = D
         self.q_rows = rows[:, X_, X_]
         self.q_cols = cols[:, X_, X_]
-        if N > 1:
-            # coupling of lambda_{k+1} (block k) and x_k (block k-1): -A_k and its transpose
+        # coupling of lambda_{k+1} (block k) and x_k (block k-1): -A_k and its transpose,
+        # within each chain (its first stage sees the fixed x_0 on the right-hand side)
+        kk = np.nonzero(np.arange(K) % N != 0)[0][:, None, None]
+        if kk.size:
             ai, ci = np.indices((n, n))
-            kk = np.arange(1, N)[:, None, None]
-            negA = -A[1:]
+            negA = -Af[kk[:, 0, 0]]
+            shape = (kk.shape[0], n, n)
             # row k b + m + a, column (k-1) b + m + n + c
-            r1 = np.broadcast_to(off + m + n + ai - ci, (N - 1, n, n))
-            ab[r1, (kk - 1) * b + m + n + ci] = negA
+            ab[np.broadcast_to(off + m + n + ai - ci, shape), (kk - 1) * b + m + n + ci] = negA
             # row (k-1) b + m + n + c, column k b + m + a
-            ab[np.broadcast_to(off - b + n + ci - ai, (N - 1, n, n)), kk * b + m + ai] = negA
-        self.ab = ab
-        self.rhs = np.zeros((N, b))
-        self.rhs[0, L_] = A[0] @ x0
+            ab[np.broadcast_to(off - b + n + ci - ai, shape), kk * b + m + ai] = negA
+        self.ab = np.asfortranarray(ab)  # LAPACK's layout: no copy in the f2py wrapper
+        self.rhs = np.zeros((C, N, b))
+        self.rhs[:, 0, L_] = np.einsum("cij,cj->ci", A[:, 0], x0)
         self.slices = (U_, X_)
-        (self.gbsv,) = scipy.linalg.get_lapack_funcs(("gbsv",), (ab,))
 
     def solve(self, Q: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """X (N+1, n), U (N, m) minimising the LQ problem with state cost Q (N+1, n, n), q."""
+        """X (C, N+1, n), U (C, N, m) minimising each LQ problem with state cost Q
+        (C, N+1, n, n), q (C, N+1, n)."""
         U_, X_ = self.slices
-        ab = self.ab.copy()
-        ab[self.q_rows, self.q_cols] = Q[1:]
+        C, N, n = self.C, self.N, Q.shape[-1]
+        ab = self.ab.copy(order="F")
+        ab[self.q_rows, self.q_cols] = Q[:, 1:].reshape(C * N, n, n)
         rhs = self.rhs.copy()
-        rhs[:, X_] = -q[1:]
-        _, _, sol, info = self.gbsv(
+        rhs[:, :, X_] = -q[:, 1:]
+        _, _, sol, info = _GBSV(
             self.bw, self.bw, ab, rhs.reshape(self.M, 1), overwrite_ab=1, overwrite_b=1
         )
         if info != 0:
             raise PlannerError(f"stage 1: singular KKT system (LAPACK gbsv info {info})")
-        sol = sol.reshape(self.N, self.b)
-        return np.vstack([self.x0, sol[:, X_]]), sol[:, U_].copy()
+        sol = sol.reshape(C, N, self.b)
+        X = np.concatenate([self.x0[:, None, :], sol[:, :, X_]], axis=1)
+        return X, sol[:, :, U_]
 
 
 class _BandedSolver:
@@ -441,32 +455,32 @@ class _BandedSolver:
 
     When no foothold is rotated (every bound axis is a world axis) the cost is separable in x
     and y and the dynamics are the same per axis, so the x and y problems (n = 4, m = 2) are
-    solved separately: the band is half as wide, about 4x less work. Otherwise one coupled
-    system (n = 8, m = 4).
+    two independent chains: the band is half as wide, about 4x less work. Otherwise one
+    coupled chain (n = 8, m = 4).
     """
 
     def __init__(self, prob: _Problem) -> None:
-        self.separable = bool(np.all(prob.g[..., 0, 1] == 0.0) and np.all(prob.g[..., 1, 0] == 0.0))
+        g = prob.g
+        self.separable = bool(np.all(g[..., 0, 1] == 0.0) and np.all(g[..., 1, 0] == 0.0))
         if self.separable:
-            self.axes = [
-                _BandedKKT(
-                    prob.A[:, a::2, a::2],
-                    prob.B[:, a::2, a::2],
-                    prob.R[:, a::2, a::2],
-                    prob.x0[a::2],
-                )  # fmt: skip
-                for a in range(2)
-            ]
+            self.kkt = _BandedKKT(
+                *(np.stack([M[:, a::2, a::2] for a in range(2)]) for M in (prob.A, prob.B, prob.R)),
+                np.stack([prob.x0[a::2] for a in range(2)]),
+            )
         else:
-            self.full = _BandedKKT(prob.A, prob.B, prob.R, prob.x0)
+            self.kkt = _BandedKKT(prob.A[None], prob.B[None], prob.R[None], prob.x0[None])
 
     def solve(self, Q: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.separable:
-            return self.full.solve(Q, q)
-        X = np.zeros((Q.shape[0], _N_X))
-        U = np.zeros((Q.shape[0] - 1, _N_U))
-        for a, kkt in enumerate(self.axes):
-            X[:, a::2], U[:, a::2] = kkt.solve(Q[:, a::2, a::2], q[:, a::2])
+            X, U = self.kkt.solve(Q[None], q[None])
+            return X[0], U[0]
+        Qa = np.stack([Q[:, a::2, a::2] for a in range(2)])
+        qa = np.stack([q[:, a::2] for a in range(2)])
+        Xa, Ua = self.kkt.solve(Qa, qa)
+        X = np.empty((Q.shape[0], _N_X))
+        U = np.empty((Q.shape[0] - 1, _N_U))
+        X[:, 0::2], X[:, 1::2] = Xa[0], Xa[1]
+        U[:, 0::2], U[:, 1::2] = Ua[0], Ua[1]
         return X, U
 
 
@@ -484,37 +498,46 @@ _LQ_SOLVERS = {"banded": _BandedSolver, "dense": _DenseKKT}
 
 
 def _gauss_newton(prob: _Problem, solver: str) -> tuple[np.ndarray, np.ndarray, int, float, bool]:
-    """Gauss-Newton with an exact line search on the true penalised cost (module docstring)."""
+    """Gauss-Newton with an exact line search on the true penalised cost (module docstring).
+
+    With ``penalty_start`` < ``penalty_weight`` it first converges with the softer penalty
+    and continues from there: the soft problem's active set is close to the final one, which
+    saves iterations. ``iterations`` counts the linear solves after the first.
+    """
     lq = _LQ_SOLVERS[solver](prob).solve
-    W = prob.params.penalty_weight
-    X, U = lq(*_model(prob, np.zeros((2, *prob.b_lo.shape), dtype=bool)))
+    p = prob.params
+    weights = [p.penalty_weight]
+    if 0.0 < p.penalty_start < p.penalty_weight:
+        weights.insert(0, p.penalty_start)
+    X, U = lq(*_model(prob, np.zeros((2, *prob.b_lo.shape), dtype=bool), weights[0]))
     # r (residuals) and v (violations) are affine in (X, U): along a step they interpolate.
     r, v = _residuals(prob, X, U), _violations(prob, X)
-    cost = _penalised(r, v, W)
-    converged = False
     it = 0
-    while it < prob.params.max_iterations:
-        it += 1
-        active = v > 0.0  # strictly violated only
-        Xc, Uc = lq(*_model(prob, active))
-        rc, vc = _residuals(prob, Xc, Uc), _violations(prob, Xc)
-        if np.array_equal(vc > 0.0, active):
-            # Xc minimises the model and violates exactly the bounds the model penalises:
-            # the true cost's gradient vanishes there, so (convexity) it is the optimum.
-            X, U, cost = Xc, Uc, _penalised(rc, vc, W)
-            converged = True
-            break
-        dr, dv = rc - r, vc - v
-        alpha = _line_search(r, dr, v, dv, W)
-        X = X + alpha * (Xc - X)
-        U = U + alpha * (Uc - U)
-        r, v = r + alpha * dr, v + alpha * dv
-        new_cost = _penalised(r, v, W)
-        if cost - new_cost <= 1e-13 * cost:  # no progress left at machine precision
-            converged = True
-            cost = min(cost, new_cost)
-            break
-        cost = new_cost
+    for W in weights:
+        cost = _penalised(r, v, W)
+        converged = False
+        while it < p.max_iterations:
+            it += 1
+            active = v > 0.0  # strictly violated only
+            Xc, Uc = lq(*_model(prob, active, W))
+            rc, vc = _residuals(prob, Xc, Uc), _violations(prob, Xc)
+            if np.array_equal(vc > 0.0, active):
+                # Xc minimises the model and violates exactly the bounds the model penalises:
+                # the true cost's gradient vanishes there, so (convexity) it is the optimum.
+                X, U, r, v, cost = Xc, Uc, rc, vc, _penalised(rc, vc, W)
+                converged = True
+                break
+            dr, dv = rc - r, vc - v
+            alpha = _line_search(r, dr, v, dv, W)
+            X = X + alpha * (Xc - X)
+            U = U + alpha * (Uc - U)
+            r, v = r + alpha * dr, v + alpha * dv
+            new_cost = _penalised(r, v, W)
+            if cost - new_cost <= 1e-13 * cost:  # no progress left at machine precision
+                converged = True
+                cost = min(cost, new_cost)
+                break
+            cost = new_cost
     return X, U, it, cost, converged
 
 

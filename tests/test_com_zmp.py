@@ -287,7 +287,7 @@ def test_banded_lq_solve_equals_dense_for_coupled_and_separable() -> None:
         bounds = cz.zmp_bounds(fs, ph, SOLE, PARAMS)
         prob = cz._build_problem(fs, ph, bounds, time_constant(H), PARAMS)
         active = rng.random((2, *prob.b_lo.shape)) < 0.3
-        Q, q = cz._model(prob, active)
+        Q, q = cz._model(prob, active, PARAMS.penalty_weight)
         banded = cz._BandedSolver(prob)
         assert banded.separable == all(f.yaw == 0.0 for f in fs)
         Xb, Ub = banded.solve(Q, q)
