@@ -271,20 +271,29 @@ class _TopicFormatter:
 
     def __call__(self, row: np.ndarray) -> str:
         seg = row[self.start : self.stop]
-        if np.all(np.abs(seg) < _FIXED_LIMIT):  # False for NaN
+        small = np.abs(seg) < _FIXED_LIMIT  # False for NaN
+        if small.all():
             vals = np.rint(seg * 1e9).astype(np.int64).tolist()
-            template, scale = self.fixed, 1_000_000_000
-        else:
-            vals = seg.tolist()
-            template, scale = self.floating, 1
+            return self._fill(self.fixed, vals, 1_000_000_000)
+        if not np.isfinite(seg[~small]).any():  # only NaN/inf: null for them, fixed for the rest
+            nano = np.rint(np.where(small, seg, 0.0) * 1e9).astype(np.int64)
+            nano[~small] = _NULL_SENTINEL
+            text = self._fill(self.fixed, nano.tolist(), 1_000_000_000)
+            return text.replace(_NULL_TEXT, "null")
+        text = self._fill(self.floating, seg.tolist(), 1)
+        return _NONFINITE.sub("null", text)
+
+    def _fill(self, template: str, vals: list[Any], scale: int) -> str:
         for i in self.bools:
             vals[i] = "true" if vals[i] else "false"
         for i, choices in self.enums:
             vals[i] = choices[round(vals[i] / scale)]
-        text = template % tuple(vals)
-        return text if scale != 1 else _NONFINITE.sub("null", text)
+        return template % tuple(vals)
 
 
+#: Stand-in integer for NaN in the fixed format, replaced by ``null`` in the text.
+_NULL_SENTINEL = -(2**63) + 7
+_NULL_TEXT = f"{_NULL_SENTINEL}e-9"
 #: Non-finite numbers as ``%`` formatting (nan, inf) and json.dumps (NaN, Infinity) write them.
 _NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan|NaN|-?Infinity)")
 
@@ -294,6 +303,10 @@ _NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan|NaN|-?Infinity)")
 _HEADER = struct.Struct("<BIq")
 _SETUP, _ROW, _STATE, _RAW, _META, _FINISH = range(6)
 _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: Queued tick rows are written once they reach this size (~20 ticks), or with any other frame.
+_FLUSH_BYTES = 32 * 1024
+#: Scheduling niceness of the writer child: it must not preempt the control loop.
+WRITER_NICENESS = 10
 
 
 def _versions(extra: dict[str, str]) -> dict[str, str]:
@@ -398,6 +411,7 @@ class McapLogger:
         self._last_t = -math.inf
         self._closed = False
         self.n_ticks = 0
+        self._buf = bytearray()
         n_joints = len(self.joint_names)
         self._row_len = sum(f.size for fs in ts_fields(n_joints).values() for f in fs)
         try:
@@ -458,17 +472,32 @@ class McapLogger:
 
     # -- writing ------------------------------------------------------------------------
     def _send(self, kind: int, t_ns: int, payload: bytes) -> None:
-        """Write one frame whole: SIGINT is held back while writing, so that Ctrl-C during a
-        blocked write cannot leave half a frame in the pipe (it is raised right after)."""
+        """Queue one frame; tick rows are written in batches (see :meth:`_flush`)."""
         if self._closed:
             raise LogError(f"{self.path}: the logger is closed")
-        frame = memoryview(_HEADER.pack(kind, len(payload), t_ns) + payload)
+        self._buf += _HEADER.pack(kind, len(payload), t_ns)
+        self._buf += payload
+        if kind != _ROW or len(self._buf) >= _FLUSH_BYTES:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the queued frames to the pipe.
+
+        Batching (one write per ~10 ticks instead of per tick) matters on a busy machine:
+        each write wakes the writer child, which would otherwise preempt the loop every tick.
+        SIGINT/SIGTERM are held back while writing, so Ctrl-C during a blocked write cannot
+        leave half a frame in the pipe (it is raised right after).
+        """
+        if not self._buf:
+            return
+        data = memoryview(bytes(self._buf))
+        self._buf.clear()
         fd = self._pipe.fileno()
         old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
         try:
-            while frame:
-                frame = frame[os.write(fd, frame) :]
-        except (BrokenPipeError, OSError) as exc:
+            while data:
+                data = data[os.write(fd, data) :]
+        except OSError as exc:
             self._closed = True
             code = self._proc.wait()
             raise LogError(f"{self.path}: the log writer stopped (exit code {code})") from exc
@@ -577,9 +606,29 @@ MARKER_STYLES = (
 COM_GROUND_STYLE = ("com_ground", fx.color(0.0, 0.6, 0.0, 0.5), 0.03)
 
 
+class _Zstd1:
+    """``zstandard`` as mcap's writer sees it, with ``compress`` at level 1.
+
+    The writer compresses each chunk with ``zstandard.compress`` (level 3); on these logs
+    level 1 is ~1.6x faster and compresses as well (measured: 9.4 vs 5.9 ms per MiB chunk,
+    331 vs 319 KiB). Other attributes pass through to the real module.
+    """
+
+    def __init__(self, zstandard: Any) -> None:
+        self._z = zstandard
+        self.compress = zstandard.ZstdCompressor(level=1).compress
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._z, name)
+
+
 def _writer_main(fd: int) -> int:
     """Read frames from stdin and write the MCAP file on ``fd`` (the child process)."""
+    import mcap.writer
     from mcap.writer import CompressionType, Writer
+
+    if getattr(mcap.writer, "zstandard", None) is not None:
+        mcap.writer.zstandard = _Zstd1(mcap.writer.zstandard)
 
     inp = sys.stdin.buffer
     out = os.fdopen(fd, "wb", buffering=1 << 20)
@@ -946,10 +995,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 2
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(WRITER_NICENESS)
     t0 = time.perf_counter()
-    code = _writer_main(int(args[1]))
+    profile = os.environ.get("HEELTOE_LOG_PROFILE")  # file for cProfile stats of the writer
+    if profile:
+        import cProfile
+
+        prof = cProfile.Profile()
+        code = prof.runcall(_writer_main, int(args[1]))
+        prof.dump_stats(profile)
+    else:
+        code = _writer_main(int(args[1]))
     if os.environ.get("HEELTOE_LOG_DEBUG"):
-        print(f"log writer: {time.perf_counter() - t0:.2f} s", file=sys.stderr)
+        cpu = time.process_time()
+        print(
+            f"log writer: {time.perf_counter() - t0:.2f} s wall, {cpu:.2f} s CPU", file=sys.stderr
+        )
     return code
 
 

@@ -254,7 +254,10 @@ def test_run_loop_killed_without_closing(tmp_path):
         time.sleep(0.05)
     assert log.complete
     assert log.summary["ended"] == "aborted"
-    assert log.counts[TS_TOPIC] == 40
+    # rows are written in batches, flushed with every /sim/state frame (10 ms): at most the
+    # ticks since the last one are lost with the process
+    assert 31 <= log.counts[TS_TOPIC] <= 40
+    assert log.counts[STATE_TOPIC] == 4  # t = 0, 10, 20, 30 ms
 
 
 def test_bad_output_path_is_a_clear_error(tmp_path):
