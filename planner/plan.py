@@ -214,9 +214,16 @@ class Plan:
         return np.arange(n) * dt
 
     def _build_table(self) -> None:
-        """Evaluate the plan on the sample grid (read-only arrays, scalars as Python values)."""
-        tab = self.evaluate(self._grid(self.sample_dt))
-        self._n_table = len(tab["w_r"])
+        """Evaluate the plan on the sample grid (read-only arrays, scalars as Python values).
+
+        The last row is the end of the plan (t = duration), also when it is off the grid.
+        """
+        grid = self._grid(self.sample_dt)
+        self._n_grid = len(grid)
+        if self.duration - grid[-1] > SNAP_TOL:
+            grid = np.append(grid, self.duration)
+        tab = self.evaluate(grid)
+        self._n_table = len(grid)
         scalar_keys = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
         self._scalars = list(zip(*(tab[k].tolist() for k in scalar_keys), strict=True))
         self._scalar_set = [(_SETTERS[k], j) for j, k in enumerate(scalar_keys)]
@@ -229,12 +236,17 @@ class Plan:
         self._table_built = True
 
     def sample(self, t: float) -> PlanSample:
-        """The reference at time ``t`` (s), clipped to [0, duration] for the values."""
+        """The reference at time ``t`` (s); the values are those at t clipped to [0, duration]."""
         t = float(t)
         if not self._table_built:
             self._build_table()
-        i = round(t / self.sample_dt)
-        if 0 <= i < self._n_table and abs(t - i * self.sample_dt) <= SNAP_TOL:
+        tc = min(max(t, 0.0), self.duration)
+        if tc >= self.duration - SNAP_TOL:
+            i, fast = self._n_table - 1, True  # the end of the plan (also after it)
+        else:
+            i = round(tc / self.sample_dt)
+            fast = i < self._n_grid and abs(tc - i * self.sample_dt) <= SNAP_TOL
+        if fast:
             # fast path: fill the frozen slots directly from the table row
             out = object.__new__(PlanSample)
             _SETTERS["t"](out, t)
@@ -244,7 +256,7 @@ class Plan:
             for setter, v in self._vector_set:
                 setter(out, v[i])
             return out
-        ev = self.evaluate(np.array([t]))
+        ev = self.evaluate(np.array([tc]))
         kw = {k: v[0] for k, v in ev.items()}
         for k in ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS):
             kw[k] = kw[k].item()

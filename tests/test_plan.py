@@ -295,3 +295,21 @@ def test_sample_off_grid_is_exact(fig8):
     end = fig8.sample(fig8.duration)
     np.testing.assert_allclose(end.com_vel, 0.0, atol=1e-3)  # stage 1: terminal cost
     assert end.pitch_r == 0.0 and end.pitch_l == 0.0
+
+
+def test_sample_clips_and_ends_off_the_grid():
+    text = (
+        (SCENARIOS / "paper_fig8.toml").read_text().replace("final_dsp = 1.0", "final_dsp = 1.0337")
+    )
+    p = plan(parse_scenario(text, "odd.toml"))
+    assert abs(p.duration / 1e-3 - round(p.duration / 1e-3)) > 0.1  # the end is off the grid
+    end = p.evaluate(np.array([p.duration]))
+    start = p.evaluate(np.array([0.0]))
+    for t, ref in ((p.duration, end), (p.duration + 5.0, end), (-1.0, start), (0.0, start)):
+        s = p.sample(t)
+        assert s.t == t
+        for k in ("com", "foot_r_pos", "foot_l_quat", "zmp", "foot_r_vel"):
+            np.testing.assert_allclose(getattr(s, k), ref[k][0], atol=1e-12)
+    # a time just before the end, off the grid, is evaluated exactly (not snapped to the end)
+    t = p.duration - 4e-4
+    np.testing.assert_allclose(p.sample(t).com, p.evaluate(np.array([t]))["com"][0], atol=1e-12)
