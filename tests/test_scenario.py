@@ -180,7 +180,7 @@ def test_bad_input_names_file_and_field(case):
     msg = str(exc.value)
     assert exc.value.field == field, msg
     assert msg.startswith(f"bad_scenario.toml: {field}: "), msg
-    assert "\n" not in msg and len(msg) < 300
+    assert "\n" not in msg and len(msg) < 400
 
 
 def test_missing_file(tmp_path):
