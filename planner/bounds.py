@@ -53,15 +53,9 @@ class BoundParams(Protocol):
     zmp_margin_y: float
 
 
-def pitch_limits_eq19(
-    footsteps: Sequence[Footstep], l_flat: float, k_heel_deg_per_m: float, k_toe_deg_per_m: float
+def _eq19(
+    ls: np.ndarray, l_flat: float, k_heel_deg_per_m: float, k_toe_deg_per_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pitch limits of eq. (19) per global footstep, not clipped.
-
-    Returns:
-        ``(lower, upper)``, each (n,) rad; ``lower <= 0 <= upper``.
-    """
-    ls = step_lengths(footsteps)
     # max(0, l - l_flat), with steps within STEP_TOLERANCE of l_flat counted as flat: footstep
     # positions are sums of step lengths, so a 0.3 m step can come out as 0.30000000000000004
     over = ls - l_flat
@@ -70,6 +64,26 @@ def pitch_limits_eq19(
     lower = -math.radians(k_heel_deg_per_m) * over_prev
     upper = math.radians(k_toe_deg_per_m) * over
     return lower, upper
+
+
+def _clip_to_sole(
+    lower: np.ndarray, upper: np.ndarray, sole: SoleProfile, pitch_margin_deg: float
+) -> tuple[np.ndarray, np.ndarray]:
+    margin = math.radians(pitch_margin_deg)
+    upper = np.minimum(upper, max(0.0, sole.max_pitch_toe - margin))
+    lower = np.maximum(lower, -max(0.0, sole.max_pitch_heel - margin))
+    return lower, upper
+
+
+def pitch_limits_eq19(
+    footsteps: Sequence[Footstep], l_flat: float, k_heel_deg_per_m: float, k_toe_deg_per_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch limits of eq. (19) per global footstep, not clipped.
+
+    Returns:
+        ``(lower, upper)``, each (n,) rad; ``lower <= 0 <= upper``.
+    """
+    return _eq19(step_lengths(footsteps), l_flat, k_heel_deg_per_m, k_toe_deg_per_m)
 
 
 def pitch_limits(
@@ -86,10 +100,7 @@ def pitch_limits(
         ``(lower, upper)``, each (n,) rad.
     """
     lower, upper = pitch_limits_eq19(footsteps, l_flat, k_heel_deg_per_m, k_toe_deg_per_m)
-    margin = math.radians(pitch_margin_deg)
-    upper = np.minimum(upper, max(0.0, sole.max_pitch_toe - margin))
-    lower = np.maximum(lower, -max(0.0, sole.max_pitch_heel - margin))
-    return lower, upper
+    return _clip_to_sole(lower, upper, sole, pitch_margin_deg)
 
 
 @dataclass(frozen=True)
@@ -135,31 +146,22 @@ def zmp_bounds(
     k = N, in phase k-1's foothold; a foot always touches the ground on one side of a knot.
     """
     ls = step_lengths(footsteps)
-    low19, up19 = pitch_limits_eq19(
-        footsteps, params.l_flat, params.k_heel_deg_per_m, params.k_toe_deg_per_m
-    )
-    low, up = pitch_limits(
-        footsteps,
-        params.l_flat,
-        params.k_heel_deg_per_m,
-        params.k_toe_deg_per_m,
-        sole,
-        params.pitch_margin_deg,
-    )
+    low19, up19 = _eq19(ls, params.l_flat, params.k_heel_deg_per_m, params.k_toe_deg_per_m)
+    low, up = _clip_to_sole(low19, up19, sole, params.pitch_margin_deg)
     # eq. (20): ZMP x range from the pitch range through phi^-1
     x_lo = np.asarray(sole.phi_inv_heel(low), dtype=float)
     x_hi = np.asarray(sole.phi_inv_toe(up), dtype=float)
 
     N = len(phases)
-    foothold = np.zeros((N + 1, 2), dtype=int)
-    landing = np.zeros((N + 1, 2), dtype=bool)
-    liftoff = np.zeros((N + 1, 2), dtype=bool)
-    for k in range(N + 1):
-        ph = phases[min(k, N - 1)]
-        foothold[k] = (ph.foothold_r, ph.foothold_l)
-        for i, foot in enumerate(("right", "left")):
-            liftoff[k, i] = k < N and phases[k].swing_foot == foot
-            landing[k, i] = k > 0 and phases[k - 1].swing_foot == foot
+    last = phases[-1]
+    foothold = np.array(
+        [(p.foothold_r, p.foothold_l) for p in phases] + [(last.foothold_r, last.foothold_l)]
+    )
+    # swinging[k, i]: foot i swings in phase k (k = N: no phase, no swing)
+    kinds = np.array([p.kind for p in phases] + ["D"])
+    swinging = np.stack([kinds == "L", kinds == "R"], axis=1)
+    liftoff = swinging
+    landing = np.concatenate([np.zeros((1, 2), dtype=bool), swinging[:-1]])
 
     mx, my = params.zmp_margin_x, params.zmp_margin_y
     half_w = 0.5 * sole.width - my

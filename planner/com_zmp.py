@@ -47,6 +47,7 @@ z decouples exactly (level ground, yaw rotates only x and y): the optimisation r
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -374,6 +375,49 @@ def _solve_lq_dense(prob: _Problem, Q: np.ndarray, q: np.ndarray) -> tuple[np.nd
 _GBSV = scipy.linalg.get_lapack_funcs(("gbsv",), (np.zeros(1),))[0]
 
 
+@dataclass(frozen=True)
+class _BandLayout:
+    """Where the blocks of ``_BandedKKT`` go in the gbsv band storage (depends on shapes)."""
+
+    rows: np.ndarray  # (K, b, b) band rows / columns of the diagonal blocks
+    cols: np.ndarray
+    q_rows: np.ndarray  # (K, n, n) of the Q_{k+1} blocks
+    q_cols: np.ndarray
+    coupled: np.ndarray  # (K',) stages k coupled to stage k-1 of the same chain
+    a_rows: np.ndarray  # (K', n, n) of -A_k (lambda_{k+1} rows, x_k columns)
+    a_cols: np.ndarray
+    at_rows: np.ndarray  # (K', n, n) of -A_k^T (x_k rows, lambda_{k+1} columns)
+    at_cols: np.ndarray
+
+
+@functools.lru_cache(maxsize=32)
+def _band_layout(C: int, N: int, n: int, m: int) -> _BandLayout:
+    b = m + 2 * n
+    K = C * N
+    off = 2 * (b - 1)  # kl + ku: row of the diagonal
+    X_ = slice(m + n, b)
+    ii, jj = np.indices((b, b))
+    cols = (np.arange(K) * b)[:, None, None] + jj
+    rows = np.broadcast_to(off + ii - jj, (K, b, b))
+    coupled = np.nonzero(np.arange(K) % N != 0)[0]
+    kk = coupled[:, None, None]
+    ai, ci = np.indices((n, n))
+    shape = (len(coupled), n, n)
+    return _BandLayout(
+        rows,
+        cols,
+        rows[:, X_, X_],
+        cols[:, X_, X_],
+        coupled,
+        # row k b + m + a, column (k-1) b + m + n + c
+        np.broadcast_to(off + m + n + ai - ci, shape),
+        (kk - 1) * b + m + n + ci,
+        # row (k-1) b + m + n + c, column k b + m + a
+        np.broadcast_to(off - b + n + ci - ai, shape),
+        kk * b + m + ai,
+    )
+
+
 class _BandedKKT:
     """O(N): banded KKT in the stage-wise order [u_k, lambda_{k+1}, x_{k+1}] for k = 0..N-1.
 
@@ -398,9 +442,7 @@ class _BandedKKT:
         K = C * N  # stages of all chains
         self.C, self.N, self.b, self.bw, self.M = C, N, b, b - 1, K * b
         self.x0 = x0
-        off = 2 * self.bw  # kl + ku
         U_, L_, X_ = slice(0, m), slice(m, m + n), slice(m + n, b)
-        Af = A.reshape(K, n, n)
         Bf = B.reshape(K, n, m)
         D = np.zeros((K, b, b))
         D[:, U_, U_] = R.reshape(K, m, m)
@@ -408,25 +450,14 @@ class _BandedKKT:
         D[:, L_, U_] = -Bf
         D[:, L_, X_] = np.eye(n)
         D[:, X_, L_] = np.eye(n)
-        ab = np.zeros((3 * self.bw + 1, self.M))
-        ii, jj = np.indices((b, b))
-        cols = (np.arange(K) * b)[:, None, None] + jj
-        rows = np.broadcast_to(off + ii - jj, (K, b, b))
-        ab[rows, cols] = D
-        self.q_rows = rows[:, X_, X_]
-        self.q_cols = cols[:, X_, X_]
-        # coupling of lambda_{k+1} (block k) and x_k (block k-1): -A_k and its transpose,
-        # within each chain (its first stage sees the fixed x_0 on the right-hand side)
-        kk = np.nonzero(np.arange(K) % N != 0)[0][:, None, None]
-        if kk.size:
-            ai, ci = np.indices((n, n))
-            negA = -Af[kk[:, 0, 0]]
-            shape = (kk.shape[0], n, n)
-            # row k b + m + a, column (k-1) b + m + n + c
-            ab[np.broadcast_to(off + m + n + ai - ci, shape), (kk - 1) * b + m + n + ci] = negA
-            # row (k-1) b + m + n + c, column k b + m + a
-            ab[np.broadcast_to(off - b + n + ci - ai, shape), kk * b + m + ai] = negA
-        self.ab = np.asfortranarray(ab)  # LAPACK's layout: no copy in the f2py wrapper
+        lay = _band_layout(C, N, n, m)
+        ab = np.zeros((3 * self.bw + 1, self.M), order="F")  # LAPACK's layout
+        ab[lay.rows, lay.cols] = D
+        negA = -A.reshape(K, n, n)[lay.coupled]
+        ab[lay.a_rows, lay.a_cols] = negA
+        ab[lay.at_rows, lay.at_cols] = negA
+        self.ab = ab
+        self.q_rows, self.q_cols = lay.q_rows, lay.q_cols
         self.rhs = np.zeros((C, N, b))
         self.rhs[:, 0, L_] = np.einsum("cij,cj->ci", A[:, 0], x0)
         self.slices = (U_, X_)
