@@ -6,15 +6,24 @@ steps, with the O(N) banded KKT solver and the dense reference solver in the sam
 Prints the median of several runs, the Gauss-Newton iteration count, the ratio
 banded / dense, and the growth of the banded time with the number of steps.
 
+BLAS runs single-threaded unless --blas-threads says otherwise (set before numpy loads): on
+this shared 2-core machine a multi-threaded OpenBLAS made the dense solve up to 30x slower.
+
 Run:  python benchmarks/bench_planner.py [--repeats 15] [--dense-max-steps 100]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
+
+if __name__ == "__main__":  # thread count must be fixed before numpy is imported
+    _n = sys.argv[sys.argv.index("--blas-threads") + 1] if "--blas-threads" in sys.argv else "1"
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, _n)
 
 from planner.com_zmp import ComZmpParams, solve_com_zmp
 from planner.footsteps import straight_walk
@@ -51,8 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=15, help="runs per case (banded)")
     ap.add_argument("--dense-repeats", type=int, default=3, help="runs per case (dense)")
     ap.add_argument("--dense-max-steps", type=int, default=100, help="skip dense above this")
+    ap.add_argument("--blas-threads", default="1", help="BLAS threads (default 1)")
     args = ap.parse_args(argv)
     print("command: python " + " ".join(sys.argv))
+    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     cases = [("paper fig8 (12 footsteps)", PAPER_STEPS)] + [
         (f"{n}-step walk", walk_steps(n)) for n in (20, 25, 50, 100, 200)
     ]
