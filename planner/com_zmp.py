@@ -50,7 +50,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -60,7 +60,7 @@ from planner.bounds import ZmpBounds, zmp_bounds
 from planner.errors import PlannerError
 from planner.footsteps import Footstep, validate_footsteps
 from planner.lipm import LipmSample, axis_matrices, evaluate, phase_arrays, time_constant
-from planner.phases import Phase, phase_index
+from planner.phases import Phase
 from planner.sole import SoleProfile
 
 SOLVERS = ("banded", "dense")
@@ -150,6 +150,12 @@ class ComZmpTrajectory:
     cost: float
     converged: bool
     solver: str
+    _phase_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] = field(
+        init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_phase_arrays", phase_arrays(self.phases))
 
     @property
     def duration(self) -> float:
@@ -159,8 +165,9 @@ class ComZmpTrajectory:
     def evaluate(self, t: ArrayLike) -> ComZmpSample:
         """CoM, ZMPs and weights at times t (any shape), clipped to [0, duration]."""
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        k = phase_index(self.phases, t)
-        tau, w0, w1 = phase_arrays(self.phases)
+        # phase k holds t_k <= t < t_k+1 (right-continuous; t_f is in the last phase)
+        k = np.clip(np.searchsorted(self.t_knots, t, side="right") - 1, 0, len(self.phases) - 1)
+        tau, w0, w1 = self._phase_arrays
         s = evaluate(self.x[k], self.u[k], w0[k], w1[k], tau[k], t - self.t_knots[k], self.T)
         return ComZmpSample(**vars(s), phase=k)
 
