@@ -279,6 +279,16 @@ class Plan:
         out["com_height"] = np.array(self.com_height)
         return out
 
+    def supports(self) -> list[tuple[int, str, float, float]]:
+        """``(footstep, foot, t_land, t_leave)`` of each footstep landed on and left (2..n-3)."""
+        out = []
+        for j in range(2, len(self.footsteps) - 2):
+            foot = self.footsteps[j].foot
+            land = next(p for p in self.phases if p.swing_to == j).t_end
+            leave = next(p for p in self.phases if p.swing_foot == foot and p.foothold(foot) == j)
+            out.append((j, foot, land, leave.t_start))
+        return out
+
     def gait_table(self, dt: float = 1e-3, pitch_tol: float = 1e-4) -> list[GaitRow]:
         """Heel strike, toe-off and heel-off phase of each footstep that is landed on and left.
 
@@ -289,15 +299,12 @@ class Plan:
         ev = self.evaluate(t)
         ls = step_lengths(self.footsteps)
         rows = []
-        for j in range(2, len(self.footsteps) - 2):
-            foot = self.footsteps[j].foot
+        for j, foot, land, leave in self.supports():
             s = foot[0]
-            land = next(p for p in self.phases if p.swing_to == j).t_end
-            leave = next(p for p in self.phases if p.swing_foot == foot and p.foothold(foot) == j)
-            inside = (t >= land) & (t <= leave.t_start)
+            inside = (t >= land) & (t <= leave)
             pitch = ev[f"pitch_{s}"]
             loaded = inside & (ev[f"w_{s}"] > 1e-3)
-            a = self.feet.evaluate(np.array([land, leave.t_start]))
+            a = self.feet.evaluate(np.array([land, leave]))
             i = FOOTS.index(foot)
             up = np.nonzero(loaded & (pitch > pitch_tol))[0]
             if len(up) == 0:

@@ -202,12 +202,9 @@ def test_pitch_follows_step_length_within_eq19(paper_plan):
     e = p.evaluate(t)
     tol = math.radians(0.5)  # bounds are penalties (ComZmpParams.zmp_margin_x keeps them in)
     toe, heel = {}, {}
-    for j in range(2, len(p.footsteps) - 2):
-        foot = p.footsteps[j].foot
+    for j, foot, land, leave in p.supports():
         s = foot[0]
-        land = next(ph for ph in p.phases if ph.swing_to == j).t_end
-        leave = next(ph for ph in p.phases if ph.swing_foot == foot and ph.foothold(foot) == j)
-        inside = (t >= land) & (t <= leave.t_start)
+        inside = (t >= land) & (t <= leave)
         pitch = e[f"pitch_{s}"][inside]
         assert pitch.max() <= upper[j] + tol and pitch.min() >= lower[j] - tol
         if upper[j] == 0.0:
