@@ -21,7 +21,7 @@ from models.description import (
 from models.pinocchio_model import actuated_joint_names, build_pinocchio, reference_configuration
 
 #: robot name -> module under models/ that defines ``describe()``.
-_ROBOTS: dict[str, str] = {"talos": "models.talos"}
+_ROBOTS: dict[str, str] = {"g1": "models.g1", "talos": "models.talos"}
 
 
 def list_robots() -> tuple[str, ...]:

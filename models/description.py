@@ -98,7 +98,8 @@ class RobotDescription:
     Attributes:
         name: registry key (``get_robot(name)``).
         urdf: URDF file (absolute, resolved at :func:`get_robot` time).
-        srdf: SRDF with the reference posture.
+        srdf: SRDF with the reference posture, or None when the robot ships none (then
+            ``reference_joints`` gives the posture).
         package_dirs: directories that ``package://`` URIs are resolved against.
         package_prefix: URI prefix replaced by ``package_dirs[0]`` for MuJoCo.
         reference_posture: SRDF group_state used as the standing posture.
@@ -116,12 +117,14 @@ class RobotDescription:
         joint_armature: reflected rotor inertia per joint (kg m^2), same in both models.
         joint_damping: viscous damping per joint in MuJoCo (N m s/rad); 0 in Pinocchio.
         default_armature, default_damping: for joints not listed above.
+        reference_joints: joint angles of the reference posture when there is no SRDF
+            (joints not listed stay at Pinocchio's neutral value).
         notes: how the defaults were chosen.
     """
 
     name: str
     urdf: Path
-    srdf: Path
+    srdf: Path | None
     package_dirs: tuple[Path, ...]
     package_prefix: str
     reference_posture: str
@@ -143,6 +146,7 @@ class RobotDescription:
     joint_damping: dict[str, float] = field(default_factory=dict)
     default_armature: float = 0.0
     default_damping: float = 0.0
+    reference_joints: dict[str, float] = field(default_factory=dict)
     notes: str = ""
 
     @property
@@ -187,5 +191,5 @@ class RobotDescription:
         """Raise :class:`RobotFileError` naming the first missing file."""
         if not self.urdf.is_file():
             raise RobotFileError(self.name, "URDF", self.urdf)
-        if not self.srdf.is_file():
+        if self.srdf is not None and not self.srdf.is_file():
             raise RobotFileError(self.name, "SRDF", self.srdf)

@@ -40,18 +40,30 @@ def build_pinocchio(robot: RobotDescription) -> pin.Model:
 
 
 def reference_configuration(robot: RobotDescription, model: pin.Model) -> np.ndarray:
-    """The SRDF's reference posture with the base lowered so the lower sole is at z = 0.
+    """The reference posture with the base lowered so the lower sole is at z = 0.
+
+    From the SRDF's ``robot.reference_posture`` group_state, or, for a robot without SRDF,
+    from ``robot.reference_joints`` (base upright at x = y = 0).
 
     Returns:
         (nq,) configuration; base x, y and orientation as in the SRDF.
     """
-    pin.loadReferenceConfigurations(model, str(robot.srdf), False)
-    if robot.reference_posture not in model.referenceConfigurations:
-        raise HeeltoeError(
-            f"{robot.srdf}: group_state {robot.reference_posture!r} not found; available: "
-            + ", ".join(model.referenceConfigurations.keys())
-        )
-    q = np.array(model.referenceConfigurations[robot.reference_posture], dtype=float)
+    if robot.srdf is not None:
+        pin.loadReferenceConfigurations(model, str(robot.srdf), False)
+        if robot.reference_posture not in model.referenceConfigurations:
+            raise HeeltoeError(
+                f"{robot.srdf}: group_state {robot.reference_posture!r} not found; available: "
+                + ", ".join(model.referenceConfigurations.keys())
+            )
+        q = np.array(model.referenceConfigurations[robot.reference_posture], dtype=float)
+    else:
+        q = pin.neutral(model)
+        for name, value in robot.reference_joints.items():
+            if not model.existJointName(name):
+                raise HeeltoeError(
+                    f"robot {robot.name!r}: reference joint {name!r} not in the URDF"
+                )
+            q[model.joints[model.getJointId(name)].idx_q] = value
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
     z = min(data.oMf[model.getFrameId(f.sole_frame)].translation[2] for f in robot.feet)

@@ -24,14 +24,23 @@ ROBOT = models.get_robot("talos")
 G = 9.81
 
 
-def _gains(names, kp_leg):
+#: PD gains of the hold: leg joints, other joints (N m/rad); grippers 1; Kd = Kp / 30
+KP_LEG = {"talos": 1000.0, "g1": 500.0}
+KP_OTHER = {"talos": 300.0, "g1": 100.0}
+
+
+def _gains(names, robot=ROBOT):
+    legs = set(robot.legs)
     kp = np.array(
-        [kp_leg if n.startswith("leg") else (1.0 if "gripper" in n else 300.0) for n in names]
+        [
+            KP_LEG[robot.name] if n in legs else (1.0 if "gripper" in n else KP_OTHER[robot.name])
+            for n in names
+        ]
     )
     return kp, kp / 30.0
 
 
-def _static_feedforward(pm, q0):
+def _static_feedforward(pm, q0, robot=ROBOT):
     """Joint torques holding q0 against gravity with each sole carrying a share of the weight
     (least-norm sole wrenches balancing the base's 6 equations): tau = g(q) - J^T w."""
     pd = pm.createData()
@@ -41,28 +50,31 @@ def _static_feedforward(pm, q0):
     JT = np.hstack(
         [
             pin.getFrameJacobian(pm, pd, pm.getFrameId(f.sole_frame), pin.LOCAL_WORLD_ALIGNED).T
-            for f in ROBOT.feet
+            for f in robot.feet
         ]
     )
     w = np.linalg.lstsq(JT[:6], g[:6], rcond=None)[0]
     return (g - JT @ w)[6:]
 
 
-@pytest.fixture(scope="module", params=["clothoid", "circular"])
+@pytest.fixture(
+    scope="module", params=[("talos", "clothoid"), ("talos", "circular"), ("g1", "clothoid")]
+)
 def standing(request):
-    """Simulate 5 s of PD hold of half_sitting (plus the static gravity feedforward)."""
-    sole = ROBOT.default_sole(request.param)
-    mj = build_mujoco_model(ROBOT, sole)
-    pm = models.build_pinocchio(ROBOT)
+    """Simulate 5 s of PD hold of the reference posture (plus the static gravity feedforward)."""
+    robot = models.get_robot(request.param[0])
+    sole = robot.default_sole(request.param[1])
+    mj = build_mujoco_model(robot, sole)
+    pm = models.build_pinocchio(robot)
     jm = JointMap(mj, pm)
-    q0 = models.reference_configuration(ROBOT, pm)
+    q0 = models.reference_configuration(robot, pm)
     d = mujoco.MjData(mj)
     d.qpos[:], d.qvel[:] = jm.pin_to_mj(q0, np.zeros(pm.nv))
     mujoco.mj_forward(mj, d)
-    cm = ContactMeasure(mj, ROBOT)
-    kp, kd = _gains(jm.joint_names, 1000.0)
-    tau_ff = _static_feedforward(pm, q0)
-    sites = [mj.site(f.sole_frame).id for f in ROBOT.feet]
+    cm = ContactMeasure(mj, robot)
+    kp, kd = _gains(jm.joint_names, robot)
+    tau_ff = _static_feedforward(pm, q0, robot)
+    sites = [mj.site(f.sole_frame).id for f in robot.feet]
     sole0 = np.array([d.site_xpos[s].copy() for s in sites])
     base0 = d.qpos[:3].copy()
     rec = {
@@ -167,7 +179,7 @@ def _held_robot(sole_kind, ankle_pitch, pen=0.002):
     act = np.array([mj.actuator(n).id for n in names])
     q_j = q[7:]
     d.qpos[qadr] = q_j
-    kp, kd = _gains(names, 1000.0)
+    kp, kd = _gains(names)
     for _ in range(600):
         tau = kp * (q_j - d.qpos[qadr]) - kd * d.qvel[dadr]
         d.ctrl[act] = tau

@@ -18,9 +18,9 @@ from sim.convert import JointMap, quat_wxyz_to_matrix
 from sim.mjmodel import build_mujoco_model
 
 
-@pytest.fixture(scope="module")
-def setup():
-    robot = models.get_robot("talos")
+@pytest.fixture(scope="module", params=["talos", "g1"])
+def setup(request):
+    robot = models.get_robot(request.param)
     mj = build_mujoco_model(robot, robot.default_sole("clothoid"))
     pm = models.build_pinocchio(robot)
     return robot, mj, pm, JointMap(mj, pm)
@@ -44,7 +44,7 @@ def _mj_data(mj, jm, q, v):
 
 def test_same_mass_joints_limits(setup):
     robot, mj, pm, jm = setup
-    assert mj.nq == pm.nq and mj.nv == pm.nv and mj.nu == 32
+    assert mj.nq == pm.nq and mj.nv == pm.nv and mj.nu == len(robot.actuated_joints)
     assert mj.body_subtreemass[0] == pytest.approx(pin.computeTotalMass(pm), abs=1e-9)
     mj_names = {mj.joint(i).name for i in range(1, mj.njnt)}
     assert set(jm.joint_names) == mj_names == set(robot.actuated_joints)
@@ -75,7 +75,7 @@ def test_frame_poses_and_com_random_configurations(setup):
         if f.type == pin.FrameType.BODY
         and mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, f.name) >= 0
     ]
-    assert len(common) >= 40
+    assert len(common) >= 30
     sites = [f.sole_frame for f in robot.feet]
     for _ in range(10):
         q, v = _random_state(pm, rng)
@@ -174,7 +174,7 @@ def test_tau_to_ctrl_drives_the_named_joint(setup):
     """The torque MuJoCo applies at each joint (qfrc_actuator) is Pinocchio's tau for that name."""
     _, mj, pm, jm = setup
     rng = np.random.default_rng(6)
-    tau = rng.uniform(-0.9, 0.9, jm.n_joints)  # inside every effort limit (grippers: 1 N m)
+    tau = rng.uniform(-0.9, 0.9, jm.n_joints)  # inside every effort limit (Talos grippers: 1 N m)
     d = mujoco.MjData(mj)
     d.ctrl[:] = jm.tau_to_ctrl(tau)
     mujoco.mj_forward(mj, d)

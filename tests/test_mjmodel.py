@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import models
@@ -21,16 +22,18 @@ from sim.sole_mesh import make_sole_mesh, make_sole_parts
 ROBOT = models.get_robot("talos")
 
 
-@pytest.fixture(scope="module")
-def model():
-    return build_mujoco_model(ROBOT, ROBOT.default_sole("clothoid"))
+@pytest.fixture(scope="module", params=["talos", "g1"])
+def robot_model(request):
+    robot = models.get_robot(request.param)
+    return robot, build_mujoco_model(robot, robot.default_sole("clothoid"))
 
 
-def test_structure(model):
+def test_structure(robot_model):
+    robot, model = robot_model
     assert model.opt.timestep == 1e-3
     assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
-    assert model.body(model.jnt_bodyid[0]).name == ROBOT.base_link
-    assert model.nu == 32
+    assert model.body(model.jnt_bodyid[0]).name == robot.base_link
+    assert model.nu == len(robot.actuated_joints)
     for a in range(model.nu):
         j = model.actuator_trnid[a, 0]
         assert model.actuator(a).name == model.joint(j).name
@@ -39,11 +42,11 @@ def test_structure(model):
         assert model.actuator_ctrllimited[a]
         dof = model.jnt_dofadr[j]
         name = model.joint(j).name
-        assert model.dof_damping[dof] == pytest.approx(ROBOT.damping(name))
-        assert model.dof_armature[dof] == pytest.approx(ROBOT.armature(name))
+        assert model.dof_damping[dof] == pytest.approx(robot.damping(name))
+        assert model.dof_armature[dof] == pytest.approx(robot.armature(name))
     # sensors: ankle F/T (3 + 3 each) and the IMU
     dims = {model.sensor(i).name: model.sensor_dim[i] for i in range(model.nsensor)}
-    for f in ROBOT.feet:
+    for f in robot.feet:
         assert dims[f"{f.ft_site}_force"] == 3 and dims[f"{f.ft_site}_torque"] == 3
         site = model.site(f.ft_site)
         assert model.body(site.bodyid[0]).name == f.ankle_link
@@ -51,15 +54,16 @@ def test_structure(model):
     assert dims["imu_gyro"] == 3 and dims["imu_acc"] == 3 and dims["imu_quat"] == 4
     # visual meshes kept (group 1, no contact)
     vis = [g for g in range(model.ngeom) if model.geom_group[g] == 1]
-    assert sum(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in vis) >= 30
+    assert sum(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in vis) >= 25
     assert all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in vis)
 
 
-def test_only_soles_collide_with_each_other_never(model):
+def test_only_soles_collide_with_each_other_never(robot_model):
     """Soles and other links may touch the floor only; no robot geom collides with another."""
+    robot, model = robot_model
     floor = model.geom("floor").id
     sole_ids = {
-        model.geom(sole_part_geom_name(f.side, p)).id for f in ROBOT.feet for p in SOLE_PARTS
+        model.geom(sole_part_geom_name(f.side, p)).id for f in robot.feet for p in SOLE_PARTS
     }
     robot_geoms = [g for g in range(model.ngeom) if g != floor]
     for g in robot_geoms:
@@ -71,7 +75,7 @@ def test_only_soles_collide_with_each_other_never(model):
             assert ct in (0, CONTYPE_BODY)
         assert bool(ct & model.geom_conaffinity[floor]) == (ct != 0)
     # the original foot collision meshes are gone: only the sole pieces collide below the ankle
-    for f in ROBOT.feet:
+    for f in robot.feet:
         for b in (model.body(f.ankle_link).id, model.body(f.sole_link).id):
             colliding = {
                 g
@@ -80,21 +84,25 @@ def test_only_soles_collide_with_each_other_never(model):
             }
             assert colliding <= sole_ids
     assert len(sole_ids) == 6
-    assert abs(model.body_subtreemass[0] - 90.272192) < 1e-6  # soles add no mass
+    pm = models.build_pinocchio(robot)
+    assert abs(model.body_subtreemass[0] - pin.computeTotalMass(pm)) < 1e-9  # soles add no mass
 
 
-@pytest.mark.parametrize("kind", ["circular", "clothoid"])
-def test_sole_geometry_in_the_sole_frame(kind):
+@pytest.mark.parametrize(
+    "name, kind", [("talos", "circular"), ("talos", "clothoid"), ("g1", "circular")]
+)
+def test_sole_geometry_in_the_sole_frame(name, kind):
     """The compiled sole meshes (MuJoCo re-centres them) sit at the sole frame where we put them."""
-    sole = ROBOT.default_sole(kind)
-    m = build_mujoco_model(ROBOT, sole)
+    robot = models.get_robot(name)
+    sole = robot.default_sole(kind)
+    m = build_mujoco_model(robot, sole)
     d = mujoco.MjData(m)
     d.qpos[3] = 1.0
     d.qpos[7:] = 0.2
     mujoco.mj_forward(m, d)
-    full = make_sole_mesh(sole, ROBOT.sole_thickness_m)
-    parts = make_sole_parts(sole, ROBOT.sole_thickness_m)
-    for f in ROBOT.feet:
+    full = make_sole_mesh(sole, robot.sole_thickness_m)
+    parts = make_sole_parts(sole, robot.sole_thickness_m)
+    for f in robot.feet:
         s = m.site(f.sole_frame).id
         Rs, ps = d.site_xmat[s].reshape(3, 3), d.site_xpos[s]
         for gname, ref in (

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import models
-from models import talos
+from models import g1, talos
 from planner.errors import HeeltoeError
 
 
@@ -29,7 +29,7 @@ def _urdf_root(robot):
 
 
 def test_list_and_files(robot):
-    assert "talos" in models.list_robots()
+    assert {"talos", "g1"} <= set(models.list_robots())
     assert robot.urdf.is_file() and robot.urdf.name == "talos_reduced.urdf"
     assert robot.srdf.is_file()
     # resolved through the installed distribution, not a path in the repo
@@ -45,19 +45,22 @@ def test_unknown_robot_lists_available():
     assert "no_such_robot" in msg and "talos" in msg
 
 
-def test_missing_urdf_names_the_path(tmp_path):
+@pytest.mark.parametrize("module", [talos, g1])
+def test_missing_urdf_names_the_path(tmp_path, module):
     with pytest.raises(models.RobotFileError) as exc:
-        talos.describe(robots_dir=tmp_path)
+        module.describe(robots_dir=tmp_path)
     assert isinstance(exc.value, HeeltoeError)
-    assert str(tmp_path / "talos_data" / "robots" / "talos_reduced.urdf") in str(exc.value)
+    assert str(tmp_path.joinpath(*module.URDF_RELPATH)) in str(exc.value)
     assert "URDF" in str(exc.value)
 
 
-def test_joint_groups_cover_urdf_actuated_joints(robot):
+@pytest.mark.parametrize("name, n_joints", [("talos", 32), ("g1", 29)])
+def test_joint_groups_cover_urdf_actuated_joints(name, n_joints):
+    robot = models.get_robot(name)
     root = _urdf_root(robot)
     movable = {j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"}
     grouped = robot.legs + robot.torso + robot.arms + robot.head
-    assert len(grouped) == len(set(grouped)) == 32
+    assert len(grouped) == len(set(grouped)) == n_joints
     assert set(grouped) == movable
     for f in robot.feet:
         assert set(f.leg_joints) <= set(robot.legs)
@@ -129,14 +132,21 @@ def test_sole_frame_is_sole_link_plus_offset(robot, pin_model):
         assert np.allclose(ankle.actInv(link.translation), [0, 0, -0.107], atol=1e-9)
 
 
+#: x extent of each robot's original foot in its sole frame (URDF meshes, measured)
+FOOT_X = {"talos": (-0.116, 0.105), "g1": (-0.104, 0.104)}
+
+
 @pytest.mark.parametrize("kind", ["circular", "clothoid"])
-def test_default_soles_fit_the_foot(robot, kind):
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_default_soles_fit_the_foot(name, kind):
+    robot = models.get_robot(name)
     sole = robot.default_sole(kind)
     assert sole.kind == kind
     assert sole.width == pytest.approx(robot.foot_width_m)
-    # fits the Talos foot (0.22 m x 0.13 m, original collision mesh x in [-0.116, 0.105])
+    # fits the robot's foot (Talos 0.22 m x 0.13 m; G1 0.21 m x 0.076 m)
     heel_tip, toe_tip = sole.contact_point(np.array([sole.d_min, sole.d_max]))
-    assert -0.116 <= heel_tip[0] < -0.09 and 0.09 < toe_tip[0] <= 0.11
+    lo, hi = FOOT_X[name]
+    assert lo - 0.005 <= heel_tip[0] < lo + 0.03 and hi - 0.03 < toe_tip[0] <= hi + 0.005
     assert sole.length == pytest.approx(robot.foot_length_m, abs=0.01)
     # generous tip pitch: covers the scenarios' toe and heel limits
     assert math.degrees(sole.max_pitch_toe) >= 45.0
@@ -149,3 +159,26 @@ def test_default_soles_fit_the_foot(robot, kind):
 def test_unknown_sole_kind(robot):
     with pytest.raises(HeeltoeError, match="circular, clothoid"):
         robot.default_sole("square")
+
+
+def test_g1_without_srdf_uses_its_standing_posture():
+    robot = models.get_robot("g1")
+    assert robot.srdf is None
+    pm = models.build_pinocchio(robot)
+    q = models.reference_configuration(robot, pm)
+    for name, value in robot.reference_joints.items():
+        assert q[pm.joints[pm.getJointId(name)].idx_q] == value
+    data = pm.createData()
+    pin.framesForwardKinematics(pm, data, q)
+    soles = [data.oMf[pm.getFrameId(f.sole_frame)] for f in robot.feet]
+    for s in soles:  # hips + knees + ankles sum to 0: the soles are flat, on z = 0
+        assert s.translation[2] == pytest.approx(0.0, abs=1e-9)
+        assert np.allclose(s.rotation, np.eye(3), atol=1e-9)
+    com = pin.centerOfMass(pm, data, q)
+    assert abs(com[2] - robot.com_height_m) < 0.01
+    assert abs(com[0] - soles[0].translation[0]) < robot.default_sole("clothoid").l_toe
+    # the sole frame: on the bottom of the ankle roll link's foot mesh, mid-length
+    assert robot.foot("left").sole_link == robot.foot("left").ankle_link
+    assert soles[1].translation[1] - soles[0].translation[1] == pytest.approx(
+        robot.lateral_spacing_m, abs=0.002
+    )
