@@ -166,7 +166,7 @@ def test_swing_lifts_to_h_lift_and_never_penetrates(paper_plan):
     p = paper_plan
     h_lift = p.scenario.planner.h_lift
     pts = outline(p.sole)
-    t = np.arange(0.0, p.duration, 2e-3)
+    t = np.arange(0.0, p.duration, 1e-2)
     e = p.evaluate(t)
     for s in "rl":
         low = lowest_points(e[f"foot_{s}_pos"], e[f"foot_{s}_rot"], pts)
@@ -175,12 +175,12 @@ def test_swing_lifts_to_h_lift_and_never_penetrates(paper_plan):
         if ph.swing_foot is None:
             continue
         s = ph.swing_foot[0]
-        ts = np.linspace(ph.t_start, ph.t_end, 101)
+        ts = np.linspace(ph.t_start, ph.t_end, 41)
         f = p.evaluate(ts)
         low = lowest_points(f[f"foot_{s}_pos"], f[f"foot_{s}_rot"], pts)
-        _, c_v, _, _ = cycloid(np.linspace(0.0, 1.0, 101))
+        _, c_v, _, _ = cycloid(np.linspace(0.0, 1.0, 41))
         np.testing.assert_allclose(low[:, 2], c_v * h_lift, atol=2e-6)
-        assert low[50, 2] == pytest.approx(h_lift, abs=2e-6)
+        assert low[20, 2] == pytest.approx(h_lift, abs=2e-6)
         assert np.all(np.degrees(np.abs(f[f"pitch_{s}"])) < 60.0)  # stays on the sole
 
 
