@@ -337,6 +337,61 @@ def test_fifty_step_walk_structured_solve() -> None:
         assert np.all(loc[:, 0] <= tr.bounds.zmp_x_upper[f])
 
 
+def _random_walk(seed: int):
+    """Random turning walk: 1-11 steps of 0-0.8 m, heading changes up to 0.3 rad per step."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    first = str(rng.choice(["right", "left"]))
+    spacing = rng.uniform(0.15, 0.3)
+
+    def place(foot: str, c: np.ndarray, th: float) -> Footstep:
+        side = -1.0 if foot == "right" else 1.0
+        return Footstep(
+            foot,
+            float(c[0] - side * spacing / 2 * math.sin(th)),
+            float(c[1] + side * spacing / 2 * math.cos(th)),
+            float(th),
+        )
+
+    th = rng.uniform(-np.pi, np.pi)
+    c = rng.uniform(-1.0, 1.0, size=2)
+    fs = [place(first, c, th), place("left" if first == "right" else "right", c, th)]
+    for j in range(n):
+        last = j == n - 1
+        th += 0.0 if last else rng.uniform(-0.3, 0.3)
+        c = c + (0.0 if last else rng.uniform(0.0, 0.4)) * np.array([math.cos(th), math.sin(th)])
+        fs.append(place("right" if fs[-1].foot == "left" else "left", c, th))
+    timing = rng.uniform([0.3, 0.02, 0.5, 0.5], [0.8, 0.4, 2.0, 2.0])
+    return tuple(fs), make_phases(fs, *timing), rng.uniform(0.6, 1.1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_walks(seed: int) -> None:
+    """Random footsteps (with yaw), timings and heights: the same physical checks."""
+    fs, ph, h = _random_walk(seed)
+    tr = solve_com_zmp(fs, ph, SOLE, PARAMS, h)
+    assert tr.converged
+    A, B, c = transition(ph, tr.T)
+    pred = np.einsum("kij,kj->ki", A, tr.x[:-1]) + np.einsum("kij,kj->ki", B, tr.u) + c
+    np.testing.assert_allclose(tr.x[1:], pred, atol=1e-9)
+    sf = tr.evaluate(tr.duration)
+    np.testing.assert_allclose(
+        sf.com[:2], [(fs[-1].x + fs[-2].x) / 2, (fs[-1].y + fs[-2].y) / 2], atol=1e-3
+    )
+    np.testing.assert_allclose(sf.com_vel, 0.0, atol=1e-3)
+    t = _grid(tr, 5001)
+    s = tr.evaluate(t)
+    for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
+        loaded = w > 0.0
+        loc, f = _local(tr, foot, t[loaded], zmp[loaded])
+        assert np.all(loc[:, 0] >= tr.bounds.zmp_x_lower[f])
+        assert np.all(loc[:, 0] <= tr.bounds.zmp_x_upper[f])
+        assert np.all(np.abs(loc[:, 1]) <= SOLE.width / 2 - PARAMS.zmp_margin_y + PENALTY_TOL)
+    if len(ph) < 30:
+        d = solve_com_zmp(fs, ph, SOLE, PARAMS, h, "dense")
+        np.testing.assert_allclose(tr.x, d.x, atol=1e-7)
+
+
 def test_bad_input() -> None:
     fs = straight_walk([0.3, 0.0], 0.2, "right")
     ph = make_phases(fs, 0.5, 0.1, 1.0, 1.0)
