@@ -14,13 +14,13 @@ force over both feet's) and whether the foot is in contact (vertical force above
   ``force``/``torque`` sensors at site ``<side>_ankle_ft``). The reading is the wrench that the
   ankle link's parent exerts on the ankle link's subtree, in the site frame, torque about the
   site (``f_parent_on_foot = R_site f_s``; the sign is checked in ``tests/test_contact.py``
-  against the contact forces). The ground wrench follows from the foot's
-  static balance, compensating the weight of the mass below the sensor (the ankle link's
-  subtree: foot and sole, 1.60 kg on Talos, CoM from the model):
-  ``f_ground = -f_parent_on_foot - m g``, torque likewise about the sensor with the weight
-  acting at the subtree's CoM. The foot's inertial forces (m a, at most a few N while the
-  foot is in contact) are NOT compensated, so the F/T estimate differs from the contact one
-  during fast foot motion.
+  against the contact forces). The ground wrench follows from the Newton-Euler equations of
+  the rigid foot below the sensor (ankle link and welded children: 1.60 kg on Talos, 0.61 kg
+  on G1; mass, CoM and inertia from the model): ``f_ground = m a_c - m g - f_parent`` and
+  ``tau_ground(c) = I_c alpha + w x I_c w - tau_parent(c)``, the foot's acceleration and
+  velocity from MuJoCo (what the robot's kinematics would give). ``inertia=False`` keeps
+  only the weight (static compensation); at a 2 Hz foot rocking that is off by ~10 mm in ZMP,
+  the full compensation agrees with the contact forces to 1e-13 m.
 
 When a foot carries less than ``min_force_n`` its ZMP is NaN and ``in_contact`` is False.
 """
@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from models.description import RobotDescription
+from planner.errors import HeeltoeError
 from sim.mjmodel import FLOOR, SOLE_PARTS, sole_part_geom_name
 
 #: Vertical force below which a foot counts as not in contact (N).
@@ -78,6 +79,13 @@ def cop_on_plane(
     return np.array([point[0] - rx, point[1] - ry, ground_z])
 
 
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two (3,) vectors."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (n, 3) arrays (np.cross costs ~30 us of overhead)."""
     out = np.empty_like(b)
@@ -85,6 +93,14 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     return out
+
+
+def _is_descendant(model: mujoco.MjModel, b: int, ancestor: int) -> bool:
+    while b > 0:
+        if b == ancestor:
+            return True
+        b = int(model.body_parentid[b])
+    return ancestor == 0
 
 
 class ContactMeasure:
@@ -126,6 +142,15 @@ class ContactMeasure:
         self.mass_below_ft = {
             s: float(model.body_subtreemass[b]) for s, b in self.ankle_body.items()
         }
+        # bodies of each foot below its sensor; they must be welded together (rigid foot)
+        self._foot_bodies = {}
+        for s, b0 in self.ankle_body.items():
+            bodies = [b for b in range(model.nbody) if _is_descendant(model, b, b0)]
+            if any(model.body_jntnum[b] > 0 for b in bodies if b != b0):
+                raise HeeltoeError(f"{robot.name}: the {s} foot below its F/T sensor has joints")
+            self._foot_bodies[s] = tuple(bodies)
+        self._acc6 = np.zeros(6)
+        self._vel6 = np.zeros(6)
         self._ft_adr = {}
         for f in robot.feet:
             fid = name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{f.ft_site}_force")
@@ -232,9 +257,15 @@ class ContactMeasure:
 
     # -- from the ankle force/torque sensors --------------------------------------------
     def ft_wrenches(
-        self, data: mujoco.MjData
+        self, data: mujoco.MjData, inertia: bool = True
     ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """side -> (ground force (3,), its torque about the sensor (3,), sensor position (3,))."""
+        """side -> (ground force (3,), its torque about the sensor (3,), sensor position (3,)).
+
+        The foot below the sensor (a rigid subtree of mass m, CoM c) obeys
+        ``f_ground + f_parent + m g = m a_c`` and, about c,
+        ``tau_ground(c) + tau_parent(c) = I_c alpha + w x I_c w``. With ``inertia=False``
+        the right-hand sides are dropped (static compensation: the foot's weight only).
+        """
         out = {}
         for s in self.sides:
             fa, ta = self._ft_adr[s]
@@ -244,16 +275,48 @@ class ContactMeasure:
             t_parent = R @ data.sensordata[ta : ta + 3]
             m = self.mass_below_ft[s]
             c = data.subtree_com[self.ankle_body[s]]
-            weight = m * self.gravity
-            # static balance of the foot: f_ground + f_parent + m g = 0, torques about p
-            f_ground = -f_parent - weight
-            t_ground = -t_parent - _cross((c - p)[None], weight[None])[0]
+            if inertia:
+                ma, dl = self._foot_momentum_rates(data, s, c)
+            else:
+                ma, dl = np.zeros(3), np.zeros(3)
+            f_ground = ma - m * self.gravity - f_parent
+            # torques about c, then moved to p: tau(p) = tau(c) + (c - p) x f
+            t_parent_c = t_parent + _cross3(p - c, f_parent)
+            t_ground = dl - t_parent_c + _cross3(c - p, f_ground)
             out[s] = (f_ground, t_ground, p.copy())
         return out
 
-    def from_ft(self, data: mujoco.MjData) -> dict[str, FootContact]:
-        """Per-foot contact from the ankle F/T sensors (call after mj_step/mj_forward)."""
-        return self._finish(self.ft_wrenches(data))
+    def _foot_momentum_rates(
+        self, data: mujoco.MjData, side: str, c: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(m a_c, I_c alpha + w x I_c w) of the rigid foot below the sensor, world frame.
+
+        From the ankle body's acceleration at its CoM (``mj_objectAcceleration``, classical,
+        computed with the sensors) and velocity; the foot's kinematics, as a robot would get
+        them from its joint encoders and IMU.
+        """
+        b0 = self.ankle_body[side]
+        acc, vel = self._acc6, self._vel6
+        mujoco.mj_objectAcceleration(self.model, data, mujoco.mjtObj.mjOBJ_BODY, b0, acc, 0)
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, b0, vel, 0)
+        # MuJoCo's accelerations carry the -g of its recursion (a body at rest reads +g)
+        alpha, a0, w = acc[:3], acc[3:] + self.gravity, vel[:3]
+        r = c - data.xipos[b0]
+        a_c = a0 + _cross3(alpha, r) + _cross3(w, _cross3(w, r))
+        Ic = np.zeros((3, 3))
+        for b in self._foot_bodies[side]:
+            Rb = data.ximat[b].reshape(3, 3)
+            rb = data.xipos[b] - c
+            Ic += (Rb * self.model.body_inertia[b]) @ Rb.T
+            Ic += self.model.body_mass[b] * ((rb @ rb) * np.eye(3) - np.outer(rb, rb))
+        return self.mass_below_ft[side] * a_c, Ic @ alpha + _cross3(w, Ic @ w)
+
+    def from_ft(self, data: mujoco.MjData, inertia: bool = True) -> dict[str, FootContact]:
+        """Per-foot contact from the ankle F/T sensors (call after mj_step/mj_forward).
+
+        ``inertia``: compensate the foot's inertial forces too (see :meth:`ft_wrenches`).
+        """
+        return self._finish(self.ft_wrenches(data, inertia))
 
     # -- falls ---------------------------------------------------------------------------
     def non_sole_ground_contacts(self, data: mujoco.MjData) -> list[str]:

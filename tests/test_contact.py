@@ -278,3 +278,34 @@ def test_contact_forces_decoded_like_mj_contact_force():
     for side in ("right", "left"):
         np.testing.assert_allclose(a[side].force, b[side].force, atol=1e-9)
         np.testing.assert_allclose(a[side].zmp, b[side].zmp, atol=1e-12)
+
+
+def test_ft_inertia_compensation_while_rolling():
+    """Foot rocked on its toe arc at 2 Hz (base held): with the foot's inertial forces
+    compensated the F/T estimate equals the contact one; the weight-only estimate does not."""
+    sole, mj, d = _held_robot("clothoid", math.radians(20.0))
+    names = models.actuated_joint_names(models.build_pinocchio(ROBOT))
+    qadr = np.array([mj.jnt_qposadr[mj.joint(n).id] for n in names])
+    dadr = np.array([mj.jnt_dofadr[mj.joint(n).id] for n in names])
+    act = np.array([mj.actuator(n).id for n in names])
+    q_hold = d.qpos[qadr].copy()
+    kp, kd = _gains(names)
+    ankle = names.index("leg_right_5_joint")
+    cm = ContactMeasure(mj, ROBOT)
+    err_dyn, err_static, n = 0.0, 0.0, 0
+    for k in range(1000):
+        q_des = q_hold.copy()
+        q_des[ankle] += 0.15 * math.sin(2.0 * math.pi * 2.0 * k * 1e-3)
+        d.ctrl[act] = kp * (q_des - d.qpos[qadr]) - kd * d.qvel[dadr]
+        mujoco.mj_step(mj, d)
+        c = cm.from_contacts(d)["right"]
+        f = cm.from_ft(d)["right"]
+        f0 = cm.from_ft(d, inertia=False)["right"]
+        if c.in_contact and f.force[2] > 50.0:
+            n += 1
+            err_dyn = max(err_dyn, np.linalg.norm(f.zmp[:2] - c.zmp[:2]))
+            err_static = max(err_static, np.linalg.norm(f0.zmp[:2] - c.zmp[:2]))
+            np.testing.assert_allclose(f.force, c.force, atol=1e-6)
+    assert n > 200
+    assert err_dyn < 1e-6
+    assert err_static > 1e-3  # the foot's inertia matters at 2 Hz (about 10 mm seen)
