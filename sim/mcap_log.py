@@ -366,6 +366,21 @@ def body_names(mj_model: mujoco.MjModel) -> list[str]:
     return [mj_model.body(i).name or f"body{i}" for i in range(1, mj_model.nbody)]
 
 
+def tau_limits(mj_model: mujoco.MjModel, joint_names: Sequence[str]) -> list[float | None]:
+    """Motor torque limit of each joint: the ``ctrlrange`` bound of the actuator named like
+    the joint (None when there is none or it is unlimited)."""
+    import mujoco
+
+    out: list[float | None] = []
+    for name in joint_names:
+        a = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if a < 0 or not mj_model.actuator_ctrllimited[a]:
+            out.append(None)
+        else:
+            out.append(float(np.max(np.abs(mj_model.actuator_ctrlrange[a]))))
+    return out
+
+
 # --------------------------------------------------------------------------- the logger
 class McapLogger:
     """Writes a run to an MCAP file (see the module docstring for the layout).
@@ -449,6 +464,7 @@ class McapLogger:
             "nq": int(mj_model.nq),
             "nv": int(mj_model.nv),
             "scenario_path": str(scenario_path),
+            "tau_limit_nm": tau_limits(mj_model, self.joint_names),
         }
         run.update(metadata or {})
         setup = {

@@ -21,24 +21,26 @@ import numpy as np
 
 import models
 from models.pinocchio_model import build_pinocchio, reference_configuration
+from planner.scenario import load_scenario
 from sim.contact import ContactMeasure
 from sim.convert import JointMap
 from sim.mcap_log import McapLogger
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
 
-SCENARIO_TEXT = """description = "logging test: stand still"
-[robot]
-name = "talos"
-"""
+ROOT = Path(__file__).resolve().parent.parent
+#: The scenario whose robot and sole the standing runs use (replay rebuilds the model from it).
+SCENARIO_PATH = ROOT / "scenarios" / "talos_short.toml"
 
 KP, KD = 3000.0, 30.0
 
 
 @cache
 def talos():
-    robot = models.get_robot("talos")
-    sole = robot.default_sole("circular")
+    """(robot, sole, MjModel, pinocchio Model) of the scenario at :data:`SCENARIO_PATH`."""
+    sc = load_scenario(SCENARIO_PATH)
+    robot = models.get_robot(sc.robot["name"])
+    sole = sc.sole
     mj_model = build_mujoco_model(robot, sole)
     pin_model = build_pinocchio(robot)
     return robot, sole, mj_model, pin_model
@@ -166,12 +168,12 @@ def stand(
     with McapLogger(
         path,
         mj_model=m,
-        scenario_text=SCENARIO_TEXT,
-        scenario_path="tests/stand.toml",
+        scenario_text=SCENARIO_PATH.read_text(),
+        scenario_path=str(SCENARIO_PATH),
         plan=None,
         joint_names=out.joint_names,
         rate_hz=rate_hz,
-        metadata={"robot": robot.name, "sole": "circular", "qp_backend": "none"},
+        metadata={"robot": robot.name, "qp_backend": "none"},
     ) as log:
         for k, (rec, d) in enumerate(standing_ticks(n_ticks)):
             if raise_at is not None and k == raise_at:
@@ -183,3 +185,19 @@ def stand(
             out.records.append(rec)
         log.close({"ended": "completed", "fell": False, "duration_s": float(d.time)})
     return out
+
+
+@cache
+def walk_log() -> tuple[Path, dict]:
+    """``heeltoe run scenarios/talos_short.toml --log``, once per test session: (log, summary)."""
+    import atexit
+    import shutil
+    import tempfile
+
+    from sim.commands.run import run_scenario
+
+    tmp = Path(tempfile.mkdtemp(prefix="heeltoe-walk-log-"))
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+    path = tmp / "walk.mcap"
+    summary = run_scenario(str(SCENARIO_PATH), log=str(path), progress=False)
+    return path, summary

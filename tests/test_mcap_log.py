@@ -16,7 +16,7 @@ import jsonschema
 import mujoco
 import numpy as np
 import pytest
-from log_fixtures import stand
+from log_fixtures import SCENARIO_PATH, stand
 from mcap.reader import SeekingReader
 
 from sim import foxglove as fx
@@ -153,8 +153,8 @@ def test_state_and_tf_equal_the_simulation(standing):
 def test_metadata_records(standing):
     path, _ = standing
     log = read_log(path)
-    assert "[robot]" in log.scenario_text
-    assert log.scenario_path == "tests/stand.toml"
+    assert log.scenario_text == SCENARIO_PATH.read_text()
+    assert log.scenario_path == str(SCENARIO_PATH)
     versions = log.metadata["versions"]
     assert versions["mujoco"] == mujoco.__version__
     assert {"pin", "qpsolvers", "numpy", "mcap", "python"} <= set(versions)

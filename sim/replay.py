@@ -1,0 +1,191 @@
+"""Replay a logged run: the MuJoCo model rebuilt from the log, its states, viewer and video.
+
+The log stores the scenario text; the robot (``[robot] name``) and the sole (``[sole]``) of
+that scenario rebuild the same MuJoCo model the run used (``sim.mjmodel``), checked against
+the log (qpos/qvel sizes and body names). The ``/sim/state`` states (``qpos``, ``qvel``,
+``time``) are then put into an ``MjData`` and ``mj_forward`` gives every body's pose without
+re-simulating.
+
+Offscreen video needs an OpenGL back end without a display: EGL (Debian packages
+``libegl1`` and ``libegl-mesa0``, present on this machine) is used when ``DISPLAY`` is unset;
+``MUJOCO_GL=osmesa`` (package ``libosmesa6``) also works. ``MUJOCO_GL`` must be set before
+``mujoco`` is first imported, so the ``replay`` command renders in a fresh process with
+``MUJOCO_GL=egl`` when it is unset and there is no display. The MP4 encoder is the ffmpeg
+binary shipped in the ``imageio-ffmpeg`` wheel (PyPI).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.mcap_log import LogError, RunLog, read_log
+
+
+def model_from_log(log: RunLog) -> Any:
+    """The MuJoCo model of the logged run, rebuilt from its scenario (raises LogError)."""
+    import models
+    from planner.scenario import parse_scenario
+    from sim.mjmodel import build_mujoco_model
+
+    if not log.scenario_text:
+        raise LogError(f"{log.path}: the log has no scenario text to rebuild the model from")
+    sc = parse_scenario(log.scenario_text, log.scenario_path or str(log.path))
+    name = str(sc.robot.get("name", log.run.get("robot", "talos")))
+    model = build_mujoco_model(models.get_robot(name), sc.sole)
+    want = (log.run.get("nq"), log.run.get("nv"), log.run.get("body_names"))
+    got = (model.nq, model.nv, [model.body(i).name for i in range(1, model.nbody)])
+    if want[0] is not None and want != got:
+        raise LogError(
+            f"{log.path}: the model rebuilt from the scenario ({name}) does not match the log "
+            f"(nq {got[0]} vs {want[0]}, nv {got[1]} vs {want[1]}, or body names differ)"
+        )
+    return model
+
+
+@dataclass
+class Replay:
+    """A log and its model; :meth:`states` sets each logged state into ``data``."""
+
+    log: RunLog
+    model: Any
+    data: Any
+
+    @classmethod
+    def open(cls, path: str | Path) -> Replay:
+        import mujoco
+
+        log = read_log(path)
+        if len(log.state_t) == 0:
+            raise LogError(f"{path}: the log has no /sim/state messages to replay")
+        model = model_from_log(log)
+        return cls(log, model, mujoco.MjData(model))
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.log.state_t[-1] - self.log.state_t[0])
+
+    def set_state(self, i: int) -> Any:
+        """Put logged state ``i`` into ``data`` and run ``mj_forward``; returns ``data``."""
+        import mujoco
+
+        d = self.data
+        d.qpos[:] = self.log.qpos[i]
+        d.qvel[:] = self.log.qvel[i]
+        d.time = float(self.log.state_t[i])
+        mujoco.mj_forward(self.model, d)
+        return d
+
+    def states(self) -> Iterator[Any]:
+        for i in range(len(self.log.state_t)):
+            yield self.set_state(i)
+
+    def index_at(self, t: np.ndarray) -> np.ndarray:
+        """Index of the last logged state at or before each time ``t`` (s)."""
+        i = np.searchsorted(self.log.state_t, np.asarray(t) + 1e-9, side="right") - 1
+        return np.clip(i, 0, len(self.log.state_t) - 1)
+
+    def frame_times(self, fps: float, speed: float = 1.0, max_s: float | None = None):
+        """Simulated times of the video frames: ``speed`` simulated seconds per second."""
+        t0 = float(self.log.state_t[0])
+        span = self.duration_s if max_s is None else min(self.duration_s, max_s)
+        n = int(np.floor(span * fps / speed + 1e-9)) + 1
+        return t0 + np.arange(n) * speed / fps
+
+
+def _camera(model: Any) -> Any:
+    import mujoco
+
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = 1  # the floating base
+    cam.distance = 3.2
+    cam.azimuth = 120.0
+    cam.elevation = -12.0
+    cam.lookat[:] = (0.0, 0.0, 0.8)
+    return cam
+
+
+def render_video(
+    replay: Replay,
+    out: str | Path,
+    *,
+    fps: float = 30.0,
+    speed: float = 1.0,
+    width: int = 640,
+    height: int = 360,
+    max_s: float | None = None,
+    shadows: bool = False,
+) -> int:
+    """Render the replay offscreen to an MP4 (H.264); returns the number of frames.
+
+    Shadows and reflections are off by default: with software OpenGL (Mesa llvmpipe through
+    EGL) they make a frame ~5x slower (measured: 1.37 s vs 0.27 s at 640x360 for Talos).
+    """
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise LogError(
+            "--video needs the imageio-ffmpeg package (pip install imageio-ffmpeg)"
+        ) from exc
+    import mujoco
+
+    out = Path(out)
+    if not out.parent.is_dir():
+        raise LogError(f"--video {out}: directory {out.parent} does not exist")
+    m = replay.model
+    width = min(width, int(m.vis.global_.offwidth))
+    height = min(height, int(m.vis.global_.offheight))
+    try:
+        renderer = mujoco.Renderer(m, height=height, width=width)
+    except Exception as exc:  # no GL context (no display and no EGL/OSMesa)
+        raise LogError(
+            f"cannot render offscreen with MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: {exc}; "
+            "install libegl1 libegl-mesa0 (MUJOCO_GL=egl) or libosmesa6 (MUJOCO_GL=osmesa)"
+        ) from exc
+    cam = _camera(m)
+    writer = imageio_ffmpeg.write_frames(
+        str(out), (width, height), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+        macro_block_size=1, output_params=["-loglevel", "error"],
+    )  # fmt: skip
+    writer.send(None)
+    n = 0
+    try:
+        for i in replay.index_at(replay.frame_times(fps, speed, max_s)):
+            d = replay.set_state(int(i))
+            renderer.update_scene(d, camera=cam)
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = shadows
+            writer.send(np.ascontiguousarray(renderer.render()))
+            n += 1
+    finally:
+        writer.close()
+        renderer.close()
+    return n
+
+
+def play_viewer(replay: Replay, speed: float = 1.0, loop: bool = False) -> None:
+    """Play the states in MuJoCo's interactive viewer at ``speed`` times real time."""
+    import mujoco.viewer
+
+    with mujoco.viewer.launch_passive(replay.model, replay.data) as viewer:
+        while viewer.is_running():
+            start = time.perf_counter()
+            t0 = float(replay.log.state_t[0])
+            for i in range(len(replay.log.state_t)):
+                if not viewer.is_running():
+                    return
+                with viewer.lock():
+                    replay.set_state(i)
+                viewer.sync()
+                lag = (replay.log.state_t[i] - t0) / speed - (time.perf_counter() - start)
+                if lag > 0:
+                    time.sleep(lag)
+            if not loop:
+                return
