@@ -74,6 +74,12 @@ def sole_part_geom_name(side: str, part: str) -> str:
     return f"{side}_sole_{part}"
 
 
+def sole_thickness(robot: RobotDescription, sole: SoleProfile) -> float:
+    """Height of the sole mesh: the robot's, or 1 cm above the tips if they are higher."""
+    tips = sole.contact_point(np.array([sole.d_min, sole.d_max]))[:, 1].max()
+    return max(robot.sole_thickness_m, float(tips) + 0.01)
+
+
 def _add_mesh(spec: mujoco.MjSpec, name: str, mesh) -> str:
     m = spec.add_mesh(name=name)
     m.uservert = mesh.vertices.ravel().tolist()
@@ -149,8 +155,9 @@ def build_spec(
         g.group = GROUP_BODY_COLLISION
 
     _add_floor(spec)
-    parts = make_sole_parts(sole, robot.sole_thickness_m, n_per_arc)
-    full = make_sole_mesh(sole, robot.sole_thickness_m, n_per_arc)
+    thickness = sole_thickness(robot, sole)
+    parts = make_sole_parts(sole, thickness, n_per_arc)
+    full = make_sole_mesh(sole, thickness, n_per_arc)
     offset = robot.sole_offset_array()
     for foot in robot.feet:
         body = spec.body(foot.sole_link)

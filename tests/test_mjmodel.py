@@ -151,3 +151,20 @@ def test_cli_errors(tmp_path, capsys):
     assert "unknown robot 'atlas'" in err and "talos" in err
     assert cli_main(["model", "talos", "--out", str(tmp_path / "nodir" / "m.xml")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_tall_sole_gets_a_thicker_mesh():
+    """A scenario's sole whose tips rise above the robot's sole thickness still builds."""
+    from planner.sole import make_sole
+    from sim.mjmodel import sole_thickness
+
+    sole = make_sole("circular", l_heel=0.05, l_toe=0.05, width=0.13, r_heel=0.1, r_toe=0.1)
+    tip_z = sole.contact_point(sole.d_max)[1]
+    assert tip_z > ROBOT.sole_thickness_m
+    assert sole_thickness(ROBOT, sole) == pytest.approx(tip_z + 0.01)
+    m = build_mujoco_model(ROBOT, sole)
+    g = m.geom(sole_geom_name("right")).id
+    mid = m.geom_dataid[g]
+    v = m.mesh_vert[m.mesh_vertadr[mid] : m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+    assert np.ptp(v @ np.eye(3), axis=0).max() > 0.2  # the whole sole is there
+    assert sole_thickness(ROBOT, ROBOT.default_sole("clothoid")) == ROBOT.sole_thickness_m
