@@ -16,6 +16,7 @@ from sim.mjmodel import (
     build_mujoco_model,
     sole_geom_name,
     sole_part_geom_name,
+    sole_thickness,
 )
 from sim.sole_mesh import make_sole_mesh, make_sole_parts
 
@@ -100,6 +101,7 @@ def test_sole_geometry_in_the_sole_frame(name, kind):
     d.qpos[3] = 1.0
     d.qpos[7:] = 0.2
     mujoco.mj_forward(m, d)
+    assert sole_thickness(robot, sole) == robot.sole_thickness_m  # defaults fit the robot's
     full = make_sole_mesh(sole, robot.sole_thickness_m)
     parts = make_sole_parts(sole, robot.sole_thickness_m)
     for f in robot.feet:
@@ -156,9 +158,8 @@ def test_cli_errors(tmp_path, capsys):
 def test_tall_sole_gets_a_thicker_mesh():
     """A scenario's sole whose tips rise above the robot's sole thickness still builds."""
     from planner.sole import make_sole
-    from sim.mjmodel import sole_thickness
 
-    sole = make_sole("circular", l_heel=0.05, l_toe=0.05, width=0.13, r_heel=0.1, r_toe=0.1)
+    sole = make_sole("circular", l_heel=0.05, l_toe=0.05, width=0.13, r_heel=0.1, r_toe=0.12)
     tip_z = sole.contact_point(sole.d_max)[1]
     assert tip_z > ROBOT.sole_thickness_m
     assert sole_thickness(ROBOT, sole) == pytest.approx(tip_z + 0.01)
