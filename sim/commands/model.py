@@ -67,11 +67,14 @@ def write_model(robot: models.RobotDescription, sole_kind: str, out: Path) -> Pa
     mesh_dir = out.parent / f"{out.stem}_meshes"
     mesh_dir.mkdir(exist_ok=True)
     used: set[str] = set()
+    copied: dict[Path, str] = {}  # source file -> name in mesh_dir (visual and collision share)
     for mesh in spec.meshes:
         if mesh.file:
             src = Path(mesh.file)
-            name = _unique(f"{src.parent.name}_{src.name}", used)
-            shutil.copyfile(src, mesh_dir / name)
+            if src not in copied:
+                copied[src] = _unique(f"{src.parent.name}_{src.name}", used)
+                shutil.copyfile(src, mesh_dir / copied[src])
+            name = copied[src]
         else:
             verts = np.asarray(mesh.uservert, dtype=float).reshape(-1, 3)
             faces = np.asarray(mesh.userface, dtype=np.int64).reshape(-1, 3)
