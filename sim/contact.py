@@ -149,6 +149,7 @@ class ContactMeasure:
             if any(model.body_jntnum[b] > 0 for b in bodies if b != b0):
                 raise HeeltoeError(f"{robot.name}: the {s} foot below its F/T sensor has joints")
             self._foot_bodies[s] = tuple(bodies)
+        self._foot_inertia_local = self._rigid_foot_inertias(model)
         self._acc6 = np.zeros(6)
         self._vel6 = np.zeros(6)
         self._ft_adr = {}
@@ -286,6 +287,25 @@ class ContactMeasure:
             out[s] = (f_ground, t_ground, p.copy())
         return out
 
+    def _rigid_foot_inertias(self, model: mujoco.MjModel) -> dict[str, np.ndarray]:
+        """Inertia (3, 3) of each rigid foot about its CoM, in the ankle body's inertial frame
+        (constant: computed once from the model at qpos0)."""
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        out = {}
+        for s, b0 in self.ankle_body.items():
+            c = data.subtree_com[b0]
+            Ic = np.zeros((3, 3))
+            for b in self._foot_bodies[s]:
+                Rb = data.ximat[b].reshape(3, 3)
+                rb = data.xipos[b] - c
+                Ic += (Rb * model.body_inertia[b]) @ Rb.T
+                Ic += model.body_mass[b] * ((rb @ rb) * np.eye(3) - np.outer(rb, rb))
+            R0 = data.ximat[b0].reshape(3, 3)
+            out[s] = R0.T @ Ic @ R0
+        return out
+
     def _foot_momentum_rates(
         self, data: mujoco.MjData, side: str, c: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -301,14 +321,10 @@ class ContactMeasure:
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, b0, vel, 0)
         # MuJoCo's accelerations carry the -g of its recursion (a body at rest reads +g)
         alpha, a0, w = acc[:3], acc[3:] + self.gravity, vel[:3]
+        R0 = data.ximat[b0].reshape(3, 3)
         r = c - data.xipos[b0]
         a_c = a0 + _cross3(alpha, r) + _cross3(w, _cross3(w, r))
-        Ic = np.zeros((3, 3))
-        for b in self._foot_bodies[side]:
-            Rb = data.ximat[b].reshape(3, 3)
-            rb = data.xipos[b] - c
-            Ic += (Rb * self.model.body_inertia[b]) @ Rb.T
-            Ic += self.model.body_mass[b] * ((rb @ rb) * np.eye(3) - np.outer(rb, rb))
+        Ic = R0 @ self._foot_inertia_local[side] @ R0.T
         return self.mass_below_ft[side] * a_c, Ic @ alpha + _cross3(w, Ic @ w)
 
     def from_ft(self, data: mujoco.MjData, inertia: bool = True) -> dict[str, FootContact]:
