@@ -1,9 +1,11 @@
 """Balance feedback: a moment that regulates the base link's angular velocity (Section 4).
 
-n_bal = -K_w (omega_base - omega_ref), with omega_base the base angular rate measured by the
-IMU gyro, expressed in world axes, and omega_ref the reference (zero: the IK keeps the trunk
-upright and its yaw changes slowly). The moment is added to the desired contact wrenches,
-shared between the feet by their weights (:mod:`control.wrench`).
+n_bal = -K_w (omega_base - omega_ref) - K_R e_R, with omega_base the base angular rate measured
+by the IMU gyro, expressed in world axes, omega_ref the reference (zero: the IK keeps the trunk
+upright and its yaw changes slowly), and e_R = log(R_base R_ref^T) the base orientation error
+(world axes) against the IK's base orientation R_ref. The paper feeds back the angular rate
+only (K_R = 0); the orientation term is our addition. The moment is added to the desired
+contact wrenches, shared between the feet by their weights (:mod:`control.wrench`).
 """
 
 from __future__ import annotations
@@ -11,15 +13,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 
 @dataclass(frozen=True)
 class BalanceParams:
-    """Gains of the angular-rate feedback (N m s/rad), per world axis x, y, z."""
+    """Gains of the angular-rate feedback (N m s/rad) and of the orientation feedback
+    (N m/rad), per world axis x (roll), y (pitch); no yaw feedback."""
 
     k_roll: float = 40.0
     k_pitch: float = 40.0
     k_yaw: float = 0.0
+    kr_roll: float = 1000.0
+    kr_pitch: float = 1000.0
 
 
 def balance_moment(
@@ -27,6 +33,7 @@ def balance_moment(
     base_rot: np.ndarray,
     gyro: np.ndarray,
     omega_ref: np.ndarray | None = None,
+    rot_ref: np.ndarray | None = None,
 ) -> np.ndarray:
     """(3,) balance moment (N m, world axes).
 
@@ -34,8 +41,14 @@ def balance_moment(
         base_rot: (3, 3) base orientation (from the IMU), body to world.
         gyro: (3,) base angular rate in the base BODY frame (rad/s), as the gyro reads it.
         omega_ref: (3,) reference angular rate, world axes (default zero).
+        rot_ref: (3, 3) reference base orientation (default: no orientation feedback).
     """
     omega = base_rot @ gyro
     if omega_ref is not None:
         omega = omega - omega_ref
-    return -np.array([params.k_roll, params.k_pitch, params.k_yaw]) * omega
+    n = -np.array([params.k_roll, params.k_pitch, params.k_yaw]) * omega
+    if rot_ref is not None and (params.kr_roll or params.kr_pitch):
+        e = pin.log3(base_rot @ rot_ref.T)
+        n[0] -= params.kr_roll * e[0]
+        n[1] -= params.kr_pitch * e[1]
+    return n

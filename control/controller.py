@@ -49,8 +49,10 @@ class ControllerParams:
     kd_acc: float = 20.0
     kd_contact: float = 20.0
     rolling_pitch_rad: float = 0.005
-    kp_leg: float = 600.0
-    kd_leg: float = 12.0
+    kp_leg: float = 2000.0
+    kd_leg: float = 20.0
+    kp_ankle: float = 100.0
+    kd_ankle: float = 3.0
     kp_torso: float = 600.0
     kd_torso: float = 12.0
     kp_arm: float = 150.0
@@ -86,12 +88,16 @@ class ControlOutput:
     stage_times_s: tuple[float, float, float, float]  # ik, dynamics terms, qp, pd
 
 
-def joint_pd_gains(model: pin.Model, params: ControllerParams) -> PdGains:
-    """PD gains by joint name group (leg_, torso_, arm_, anything else)."""
+def joint_pd_gains(
+    model: pin.Model, params: ControllerParams, ankle_joints: tuple[str, ...] = ()
+) -> PdGains:
+    """PD gains by joint group: ankles (names given), leg_, torso_, arm_, anything else."""
     kp = np.empty(model.nv - 6)
     kd = np.empty(model.nv - 6)
     for i, name in enumerate(model.names[2:]):
-        if name.startswith("leg_"):
+        if name in ankle_joints:
+            kp[i], kd[i] = params.kp_ankle, params.kd_ankle
+        elif name.startswith("leg_"):
             kp[i], kd[i] = params.kp_leg, params.kd_leg
         elif name.startswith("torso_"):
             kp[i], kd[i] = params.kp_torso, params.kd_torso
@@ -114,6 +120,8 @@ class WholeBodyController:
         tau_limit: (nv - 6,) motor torque limits (N m).
         dt: control period (s).
         params: gains; ``params.qp_backend`` names the QP back end.
+        ankle_joints: names of the ankle joints (their own PD gains: a compliant ankle lets
+            the sole settle flat on the ground).
     """
 
     def __init__(
@@ -126,6 +134,7 @@ class WholeBodyController:
         tau_limit: np.ndarray,
         dt: float = 1e-3,
         params: ControllerParams | None = None,
+        ankle_joints: tuple[str, ...] = (),
     ) -> None:
         self.model = model
         self.params = p = params or ControllerParams()
@@ -138,7 +147,7 @@ class WholeBodyController:
         self.mass = float(pin.computeTotalMass(model))
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
-        self.gains = joint_pd_gains(model, p)
+        self.gains = joint_pd_gains(model, p, ankle_joints)
         self._zero_v = np.zeros(model.nv)
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
 
@@ -193,7 +202,7 @@ class WholeBodyController:
         # base orientation towards the IK's (upright) base, local frame
         R_ik = pin.Quaternion(q_des[3:7]).matrix()
         qdd_des[3:6] += p.kp_base * pin.log3(base_rot.T @ R_ik) + p.kd_base * (v_des[3:6] - v[3:6])
-        n_bal = balance_moment(p.balance, base_rot, gyro)
+        n_bal = balance_moment(p.balance, base_rot, gyro, rot_ref=R_ik)
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = pin.centerOfMass(model, data, q, v, False)
         com_vel = data.vcom[0]

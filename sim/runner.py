@@ -147,6 +147,7 @@ class Simulation:
             tau_limit,
             self.dt,
             opt.controller,
+            ankle_joints=tuple(j for f in robot.feet for j in f.leg_joints[-2:]),
         )
         # IMU: sensors on a site fixed to the base link
         sens = {n: mjm.sensor(n) for n in ("imu_gyro", "imu_quat")}
