@@ -152,11 +152,17 @@ def test_standing_zmp_inside_feet_and_sources_agree(standing):
 def _held_robot(sole_kind, ankle_pitch, pen=0.002):
     """Talos with its base welded to the world (no free joint), right ankle pitched by
     ``ankle_pitch`` from half_sitting, base raised so the right sole's lowest point is ``pen``
-    below the floor (the left foot hangs in the air)."""
+    below the floor, left leg folded (its foot hangs in the air)."""
     sole = ROBOT.default_sole(sole_kind)
     pm = models.build_pinocchio(ROBOT)
     q = models.reference_configuration(ROBOT, pm)
     q[pm.joints[pm.getJointId("leg_right_5_joint")].idx_q] += ankle_pitch
+    for name, dq in (
+        ("leg_left_3_joint", -0.3),
+        ("leg_left_4_joint", 0.6),
+        ("leg_left_5_joint", -0.3),
+    ):
+        q[pm.joints[pm.getJointId(name)].idx_q] += dq  # fold the left leg: its foot stays up
     pd = pm.createData()
     pin.framesForwardKinematics(pm, pd, q)
     T = pd.oMf[pm.getFrameId(ROBOT.foot("right").sole_frame)]
@@ -188,7 +194,7 @@ def _held_robot(sole_kind, ankle_pitch, pen=0.002):
 
 
 @pytest.mark.parametrize("kind", ["clothoid", "circular"])
-@pytest.mark.parametrize("ankle_pitch_deg", [12.0, 35.0, -10.0, -25.0])
+@pytest.mark.parametrize("ankle_pitch_deg", [2.0, 12.0, 35.0, -3.0, -10.0, -25.0])
 def test_rolled_foot_zmp_at_profile_contact_point(kind, ankle_pitch_deg):
     sole, mj, d = _held_robot(kind, math.radians(ankle_pitch_deg))
     cm = ContactMeasure(mj, ROBOT)
