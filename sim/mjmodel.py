@@ -21,14 +21,17 @@ What :func:`build_spec` does to the URDF (nothing is hand-edited or copied):
 - contacts: the soles (contype 1) collide with the floor only. Every other link keeps its URDF
   collision mesh in group 3 with contype 2 and conaffinity 0: it collides with the floor
   (conaffinity 3) and with nothing else, so a link that hits the ground (a fall) produces
-  a real contact that :func:`sim.contact.non_sole_ground_contacts` reports, while the robot
-  never collides with itself (no self-collision model);
+  a real contact that ``sim.contact.ContactMeasure.non_sole_ground_contacts`` reports,
+  while the robot never collides with itself (no self-collision model);
 - a ground plane ``floor`` at z = 0, 1 ms time step, ``implicitfast`` integrator;
 - sites ``<side>_sole_frame`` (the planner's sole frame), ``<side>_ankle_ft`` at each ankle
   joint centre with sensors ``<side>_ankle_ft_force``/``_torque`` (MuJoCo ``force``/``torque``
   sensors: the wrench that the ankle link's parent exerts on the ankle link's subtree, in the
-  site frame, torque about the site), and site ``imu`` on the IMU link with sensors
-  ``imu_gyro``, ``imu_acc`` (accelerometer) and ``imu_quat`` (framequat, w x y z, world).
+  site frame, torque about the site), site ``imu`` on the robot's IMU link (Talos: on the
+  torso) with sensors ``imu_gyro``, ``imu_acc`` (accelerometer) and ``imu_quat`` (framequat,
+  w x y z, world), and the same three at the base link's origin, site ``base_imu``:
+  ``base_imu_gyro`` (= the free joint's angular velocity, base frame), ``base_imu_acc``,
+  ``base_imu_quat`` (= the base orientation).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ from sim.sole_mesh import DEFAULT_N_PER_ARC, make_sole_mesh, make_sole_parts
 TIMESTEP_S = 1e-3
 ROOT_JOINT = "root_joint"
 FLOOR = "floor"
+BASE_IMU_SITE = "base_imu"
 #: Contact bits: soles, other links; the floor accepts both.
 CONTYPE_SOLE = 1
 CONTYPE_BODY = 2
@@ -216,14 +220,20 @@ def build_spec(
                 objname=foot.ft_site,
             )
 
+    # the robot's IMU where its URDF puts it (Talos: imu_link on the torso), and one at the
+    # base link's origin (axes of the base), the base IMU of the issue
     imu_body = spec.body(robot.imu_link) or base
     imu_body.add_site(name="imu", size=[0.01] * 3)
-    for name, st in (
-        ("imu_gyro", mujoco.mjtSensor.mjSENS_GYRO),
-        ("imu_acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
-        ("imu_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
-    ):
-        spec.add_sensor(name=name, type=st, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="imu")
+    base.add_site(name=BASE_IMU_SITE, size=[0.01] * 3)
+    for site, prefix in (("imu", "imu"), (BASE_IMU_SITE, BASE_IMU_SITE)):
+        for suffix, st in (
+            ("gyro", mujoco.mjtSensor.mjSENS_GYRO),
+            ("acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
+            ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
+        ):
+            spec.add_sensor(
+                name=f"{prefix}_{suffix}", type=st, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site
+            )
     return spec
 
 

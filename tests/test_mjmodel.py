@@ -52,7 +52,11 @@ def test_structure(robot_model):
         site = model.site(f.ft_site)
         assert model.body(site.bodyid[0]).name == f.ankle_link
         assert model.body(model.site(f.sole_frame).bodyid[0]).name == f.sole_link
-    assert dims["imu_gyro"] == 3 and dims["imu_acc"] == 3 and dims["imu_quat"] == 4
+    for prefix in ("imu", "base_imu"):
+        assert dims[f"{prefix}_gyro"] == 3 and dims[f"{prefix}_acc"] == 3
+        assert dims[f"{prefix}_quat"] == 4
+    assert model.body(model.site("base_imu").bodyid[0]).name == robot.base_link
+    assert model.body(model.site("imu").bodyid[0]).name == robot.imu_link
     # visual meshes kept (group 1, no contact)
     vis = [g for g in range(model.ngeom) if model.geom_group[g] == 1]
     assert sum(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in vis) >= 25
@@ -169,3 +173,35 @@ def test_tall_sole_gets_a_thicker_mesh():
     v = m.mesh_vert[m.mesh_vertadr[mid] : m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
     assert np.ptp(v @ np.eye(3), axis=0).max() > 0.2  # the whole sole is there
     assert sole_thickness(ROBOT, ROBOT.default_sole("clothoid")) == ROBOT.sole_thickness_m
+
+
+def test_imus_read_the_base_and_torso_motion(robot_model):
+    """Base IMU: gyro = free-joint angular velocity (base frame), quat = base orientation;
+    robot IMU: gyro = its frame's angular velocity from Pinocchio, in the site axes."""
+    from sim.convert import JointMap
+
+    robot, model = robot_model
+    pm = models.build_pinocchio(robot)
+    jm = JointMap(model, pm)
+    rng = np.random.default_rng(0)
+    q = pin.randomConfiguration(pm, -np.ones(pm.nq), np.ones(pm.nq))
+    v = rng.normal(size=pm.nv)
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:] = jm.pin_to_mj(q, v)
+    mujoco.mj_forward(model, d)
+
+    def sensor(name):
+        s = model.sensor(name)
+        return d.sensordata[s.adr[0] : s.adr[0] + s.dim[0]]
+
+    np.testing.assert_allclose(sensor("base_imu_gyro"), v[3:6], atol=1e-9)
+    quat = sensor("base_imu_quat")
+    np.testing.assert_allclose(quat * np.sign(quat[0]), d.qpos[3:7] * np.sign(d.qpos[3]), atol=1e-9)
+    pd = pm.createData()
+    pin.forwardKinematics(pm, pd, q, v)
+    pin.updateFramePlacements(pm, pd)
+    fid = pm.getFrameId(robot.imu_link)
+    w_local = pin.getFrameVelocity(pm, pd, fid, pin.LOCAL).angular
+    R_site = d.site_xmat[model.site("imu").id].reshape(3, 3)
+    R_frame = pd.oMf[fid].rotation
+    np.testing.assert_allclose(sensor("imu_gyro"), R_site.T @ R_frame @ w_local, atol=1e-9)
