@@ -141,12 +141,12 @@ class RobotDescription:
     sole_thickness_m: float
     com_height_m: float
     lateral_spacing_m: float
-    sole_params: dict[str, dict[str, float]] = field(default_factory=dict)
-    joint_armature: dict[str, float] = field(default_factory=dict)
-    joint_damping: dict[str, float] = field(default_factory=dict)
+    sole_params: dict[str, dict[str, float]] = field(default_factory=dict, hash=False)
+    joint_armature: dict[str, float] = field(default_factory=dict, hash=False)
+    joint_damping: dict[str, float] = field(default_factory=dict, hash=False)
     default_armature: float = 0.0
     default_damping: float = 0.0
-    reference_joints: dict[str, float] = field(default_factory=dict)
+    reference_joints: dict[str, float] = field(default_factory=dict, hash=False)
     notes: str = ""
 
     @property

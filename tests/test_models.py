@@ -182,3 +182,9 @@ def test_g1_without_srdf_uses_its_standing_posture():
     assert soles[1].translation[1] - soles[0].translation[1] == pytest.approx(
         robot.lateral_spacing_m, abs=0.002
     )
+
+
+def test_descriptions_are_hashable_values():
+    a, b = models.get_robot("talos"), models.get_robot("talos")
+    assert a == b and hash(a) == hash(b)  # usable as a cache key
+    assert a != models.get_robot("g1")
