@@ -75,7 +75,9 @@ class LogError(HeeltoeError):
 class Field:
     """One field of a time-series message: ``size`` 1 is a scalar, otherwise an array.
 
-    ``kind``: ``"f"`` float, ``"b"`` bool (JSON true/false), ``"e"`` one of ``choices``.
+    ``kind``: ``"f"`` float, ``"b"`` bool (JSON true/false), ``"e"`` one of ``choices``;
+    ``exact``: a float written with its shortest round-trip repr instead of to 1e-9 (for
+    values that thresholds are applied to, such as the reference weight).
     """
 
     key: str
@@ -83,6 +85,7 @@ class Field:
     kind: str = "f"
     choices: tuple[str, ...] = ()
     unit: str = ""
+    exact: bool = False
 
 
 def _contact_fields() -> list[Field]:
@@ -99,7 +102,7 @@ def _contact_fields() -> list[Field]:
     ]
     out = [Field("t", unit="s"), Field("phase", kind="e", choices=PHASES)]
     out += [Field(k, 3, unit=u) for k, u in v3]
-    out += [Field(k, unit="1") for k in ("w_r_ref", "w_l_ref", "w_r_meas", "w_l_meas")]
+    out += [Field(k, unit="1", exact=True) for k in ("w_r_ref", "w_l_ref", "w_r_meas", "w_l_meas")]
     out += [
         Field(k, kind="b")
         for k in ("contact_r_ref", "contact_l_ref", "contact_r_meas", "contact_l_meas")
@@ -248,10 +251,16 @@ class _TopicFormatter:
         fixed, floating = [], []
         self.bools: list[int] = []
         self.enums: list[tuple[int, tuple[str, ...]]] = []
+        self.exact: list[int] = []
         i = 0
         for f in fields:
             if f.kind == "b":
                 self.bools.append(i)
+                specs = ("%s", "%s")
+            elif f.exact:
+                if f.size != 1:
+                    raise ValueError(f"field {f.key}: exact fields must be scalars")
+                self.exact.append(i)
                 specs = ("%s", "%s")
             elif f.kind == "e":
                 self.enums.append((i, f.choices))
@@ -274,16 +283,19 @@ class _TopicFormatter:
         small = np.abs(seg) < _FIXED_LIMIT  # False for NaN
         if small.all():
             vals = np.rint(seg * 1e9).astype(np.int64).tolist()
-            return self._fill(self.fixed, vals, 1_000_000_000)
+            return self._fill(self.fixed, vals, 1_000_000_000, seg)
         if not np.isfinite(seg[~small]).any():  # only NaN/inf: null for them, fixed for the rest
             nano = np.rint(np.where(small, seg, 0.0) * 1e9).astype(np.int64)
             nano[~small] = _NULL_SENTINEL
-            text = self._fill(self.fixed, nano.tolist(), 1_000_000_000)
+            text = self._fill(self.fixed, nano.tolist(), 1_000_000_000, seg)
             return text.replace(_NULL_TEXT, "null")
-        text = self._fill(self.floating, seg.tolist(), 1)
+        text = self._fill(self.floating, seg.tolist(), 1, seg)
         return _NONFINITE.sub("null", text)
 
-    def _fill(self, template: str, vals: list[Any], scale: int) -> str:
+    def _fill(self, template: str, vals: list[Any], scale: int, seg: np.ndarray) -> str:
+        for i in self.exact:
+            x = float(seg[i])
+            vals[i] = repr(x) if math.isfinite(x) else "null"
         for i in self.bools:
             vals[i] = "true" if vals[i] else "false"
         for i, choices in self.enums:

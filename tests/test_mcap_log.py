@@ -16,10 +16,11 @@ import jsonschema
 import mujoco
 import numpy as np
 import pytest
-from log_fixtures import SCENARIO_PATH, stand
+from log_fixtures import SCENARIO_PATH, stand, walk_log
 from mcap.reader import SeekingReader
 
 from sim import foxglove as fx
+from sim.commands.info import describe, summary_from_log
 from sim.mcap_log import (
     SCENE_TOPIC,
     STATE_TOPIC,
@@ -77,8 +78,9 @@ def _reject_constant(name: str) -> None:
     pytest.fail(f"non-JSON constant {name} in a message")
 
 
-def test_every_message_validates_and_time_stamps_are_monotonic(standing):
-    path, _ = standing
+@pytest.mark.parametrize("which", ["standing", "walking"])
+def test_every_message_validates_and_time_stamps_are_monotonic(standing, which):
+    path = standing[0] if which == "standing" else walk_log()[0]
     schemas = {c.topic: c.schema for c in channels(path)}
     validators = {t: jsonschema.Draft202012Validator(s) for t, s in schemas.items()}
     for s in schemas.values():
@@ -258,6 +260,9 @@ def test_run_loop_killed_without_closing(tmp_path):
     # ticks since the last one are lost with the process
     assert 31 <= log.counts[TS_TOPIC] <= 40
     assert log.counts[STATE_TOPIC] == 4  # t = 0, 10, 20, 30 ms
+    text = "\n".join(describe(path))
+    assert "ended      aborted" in text
+    assert "(recomputed from the log)" in text  # no tracking figures in an aborted summary
 
 
 def test_bad_output_path_is_a_clear_error(tmp_path):
@@ -287,3 +292,69 @@ def test_frame_transform_template_is_valid_json():
     jsonschema.validate(doc, fx.frame_transforms_schema())
     assert [tr["child_frame_id"] for tr in doc["transforms"]] == ["a", "b"]
     assert doc["transforms"][1]["translation"] == {"x": 1, "y": 2, "z": 3}
+
+
+def test_walk_log_recomputes_the_run_summary():
+    """Speed and tracking figures recomputed from the logged /ts series (definitions of
+    docs/architecture.md and sim/summary.py, written out again here) equal the summary."""
+    path, summary = walk_log()
+    log = read_log(path)
+    assert log.summary == {**summary, "log_ticks": summary_ticks(summary)}
+    ts = log.ts
+    t, base, com = ts["t"], ts["base_pos"], ts["com_meas"]
+    assert len(t) == summary_ticks(summary)
+    close = {"rel": 1e-7, "abs": 1e-9}
+    assert base[-1, 0] - base[0, 0] == pytest.approx(summary["distance_m"], **close)
+    # mean speed: base x from the plan's first lift-off to its last touch-down
+    single = ~(ts["contact_r_ref"] & ts["contact_l_ref"])
+    first, last = np.flatnonzero(single)[0], min(np.flatnonzero(single)[-1] + 1, len(t) - 1)
+    v_mean = (base[last, 0] - base[first, 0]) / (t[last] - t[first])
+    assert 3.6 * v_mean == pytest.approx(summary["mean_speed_kmh"], **close)
+    # peak speed: CoM x over one step period (ssp + dsp = 0.8 s in talos_short)
+    w = round(0.8 / 1e-3)
+    v_peak = np.max((com[w:, 0] - com[:-w, 0]) / (w * 1e-3))
+    assert 3.6 * v_peak == pytest.approx(summary["peak_speed_kmh"], **close)
+    # ZMP tracking of each support foot, in its reference sole frame (mm)
+    errs = {}
+    for side, s in (("right", "r"), ("left", "l")):
+        sup = ts[f"contact_{s}_ref"] & ts[f"contact_{s}_meas"] & (ts[f"w_{s}_ref"] >= 0.25)
+        d = (ts[f"zmp_{s}_meas_foot"] - ts[f"zmp_{s}_ref_foot"])[sup, :2]
+        errs[side] = 1e3 * np.hypot(d[:, 0], d[:, 1])
+        assert sup.sum() > 1000  # the feet really supported the robot
+    errs["all"] = np.concatenate([errs["right"], errs["left"]])
+    for key, e in errs.items():
+        assert np.sqrt(np.mean(e**2)) == pytest.approx(summary["zmp_rms_mm"][key], rel=1e-6)
+        assert e.max() == pytest.approx(summary["zmp_peak_mm"][key], rel=1e-6)
+    werr = ts["w_r_meas"] - ts["w_r_ref"]
+    assert np.sqrt(np.mean(werr**2)) == pytest.approx(summary["weight_rms"], rel=1e-9)
+    assert np.abs(werr).max() == pytest.approx(summary["weight_peak"], rel=1e-9)
+    assert int(np.sum(ts["qp_status"] != "solved")) >= summary["qp_failures"] >= 0
+    # heeltoe info recomputes the same figures through sim.summary
+    again = summary_from_log(log, 0.8)
+    for key in ("distance_m", "mean_speed_kmh", "peak_speed_kmh", "weight_rms"):
+        assert again[key] == pytest.approx(summary[key], **close)
+    for key in ("right", "left", "all"):
+        assert again["zmp_rms_mm"][key] == pytest.approx(summary["zmp_rms_mm"][key], rel=1e-6)
+
+
+def summary_ticks(summary: dict) -> int:
+    return round(summary["duration_s"] / 1e-3)
+
+
+def test_info_prints_scenario_outcome_tracking_and_channels(capsys):
+    from sim.cli import main
+
+    path, summary = walk_log()
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert str(SCENARIO_PATH) in out
+    assert "ended      completed" in out
+    assert f"duration   {summary['duration_s']:.3f} s simulated" in out
+    assert f"ZMP RMS {summary['zmp_rms_mm']['all']:.1f} mm" in out
+    assert f"mean {summary['mean_speed_kmh']:.2f} km/h" in out
+    assert "(recomputed" not in out
+    for c in channels(path):
+        line = next(ln for ln in out.splitlines() if ln.strip().startswith(c.topic + " "))
+        assert c.schema_name in line and f" {c.count} msgs" in line
+    assert main(["info", str(path) + ".missing"]) == 2
+    assert "no such log file" in capsys.readouterr().err
