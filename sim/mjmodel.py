@@ -58,7 +58,9 @@ GROUP_VISUAL = 1
 GROUP_SOLE = 2
 GROUP_BODY_COLLISION = 3
 GROUP_SOLE_COLLISION = 4
-#: Contact parameters of the soles and the floor.
+#: Contact parameters of the soles and the floor: friction 1 (sliding), torsional and rolling
+#: small; contact time constant 5 ms (>= 2 time steps, MuJoCo's stability bound), critically
+#: damped; impedance 0.95 -> 0.99 over 1 mm of penetration. Talos standing sinks ~0.1 mm.
 FLOOR_FRICTION = (1.0, 0.005, 0.0001)
 SOLE_SOLREF = (0.005, 1.0)
 SOLE_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
