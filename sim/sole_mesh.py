@@ -1,10 +1,13 @@
-"""Convex collision mesh of a curved sole, generated from the planner's sole profile.
+"""Convex meshes of a curved sole, generated from the planner's sole profile.
 
-The profile ``sole.outline(n)`` (the sole curve ``[x, z]`` in the sole frame, heel tip to toe
-tip: heel arc, flat section, toe arc, Appendix of the paper) is extruded over the sole's
-width (y in ``[-width/2, width/2]``) and closed by vertical heel and toe faces up to a flat
-top at ``z = thickness`` (the ankle side). The result is a convex prism, so MuJoCo's convex
-hull of it is the mesh itself and every bottom vertex lies on the profile.
+The profile (the sole curve ``[x, z]`` in the sole frame from heel tip to toe tip: heel arc,
+flat section, toe arc, Appendix of the paper; ``sole.contact_point(d)`` at d uniform in arc
+length on each arc, like ``sole.outline``) is extruded over the sole's width (y in
+``[-width/2, width/2]``) and closed by vertical heel and toe faces up to a flat top at
+``z = thickness`` (the ankle side). The result is a convex prism, so MuJoCo's convex hull of
+it is the mesh itself and every bottom vertex lies on the profile (:func:`make_sole_mesh`,
+rendered). For contact the same solid is cut at the ends of the flat section into a box and
+two arc meshes (:func:`make_sole_parts`, why: :class:`SoleParts`).
 
 Vertices and faces are in the SOLE FRAME (origin on the sole at the middle of the flat section,
 x forward, z up), the frame of the MuJoCo site ``<side>_sole_frame``.
