@@ -10,6 +10,7 @@ import json
 import subprocess
 import sys
 import textwrap
+import tomllib
 from pathlib import Path
 
 import jsonschema
@@ -358,3 +359,94 @@ def test_info_prints_scenario_outcome_tracking_and_channels(capsys):
         assert c.schema_name in line and f" {c.count} msgs" in line
     assert main(["info", str(path) + ".missing"]) == 2
     assert "no such log file" in capsys.readouterr().err
+
+
+def test_ctrl_c_during_heeltoe_run_leaves_a_complete_log(tmp_path):
+    """SIGINT (Ctrl-C) in the middle of ``heeltoe run --log``: exit 1, summary "interrupted"."""
+    import os
+    import signal
+    import time
+
+    path = tmp_path / "interrupted.mcap"
+    cmd = [sys.executable, "-m", "sim.cli", "run", str(SCENARIO_PATH), "--log", str(path),
+           "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # wait until the walk is well under way: the log grows by ~1 MB per simulated second
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if path.exists() and path.stat().st_size > 2_500_000:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    log = read_log(path)
+    assert log.complete
+    assert log.summary["ended"] == "interrupted"
+    n = log.counts[TS_TOPIC]
+    assert 0 < n < 5401 and log.summary["duration_s"] == pytest.approx(n * 1e-3)
+    assert json.loads(out)["ended"] == "interrupted"
+
+
+def _quat_xyzw_to_mat(q: dict) -> np.ndarray:
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.array([q["w"], q["x"], q["y"], q["z"]]))
+    return R.reshape(3, 3)
+
+
+def test_scene_meshes_composed_with_tf_are_where_mujoco_puts_the_geoms(standing):
+    """What Foxglove draws: each entity's primitives (pose in the body frame) composed with
+    the body's /tf pose. At t = 0 this must give MuJoCo's geom poses, and the sole meshes
+    must touch the floor (the robot stands)."""
+    path, run = standing
+    m = run.mj_model
+    _t, qpos, _qvel, _xpos, _xquat = run.states[0]
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    scene = next(iter_messages(path, [SCENE_TOPIC]))[3]
+    tf = next(iter_messages(path, [TF_TOPIC]))[3]
+    frames = {tr["child_frame_id"]: tr for tr in tf["transforms"]}
+    checked = 0
+    sole_min_z = []
+    for ent in scene["entities"]:
+        if not ent["id"].startswith("robot/"):
+            continue
+        body = ent["frame_id"]
+        tr = frames[body]
+        R_b = _quat_xyzw_to_mat(tr["rotation"])
+        p_b = np.array([tr["translation"][k] for k in "xyz"])
+        mesh = mujoco.mjtGeom.mjGEOM_MESH
+        mesh_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(body).id
+                      and m.geom_group[g] in (1, 2) and m.geom_type[g] == mesh]  # fmt: skip
+        tris = ent["triangles"]
+        assert len(tris) == len(mesh_geoms)
+        for tri, g in zip(tris, mesh_geoms, strict=True):
+            pos = np.array([tri["pose"]["position"][k] for k in "xyz"])
+            R = _quat_xyzw_to_mat(tri["pose"]["orientation"])
+            np.testing.assert_allclose(R_b @ pos + p_b, d.geom_xpos[g], atol=2e-6)
+            np.testing.assert_allclose(R_b @ R, d.geom_xmat[g].reshape(3, 3), atol=1e-6)
+            checked += 1
+            if m.geom_group[g] == 2:
+                pts = np.array([[p["x"], p["y"], p["z"]] for p in tri["points"]])
+                world = (R_b @ (R @ pts.T + pos[:, None])).T + p_b
+                sole_min_z.append(world[:, 2].min())
+    assert checked > 40
+    assert len(sole_min_z) >= 2
+    np.testing.assert_allclose(sole_min_z, 0.0, atol=2e-3)  # the soles stand on the floor
+
+
+def test_walk_scene_has_the_plan(standing):
+    path, _summary = walk_log()
+    scene = next(iter_messages(path, [SCENE_TOPIC]))[3]
+    plan = next(e for e in scene["entities"] if e["id"] == "plan")
+    walk = tomllib.loads(SCENARIO_PATH.read_text())["walk"]
+    loops = [ln for ln in plan["lines"] if ln["type"] == fx.LINE_LOOP]
+    assert len(loops) == 2 + len(walk["step_lengths"])  # one footprint per footstep
+    strips = [ln for ln in plan["lines"] if ln["type"] == fx.LINE_STRIP]
+    assert len(strips) == 3  # CoM, its ground track, ZMP

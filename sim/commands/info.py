@@ -95,7 +95,8 @@ def describe(path: str | Path) -> list[str]:
                 break
     lines.append(f"scenario   {log.scenario_path or '?'}" + (f": {desc}" if desc else ""))
     lines.append(
-        f"robot      {run.get('robot', '?')}, QP back end {run.get('qp_backend', '?')}, "
+        f"robot      {run.get('robot', s.get('robot', '?'))}, "
+        f"QP back end {run.get('qp_backend', s.get('qp_backend', '?'))}, "
         f"{len(log.joint_names)} joints"
     )
     v, g = log.metadata.get("versions", {}), log.metadata.get("git", {})
