@@ -58,12 +58,21 @@ def _static_feedforward(pm, q0, robot=ROBOT):
 
 
 @pytest.fixture(
-    scope="module", params=[("talos", "clothoid"), ("talos", "circular"), ("g1", "clothoid")]
+    scope="module",
+    params=[
+        ("talos", "clothoid", True),
+        ("talos", "circular", True),
+        ("g1", "clothoid", True),
+        ("talos", "clothoid", False),  # pure PD, stiffer legs
+    ],
+    ids=["talos-clothoid", "talos-circular", "g1-clothoid", "talos-clothoid-pure-pd"],
 )
 def standing(request):
-    """Simulate 5 s of PD hold of the reference posture (plus the static gravity feedforward)."""
-    robot = models.get_robot(request.param[0])
-    sole = robot.default_sole(request.param[1])
+    """Simulate 5 s of PD hold of the reference posture, plus the static gravity feedforward
+    (or a pure PD hold with 3x stiffer legs)."""
+    name, kind, feedforward = request.param
+    robot = models.get_robot(name)
+    sole = robot.default_sole(kind)
     mj = build_mujoco_model(robot, sole)
     pm = models.build_pinocchio(robot)
     jm = JointMap(mj, pm)
@@ -73,7 +82,13 @@ def standing(request):
     mujoco.mj_forward(mj, d)
     cm = ContactMeasure(mj, robot)
     kp, kd = _gains(jm.joint_names, robot)
-    tau_ff = _static_feedforward(pm, q0, robot)
+    if feedforward:
+        tau_ff = _static_feedforward(pm, q0, robot)
+    else:
+        tau_ff = np.zeros(jm.n_joints)
+        legs = np.isin(jm.joint_names, robot.legs)
+        kp[legs] *= 3.0
+        kd[legs] *= 3.0
     sites = [mj.site(f.sole_frame).id for f in robot.feet]
     sole0 = np.array([d.site_xpos[s].copy() for s in sites])
     base0 = d.qpos[:3].copy()
@@ -144,9 +159,11 @@ def test_standing_zmp_inside_feet_and_sources_agree(standing):
         assert np.all(np.abs(rel[:, 1]) < sole.width / 2)
     # the two feet's CoP, weighted, is near the CoM's ground projection (static balance; the
     # PD-held robot sways by about +/-1 mm, which moves the CoP by a few mm)
+    # (over the last 2 s: the pure PD hold sways in pitch for a few seconds after release)
     w = standing["w_c"]
     cop = w[:, 0, None] * zc[:, 0, :2] + w[:, 1, None] * zc[:, 1, :2]
-    assert np.abs(cop - standing["com"][:, :2]).max() < 4e-3  # 2.5 mm seen
+    late = standing["t"] >= 3.0
+    assert np.abs(cop - standing["com"][:, :2])[late].max() < 4e-3  # 2.5 mm seen
 
 
 def _held_robot(sole_kind, ankle_pitch, pen=0.002):
