@@ -119,7 +119,7 @@ def main() -> None:
             print(f"mj_to_pin + tau_to_ctrl          {_stats(r['convert'])}")
             print(f"ContactMeasure.from_contacts     {_stats(r['contacts'])}")
             print(f"ContactMeasure.from_ft           {_stats(r['ft'])}")
-            print(f"ContactMeasure.from_body_wrenches{_stats(r['body'])}")
+            print(f"ContactMeasure.from_body_wrenches {_stats(r['body'])}")
 
 
 if __name__ == "__main__":
