@@ -4,11 +4,12 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
 
 - ``/tf`` (``foxglove.FrameTransforms``): world pose of every MuJoCo body (the robot's links,
   named as in the URDF), at ``rate_hz`` (default 100 Hz).
-- ``/scene`` (``foxglove.SceneUpdate``): at t = 0 the static entities (ground, the plan's
-  footprints and reference CoM/ZMP paths, the robot's links as convex hulls and the curved
-  soles as exact meshes, each locked to its body frame), then at ``rate_hz`` the ``markers``
-  entity: reference and measured ZMP of each foot, total reference ZMP, reference and
-  measured CoM and the CoM's ground projection.
+- ``/scene`` (``foxglove.SceneUpdate``): one message at t = 0 with the static entities
+  (ground, the plan's footprints and reference CoM/ZMP paths, the robot's links as convex
+  hulls and the curved soles as exact meshes, each locked to its body frame).
+- ``/scene/markers`` (``foxglove.SceneUpdate``) at ``rate_hz``: the ``markers`` entity,
+  reference and measured ZMP of each foot, total reference ZMP, reference and measured CoM
+  and the CoM's ground projection.
 - ``/ts`` (``heeltoe.TickSample``): one message per control tick (1 kHz) with the fields of
   :func:`ts_fields` (reference and measured ZMP, weights, contacts, pitch, CoM, base, joints,
   QP); numbers have a resolution of 1e-9 of their unit (see :class:`_TopicFormatter`), NaN
@@ -56,6 +57,9 @@ if TYPE_CHECKING:
 
 TF_TOPIC = "/tf"
 SCENE_TOPIC = "/scene"
+#: The moving markers have their own topic: after a seek Foxglove shows only the LAST message
+#: of each topic, so the static scene must be the only message on ``/scene``.
+MARKERS_TOPIC = "/scene/markers"
 STATE_TOPIC = "/sim/state"
 #: The 1 kHz time series: one message per tick with every field (one message per tick, not
 #: one per group, because the mcap writer costs ~40 us per message here).
@@ -700,6 +704,7 @@ def _writer_main(fd: int) -> int:
             index.setdefault(f.key, offset)
             offset += f.size
     scene_ch = channel(SCENE_TOPIC, fx.scene_update_schema())
+    markers_ch = channel(MARKERS_TOPIC, fx.scene_update_schema())
     tf_ch = channel(TF_TOPIC, fx.frame_transforms_schema())
     state_ch = channel(STATE_TOPIC, SIM_STATE_SCHEMA)
     names = setup["body_names"]
@@ -757,7 +762,7 @@ def _writer_main(fd: int) -> int:
                 text = _NONFINITE.sub("null", text)
             add(state_ch, t_ns, text.encode())
             if last_row is not None:
-                add(scene_ch, t_ns, markers(last_row, t_ns))
+                add(markers_ch, t_ns, markers(last_row, t_ns))
         elif kind == _RAW:
             add(raw_channels[payload[0]], t_ns, payload[1:])
         elif kind == _META:

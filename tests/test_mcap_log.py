@@ -23,6 +23,7 @@ from mcap.reader import SeekingReader
 from sim import foxglove as fx
 from sim.commands.info import describe, summary_from_log
 from sim.mcap_log import (
+    MARKERS_TOPIC,
     SCENE_TOPIC,
     STATE_TOPIC,
     TF_TOPIC,
@@ -184,8 +185,17 @@ def test_scene_has_ground_robot_and_curved_soles(standing):
         # the exact sole mesh: as many triangles as MuJoCo's mesh has faces
         n_faces = int(m.mesh_facenum[g.dataid[0]])
         assert any(len(tri["indices"]) == 3 * n_faces for tri in ent["triangles"])
-    markers = [msg for _, _, _, msg in iter_messages(path, [SCENE_TOPIC])][1:]
-    assert markers and all(msg["entities"][0]["id"] == "markers" for msg in markers)
+    assert len(list(iter_messages(path, [SCENE_TOPIC]))) == 1  # static: one message only
+    markers = [msg for _, _, _, msg in iter_messages(path, [MARKERS_TOPIC])]
+    assert len(markers) == len(list(iter_messages(path, [TF_TOPIC])))
+    assert all(msg["entities"][0]["id"] == "markers" for msg in markers)
+    # the measured CoM marker is where the CoM was logged
+    log = read_log(path)
+    com = [msg["entities"][0]["spheres"][-2]["pose"]["position"] for msg in markers]
+    com = np.array([[p["x"], p["y"], p["z"]] for p in com])
+    # each marker message shows the last tick logged before the state it goes with
+    idx = np.searchsorted(log.ts["t"], log.tf_t + 1e-9, side="right") - 1
+    np.testing.assert_allclose(com, log.ts["com_meas"][idx], atol=2e-9)
 
 
 def test_nan_is_written_as_null():
