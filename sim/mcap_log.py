@@ -840,31 +840,43 @@ def _decode_metadata(name: str, data: dict[str, str]) -> dict[str, Any]:
     return dict(data)
 
 
-def open_reader(f) -> Any:
-    from mcap.reader import make_reader
+def _has_summary(f) -> bool:
+    """Whether an open MCAP file has its summary section (a finished file)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import SeekingReader
 
-    return make_reader(f)
+    try:
+        return SeekingReader(f).get_summary() is not None
+    except McapError:
+        return False
+    finally:
+        f.seek(0)
 
 
 def iter_messages(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[tuple]:
-    """``(topic, schema_name, log_time_ns, decoded_json)`` in log-time order."""
+    """``(topic, schema_name, log_time_ns, decoded_json)`` in log-time order.
+
+    A file without its summary section (the writer was killed) is read from the start up to
+    its last complete chunk, in file order (which is log-time order for our logs).
+    """
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader, SeekingReader
 
     path = Path(path)
     with open(path, "rb") as f:
-        try:
-            reader = SeekingReader(f)
-            reader.get_summary()
-            it = reader.iter_messages(topics=topics)
-            for schema, ch, msg in it:
+        if _has_summary(f):
+            for schema, ch, msg in SeekingReader(f).iter_messages(topics=topics):
                 yield ch.topic, schema.name if schema else "", msg.log_time, json.loads(msg.data)
             return
+        n = 0
+        try:
+            it = NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False)
+            for schema, ch, msg in it:
+                n += 1
+                yield ch.topic, schema.name if schema else "", msg.log_time, json.loads(msg.data)
         except McapError:
-            f.seek(0)
-        reader = NonSeekingReader(f)
-        for schema, ch, msg in reader.iter_messages(topics=topics):
-            yield ch.topic, schema.name if schema else "", msg.log_time, json.loads(msg.data)
+            if n == 0 and f.tell() < 64:  # not even a header: not an MCAP file
+                raise
 
 
 @dataclass(frozen=True)
@@ -917,21 +929,15 @@ def read_metadata(path: str | Path) -> tuple[dict[str, dict[str, Any]], bool]:
     path = Path(path)
     out: dict[str, dict[str, Any]] = {}
     with open(path, "rb") as f:
+        complete = _has_summary(f)
         try:
-            reader = SeekingReader(f)
-            if reader.get_summary() is None:
-                raise McapError("no summary")
+            reader = SeekingReader(f) if complete else NonSeekingReader(f)
             for m in reader.iter_metadata():
                 out[m.name] = _decode_metadata(m.name, m.metadata)
-            return out, True
         except McapError:
-            f.seek(0)
-        try:
-            for rec in NonSeekingReader(f).iter_metadata():
-                out[rec.name] = _decode_metadata(rec.name, rec.metadata)
-        except McapError:
-            pass
-    return out, False
+            if complete or not out and f.tell() < 64:
+                raise
+    return out, complete
 
 
 def _as_array(values: list[Any], f: Field) -> np.ndarray:

@@ -175,6 +175,7 @@ def stand(
         rate_hz=rate_hz,
         metadata={"robot": robot.name, "qp_backend": "none"},
     ) as log:
+        log.add_metadata("controller", {"kp": KP, "kd": KD, "joints": out.joint_names[:2]})
         for k, (rec, d) in enumerate(standing_ticks(n_ticks)):
             if raise_at is not None and k == raise_at:
                 raise exc if exc is not None else RuntimeError("test: failure in the middle")

@@ -166,6 +166,8 @@ def test_metadata_records(standing):
     assert log.run["robot"] == "talos" and log.run["rate_hz"] == RATE_HZ
     assert log.summary["ended"] == "completed"
     assert log.summary["log_ticks"] == N_TICKS
+    extra = {k: json.loads(v) for k, v in log.metadata["controller"].items()}
+    assert extra == {"kp": 3000.0, "kd": 30.0, "joints": log.joint_names[:2]}
     assert log.complete
 
 
@@ -274,6 +276,23 @@ def test_run_loop_killed_without_closing(tmp_path):
     text = "\n".join(describe(path))
     assert "ended      aborted" in text
     assert "(recomputed from the log)" in text  # no tracking figures in an aborted summary
+
+
+def test_truncated_file_reads_up_to_its_last_complete_chunk(tmp_path):
+    """Both processes killed (e.g. SIGKILL of the group): no summary section, but the chunks
+    already written still read back, in order, with the values that were logged."""
+    path = tmp_path / "long.mcap"
+    run = stand(path, 1500)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    log = read_log(cut)
+    assert not log.complete and log.summary == {}
+    n = log.counts[TS_TOPIC]
+    assert 0 < n < 1500
+    np.testing.assert_allclose(log.ts["t"], [r.t for r in run.records[:n]], atol=1e-12)
+    np.testing.assert_allclose(log.ts["q"], [r.q for r in run.records[:n]], atol=ATOL)
+    assert "INCOMPLETE" in describe(cut)[0]
 
 
 def test_bad_output_path_is_a_clear_error(tmp_path):
