@@ -202,3 +202,62 @@ def walk_log() -> tuple[Path, dict]:
     path = tmp / "walk.mcap"
     summary = run_scenario(str(SCENARIO_PATH), log=str(path), progress=False)
     return path, summary
+
+
+# --------------------------------------------------------------------------- schema check
+_JSON_TYPES = {
+    "object": dict,
+    "array": list,
+    "string": str,
+    "boolean": bool,
+    "null": type(None),
+}
+
+
+def _is_type(value, name: str) -> bool:
+    if name == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if name == "number":
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, _JSON_TYPES[name])
+
+
+def schema_errors(doc, schema: dict, where: str = "$") -> list[str]:
+    """Errors of ``doc`` against the JSON-schema subset our schemas use (type, properties,
+    required, additionalProperties false, items, minItems/maxItems, enum, const, oneOf,
+    minimum/maximum). Cross-checked against the ``jsonschema`` package where installed."""
+    errs: list[str] = []
+    if "type" in schema:
+        types_ = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
+        if not any(_is_type(doc, t) for t in types_):
+            return [f"{where}: {type(doc).__name__} is not {schema['type']}"]
+    if "const" in schema and doc != schema["const"]:
+        errs.append(f"{where}: {doc!r} != const {schema['const']!r}")
+    if "enum" in schema and doc not in schema["enum"]:
+        errs.append(f"{where}: {doc!r} not in {schema['enum']}")
+    if "oneOf" in schema:
+        n_ok = sum(not schema_errors(doc, s, where) for s in schema["oneOf"])
+        if n_ok != 1:
+            errs.append(f"{where}: matches {n_ok} of oneOf")
+    if isinstance(doc, int | float) and not isinstance(doc, bool):
+        if "minimum" in schema and doc < schema["minimum"]:
+            errs.append(f"{where}: {doc} < minimum {schema['minimum']}")
+        if "maximum" in schema and doc > schema["maximum"]:
+            errs.append(f"{where}: {doc} > maximum {schema['maximum']}")
+    if isinstance(doc, dict):
+        props = schema.get("properties", {})
+        errs += [f"{where}: missing {k!r}" for k in schema.get("required", []) if k not in doc]
+        if schema.get("additionalProperties") is False:
+            errs += [f"{where}: unexpected {k!r}" for k in doc if k not in props]
+        for k, v in doc.items():
+            if k in props:
+                errs += schema_errors(v, props[k], f"{where}.{k}")
+    if isinstance(doc, list):
+        if "minItems" in schema and len(doc) < schema["minItems"]:
+            errs.append(f"{where}: {len(doc)} items < {schema['minItems']}")
+        if "maxItems" in schema and len(doc) > schema["maxItems"]:
+            errs.append(f"{where}: {len(doc)} items > {schema['maxItems']}")
+        if "items" in schema:
+            for i, v in enumerate(doc):
+                errs += schema_errors(v, schema["items"], f"{where}[{i}]")
+    return errs

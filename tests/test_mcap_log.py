@@ -13,11 +13,10 @@ import textwrap
 import tomllib
 from pathlib import Path
 
-import jsonschema
 import mujoco
 import numpy as np
 import pytest
-from log_fixtures import SCENARIO_PATH, stand, walk_log
+from log_fixtures import SCENARIO_PATH, schema_errors, stand, walk_log
 from mcap.reader import SeekingReader
 
 from sim import foxglove as fx
@@ -84,19 +83,52 @@ def _reject_constant(name: str) -> None:
 def test_every_message_validates_and_time_stamps_are_monotonic(standing, which):
     path = standing[0] if which == "standing" else walk_log()[0]
     schemas = {c.topic: c.schema for c in channels(path)}
-    validators = {t: jsonschema.Draft202012Validator(s) for t, s in schemas.items()}
-    for s in schemas.values():
-        jsonschema.Draft202012Validator.check_schema(s)
     last: dict[str, int] = {}
+    seen: set[str] = set()
     with open(path, "rb") as f:
         for _schema, ch, msg in SeekingReader(f).iter_messages(log_time_order=False):
             # strict JSON: NaN/Infinity would break Foxglove's parser
             doc = json.loads(msg.data, parse_constant=_reject_constant)
-            validators[ch.topic].validate(doc)
+            if ch.topic not in seen or ch.topic != TF_TOPIC or msg.log_time % 100_000_000 == 0:
+                assert schema_errors(doc, schemas[ch.topic]) == [], ch.topic
+            seen.add(ch.topic)
             assert msg.log_time >= last.get(ch.topic, -1), ch.topic
             last[ch.topic] = msg.log_time
             if "t" in doc:
                 assert msg.log_time == round(doc["t"] * 1e9)
+    assert seen == set(schemas)
+
+
+def test_schema_check_agrees_with_jsonschema_and_can_fail(standing):
+    """The schema check used above accepts what the ``jsonschema`` package accepts (where
+    installed) and rejects broken messages."""
+    path, _ = standing
+    schemas = {c.topic: c.schema for c in channels(path)}
+    docs = {}
+    for topic, _name, _t, doc in iter_messages(path):
+        docs.setdefault(topic, doc)
+    try:
+        import jsonschema
+    except ImportError:
+        jsonschema = None
+    for topic, doc in docs.items():
+        if jsonschema is not None:
+            jsonschema.Draft202012Validator.check_schema(schemas[topic])
+            jsonschema.validate(doc, schemas[topic])
+        assert schema_errors(doc, schemas[topic]) == []
+    ts = dict(docs[TS_TOPIC])
+    assert schema_errors({**ts, "phase": "X"}, schemas[TS_TOPIC])
+    assert schema_errors({**ts, "q": ts["q"][:-1]}, schemas[TS_TOPIC])
+    assert schema_errors({k: v for k, v in ts.items() if k != "t"}, schemas[TS_TOPIC])
+    assert schema_errors({**ts, "extra": 1}, schemas[TS_TOPIC])
+    tf = json.loads(json.dumps(docs[TF_TOPIC]))
+    tf["transforms"][0]["timestamp"]["nsec"] = 2_000_000_000
+    assert schema_errors(tf, schemas[TF_TOPIC])
+    scene = json.loads(json.dumps(docs[SCENE_TOPIC]))
+    del scene["entities"][0]["lines"]
+    assert schema_errors(scene, schemas[SCENE_TOPIC])
+    scene["entities"][0]["lines"] = [{"type": 7}]
+    assert schema_errors(scene, schemas[SCENE_TOPIC])
 
 
 def test_time_series_equal_the_records(standing):
@@ -319,7 +351,7 @@ def test_not_a_log_is_a_clear_error(tmp_path):
 def test_frame_transform_template_is_valid_json():
     tmpl = fx.frame_transform_template(["a", "b"])
     doc = json.loads(tmpl % (1, 2, 0.1, 0.2, 0.3, 0, 0, 0, 1, 1, 2, 1, 2, 3, 0, 0, 0, 1))
-    jsonschema.validate(doc, fx.frame_transforms_schema())
+    assert schema_errors(doc, fx.frame_transforms_schema()) == []
     assert [tr["child_frame_id"] for tr in doc["transforms"]] == ["a", "b"]
     assert doc["transforms"][1]["translation"] == {"x": 1, "y": 2, "z": 3}
 

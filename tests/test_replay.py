@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import imageio_ffmpeg
 import numpy as np
 import pytest
 from log_fixtures import stand, talos, walk_log
@@ -41,6 +40,8 @@ def test_replayed_states_give_the_logged_body_poses(tmp_path, which):
 
 
 def test_video_has_the_frames_and_shows_motion(tmp_path):
+    # the MP4 encoder (ffmpeg in the imageio-ffmpeg wheel) is an optional dependency
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     path, _summary = walk_log()
     out = tmp_path / "walk.mp4"
     fps, max_s = 5.0, 3.0
