@@ -150,9 +150,10 @@ def describe(path: str | Path) -> list[str]:
     infos = channels(path) if log.complete else []
     counts = {c.topic: c.count for c in infos} or log.counts
     names = {c.topic: c.schema_name for c in infos}
+    width = max((len(t) for t in counts), default=0)
     for topic, count in counts.items():
         rate = f"{count / dur:7.1f} Hz" if dur > 0 and count > 1 else ""
-        lines.append(f"  {topic:<12} {names.get(topic, ''):<26} {count:>7} msgs {rate}")
+        lines.append(f"  {topic:<{width}}  {names.get(topic, ''):<26} {count:>7} msgs {rate}")
     return lines
 
 
