@@ -31,8 +31,11 @@ class ControllerParams:
 
     ``kp_acc``/``kd_acc`` (1/s^2, 1/s) make the ID QP's desired joint accelerations
     qdd_des = a_ff + kp_acc (q_des - q) + kd_acc (qd_des - qd). ``kd_contact`` (1/s) damps the
-    loaded feet's velocity error. ``kp_base``/``kd_base``: the same for the base
-    orientation (towards the IK's upright base; weighted by ``IdQpParams.w_qdd_base_ang``).
+    loaded feet's velocity error, ``kp_contact_rot`` (1/s^2) their orientation error.
+    ``kp_base``/``kd_base``: joint-like feedback for the base orientation (towards the IK's
+    upright base; weighted by ``IdQpParams.w_qdd_base_ang``).
+    ``kp_com_z``/``kd_com_z`` (1/s^2, 1/s): CoM height feedback in the desired vertical
+    force. ``early_touchdown``: see :meth:`WholeBodyController.step`.
     ``rolling_pitch_rad``: above this |pitch| a foot's contact region is its contact line.
     ``k_dcm`` (1/s): DCM feedback on the desired ZMP (:func:`control.wrench.dcm_zmp_shift`;
     0 disables it, leaving the paper's law).
@@ -48,6 +51,12 @@ class ControllerParams:
     kp_acc: float = 100.0
     kd_acc: float = 20.0
     kd_contact: float = 20.0
+    kp_contact_rot: float = 0.0
+    kp_com_z: float = 100.0
+    kd_com_z: float = 20.0
+    early_touchdown: bool = True
+    contact_from_measured_pitch: bool = False
+    rolling_pitch_meas_rad: float = 0.03
     rolling_pitch_rad: float = 0.005
     kp_leg: float = 2000.0
     kd_leg: float = 20.0
@@ -122,6 +131,8 @@ class WholeBodyController:
         params: gains; ``params.qp_backend`` names the QP back end.
         ankle_joints: names of the ankle joints (their own PD gains: a compliant ankle lets
             the sole settle flat on the ground).
+        sole_profile: the curved sole (``planner.sole.SoleProfile``): where it touches the
+            ground at a given pitch (contact line of a rolling foot).
     """
 
     def __init__(
@@ -135,6 +146,7 @@ class WholeBodyController:
         dt: float = 1e-3,
         params: ControllerParams | None = None,
         ankle_joints: tuple[str, ...] = (),
+        sole_profile=None,
     ) -> None:
         self.model = model
         self.params = p = params or ControllerParams()
@@ -150,6 +162,11 @@ class WholeBodyController:
         self.gains = joint_pd_gains(model, p, ankle_joints)
         self._zero_v = np.zeros(model.nv)
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
+        self._pitch_table = None
+        if sole_profile is not None:
+            ph = np.linspace(-sole_profile.max_pitch_heel, sole_profile.max_pitch_toe, 4001)
+            cp = sole_profile.contact_point(sole_profile.phi_inv(ph))
+            self._pitch_table = (ph, cp[:, 0].copy(), cp[:, 1].copy())
 
     def _leg_dofs(self) -> tuple[np.ndarray, np.ndarray]:
         """v indices (besides the base) of the joints that move each sole frame."""
@@ -167,24 +184,53 @@ class WholeBodyController:
         self._prev_ref_vel = [None, None]
         return self.ik.q.copy()
 
+    def _contact_point(self, pitch: float) -> np.ndarray | None:
+        """(3,) sole-frame contact point of the curved sole at ``pitch`` (table), or None."""
+        if self._pitch_table is None:
+            return None
+        ph, x, z = self._pitch_table
+        return np.array([np.interp(pitch, ph, x), 0.0, np.interp(pitch, ph, z)])
+
     def _geometry(self, i: int, cop_sole: np.ndarray, pitch: float) -> ContactGeometry:
-        """Contact region of foot i: the flat rectangle, or the contact line when rolling."""
+        """Contact region of foot i: the flat rectangle, or the contact line when rolling.
+
+        With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
+        contact line use the MEASURED pitch of the sole (the line where the real curved sole
+        touches the ground); otherwise the plan's pitch and reference CoP."""
         oMf = self.data.oMf[self.foot_ids[i]]
         R = oMf.rotation
         rot = yaw_rotation(rotation_yaw(R))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
-        if abs(pitch) > self.params.rolling_pitch_rad:
+        r_c = None
+        if self.params.contact_from_measured_pitch and self._pitch_table is not None:
+            pitch = float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
+            if abs(pitch) > self.params.rolling_pitch_meas_rad:
+                r_c = self._contact_point(pitch)
+        elif abs(pitch) > self.params.rolling_pitch_rad:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
+        if r_c is not None:
             tol = p.line_tolerance_m
             return ContactGeometry(rot, R @ r_c, -tol, tol, -hw, hw)
         return ContactGeometry(
             rot, np.zeros(3), s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw
         )
 
-    def step(self, sample, q: np.ndarray, v: np.ndarray, gyro: np.ndarray) -> ControlOutput:
+    def step(
+        self,
+        sample,
+        q: np.ndarray,
+        v: np.ndarray,
+        gyro: np.ndarray,
+        contact_meas: tuple[bool, bool] | None = None,
+    ) -> ControlOutput:
         """One tick: ``q`` (nq,), ``v`` (nv,) measured (Pinocchio conventions; base angular
-        velocity in ``v[3:6]`` is the gyro), ``gyro`` (3,) body-frame rate."""
+        velocity in ``v[3:6]`` is the gyro), ``gyro`` (3,) body-frame rate.
+
+        ``contact_meas`` (right, left): measured contact (e.g. foot force above a threshold).
+        A swing foot that is descending in the plan and already touches the ground (early
+        touchdown) is treated as a loaded foot with zero desired wrench, so the dynamics
+        account for its contact instead of fighting it."""
         model, data, p = self.model, self.data, self.params
         t0 = time.perf_counter()
         q_des, v_des, a_ff = self.ik.step(sample)
@@ -212,7 +258,13 @@ class WholeBodyController:
             shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, sample.com, sample.com_vel)
         else:
             shift = np.zeros(3)
-        f_tot = lipm_force(self.mass, com, sample.zmp + shift, sample.com_acc[2])
+        # vertical: planned CoM acceleration plus height feedback (our addition)
+        acc_z = (
+            sample.com_acc[2]
+            + p.kp_com_z * (sample.com[2] - com[2])
+            + p.kd_com_z * (sample.com_vel[2] - com_vel[2])
+        )
+        f_tot = lipm_force(self.mass, com, sample.zmp + shift, acc_z)
         refs = (
             (
                 sample.w_r,
@@ -247,12 +299,26 @@ class WholeBodyController:
             a_ref = np.zeros(6) if prev is None else (v_ref - prev) / self.dt
             self._prev_ref_vel[i] = v_ref
             v_meas = Js[-1] @ v
-            a_des.append(a_ref + p.kd_contact * (v_ref - v_meas))
+            a_i = a_ref + p.kd_contact * (v_ref - v_meas)
+            if p.kp_contact_rot > 0.0:
+                # keep a loaded sole at its planned orientation (flat, or the planned pitch)
+                a_i[3:] += p.kp_contact_rot * pin.log3(rot @ data.oMf[fid].rotation.T)
+            a_des.append(a_i)
             cop = cop_in_sole(zmp, pos, rot)
             R_meas = data.oMf[fid].rotation
             w_des.append(desired_wrench(w, f_tot, cop + R_meas.T @ shift, R_meas, n_bal))
-            loaded.append(bool(contact))
-            geoms.append(self._geometry(i, cop, pitch) if contact else None)
+            early = (
+                not contact
+                and contact_meas is not None
+                and contact_meas[i]
+                and vel[2] <= 0.0
+                and p.early_touchdown
+            )
+            if early:
+                w_des[-1] = np.zeros(6)
+                a_des[-1] = -p.kd_contact * v_meas
+            loaded.append(bool(contact) or early)
+            geoms.append(self._geometry(i, cop, pitch) if loaded[-1] else None)
         inp = IdQpInput(
             M,
             h,

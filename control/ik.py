@@ -35,7 +35,8 @@ class IkParams:
     w_com: float = 1.0e4
     w_foot: float = 1.0e4
     w_base: float = 10.0
-    w_am: float = 0.05
+    w_am: float = 0.05  # yaw (vertical) component of the centroidal angular momentum
+    w_am_xy: float = 0.05  # roll and pitch components
     w_posture: float = 1.0e-2
     w_damp: float = 1.0e-6
     k_com: float = 200.0
@@ -46,6 +47,8 @@ class IkParams:
     limit_gain: float = 0.5
     #: joint velocity limits are scaled by this factor (margin against the hardware limit)
     velocity_limit_scale: float = 1.0
+    #: further scale of the velocity limit of joints whose name starts with a prefix
+    velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
@@ -110,6 +113,10 @@ class WholeBodyIk:
         vmax[:6] = np.inf
         vmax[vmax > 1e6] = 1e6
         self.v_max = vmax * self.params.velocity_limit_scale
+        for prefix, scale in self.params.velocity_scale_by_prefix:
+            for j in range(2, model.njoints):
+                if model.names[j].startswith(prefix):
+                    self.v_max[model.joints[j].idx_v] *= scale
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -126,7 +133,8 @@ class WholeBodyIk:
         w[0:3] = p.w_com
         w[3:15] = p.w_foot
         w[15:18] = p.w_base
-        w[18:21] = p.w_am
+        w[18:20] = p.w_am_xy
+        w[20] = p.w_am
         self._sqrt_w = np.sqrt(w)
 
     def reset(self, q: np.ndarray) -> None:
@@ -179,7 +187,7 @@ class WholeBodyIk:
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
         b[15:18] = p.k_base * pin.log3(R_base_ref @ data.oMf[self.base_id].rotation.T)
         # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
-        if p.w_am > 0.0:
+        if p.w_am > 0.0 or p.w_am_xy > 0.0:
             J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
         Jw = J * self._sqrt_w[:, None]
         bw = b * self._sqrt_w

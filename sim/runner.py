@@ -148,6 +148,7 @@ class Simulation:
             self.dt,
             opt.controller,
             ankle_joints=tuple(j for f in robot.feet for j in f.leg_joints[-2:]),
+            sole_profile=sole,
         )
         # IMU: sensors on a site fixed to the base link
         sens = {n: mjm.sensor(n) for n in ("imu_gyro", "imu_quat")}
@@ -170,6 +171,7 @@ class Simulation:
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self.k = 0
+        self._contact_meas: tuple[bool, bool] | None = None
         self.fell = False
         self.fall_time_s: float | None = None
         self.fall_reason = ""
@@ -235,13 +237,14 @@ class Simulation:
         t = self.k * self.dt
         s = self.plan.sample(min(t, self.plan.duration))
         q, v, gyro = self.measure_state()
-        out = self.controller.step(s, q, v, gyro)
+        out = self.controller.step(s, q, v, gyro, self._contact_meas)
         applied = self.drive.push(out.tau)
         d.ctrl[:] = self.jmap.tau_to_ctrl(applied)
         mujoco.mj_step(mjm, d)
         self.last_output = out
         self.last_applied = applied
         meas = self.soles.measure(d)
+        self._contact_meas = (meas[0].in_contact, meas[1].in_contact)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1
