@@ -171,21 +171,43 @@ def render_video(
 
 
 def play_viewer(replay: Replay, speed: float = 1.0, loop: bool = False) -> None:
-    """Play the states in MuJoCo's interactive viewer at ``speed`` times real time."""
+    """Play the states in MuJoCo's interactive viewer at ``speed`` times real time.
+
+    Without ``loop`` the last state stays on screen until the window is closed. The viewer
+    runs in its own thread: it is closed and waited for before returning (leaving while it
+    still runs crashes GLFW at interpreter exit).
+    """
+    import threading
+
     import mujoco.viewer
 
-    with mujoco.viewer.launch_passive(replay.model, replay.data) as viewer:
+    before = set(threading.enumerate())
+    viewer = mujoco.viewer.launch_passive(replay.model, replay.data)
+    ui_threads = set(threading.enumerate()) - before
+    with viewer.lock():  # follow the robot, as the video does
+        cam = _camera(replay.model)
+        viewer.cam.type, viewer.cam.trackbodyid = cam.type, cam.trackbodyid
+        viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = (
+            cam.distance, cam.azimuth, cam.elevation,
+        )  # fmt: skip
+    t0 = float(replay.log.state_t[0])
+    try:
         while viewer.is_running():
             start = time.perf_counter()
-            t0 = float(replay.log.state_t[0])
             for i in range(len(replay.log.state_t)):
                 if not viewer.is_running():
-                    return
+                    break
                 with viewer.lock():
                     replay.set_state(i)
                 viewer.sync()
                 lag = (replay.log.state_t[i] - t0) / speed - (time.perf_counter() - start)
                 if lag > 0:
                     time.sleep(lag)
-            if not loop:
-                return
+            while not loop and viewer.is_running():
+                time.sleep(0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+        for thread in ui_threads:  # the viewer's UI thread must end before GLFW terminates
+            thread.join(timeout=5.0)
