@@ -161,6 +161,7 @@ class WholeBodyController:
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p, ankle_joints)
         self._zero_v = np.zeros(model.nv)
+        self._tril = np.tril_indices(model.nv, -1)
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
         self._pitch_table = None
         if sole_profile is not None:
@@ -239,8 +240,8 @@ class WholeBodyController:
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.computeJointJacobians(model, data)
         pin.updateFramePlacements(model, data)
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = np.array(pin.crba(model, data, q))
+        M[self._tril] = M.T[self._tril]  # crba fills the upper triangle
         h = pin.nonLinearEffects(model, data, q, v)
         qdd_des = a_ff.copy()
         qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])

@@ -67,19 +67,8 @@ class ContactGeometry:
 N_CONE_ROWS = 11
 
 
-def cone_rows(geom: ContactGeometry, params: IdQpParams) -> np.ndarray:
-    """(11, 6) rows S T with S [F; N] <= 0 (row 0: -F_z <= -f_min) on a (6,) wrench.
-
-    T maps the wrench (world, about the sole origin) to [F; N] in the contact frame about its
-    origin: F = R^T f, N = R^T (n - r x f), r = offset.
-    """
-    R, r = geom.rot, geom.offset
-    RT = R.T
-    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-    T = np.zeros((6, 6))
-    T[:3, :3] = RT
-    T[3:, 3:] = RT
-    T[3:, :3] = -RT @ rx
+def _cone_template(params: IdQpParams) -> np.ndarray:
+    """(11, 6) S of ``cone_rows`` without the CoP bounds (columns F, N)."""
     mu, muz = params.mu, params.mu_z
     S = np.zeros((N_CONE_ROWS, 6))
     S[0, 2] = -1.0  # -Fz <= -f_min
@@ -87,13 +76,36 @@ def cone_rows(geom: ContactGeometry, params: IdQpParams) -> np.ndarray:
     S[2, [0, 2]] = (-1.0, -mu)
     S[3, [1, 2]] = (1.0, -mu)
     S[4, [1, 2]] = (-1.0, -mu)
-    S[5, [4, 2]] = (-1.0, -geom.x_max)  # -Ny <= x_max Fz
-    S[6, [4, 2]] = (1.0, geom.x_min)  # x_min Fz <= -Ny
-    S[7, [3, 2]] = (1.0, -geom.y_max)  # Nx <= y_max Fz
-    S[8, [3, 2]] = (-1.0, geom.y_min)  # y_min Fz <= Nx
+    S[5, 4] = -1.0  # -Ny <= x_max Fz
+    S[6, 4] = 1.0  # x_min Fz <= -Ny
+    S[7, 3] = 1.0  # Nx <= y_max Fz
+    S[8, 3] = -1.0  # y_min Fz <= Nx
     S[9, [5, 2]] = (1.0, -muz)
     S[10, [5, 2]] = (-1.0, -muz)
-    return S @ T
+    return S
+
+
+def cone_rows(
+    geom: ContactGeometry, params: IdQpParams, template: np.ndarray | None = None
+) -> np.ndarray:
+    """(11, 6) rows S T with S [F; N] <= 0 (row 0: -F_z <= -f_min) on a (6,) wrench.
+
+    T maps the wrench (world, about the sole origin) to [F; N] in the contact frame about its
+    origin: F = R^T f, N = R^T (n - r x f), r = offset.
+    """
+    S = (_cone_template(params) if template is None else template).copy()
+    S[5, 2] = -geom.x_max
+    S[6, 2] = geom.x_min
+    S[7, 2] = -geom.y_max
+    S[8, 2] = geom.y_min
+    RT = geom.rot.T
+    r = geom.offset
+    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    out = np.empty((N_CONE_ROWS, 6))
+    SN = S[:, 3:] @ RT
+    out[:, :3] = S[:, :3] @ RT - SN @ rx
+    out[:, 3:] = SN
+    return out
 
 
 @dataclass
@@ -133,19 +145,30 @@ class IdQp:
         self.leg_dofs = leg_dofs
         self.n = nv + 12
         self.backend = backend
-        self.params = params or IdQpParams()
-        p = self.params
+        self._params = params or IdQpParams()
+        p = self._params
         d = np.full(nv, p.w_qdd)
         d[:3] = p.w_qdd_base
         d[3:6] = p.w_qdd_base_ang
         self._wq = d
         self._wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
         self.m = 18 + 2 * N_CONE_ROWS
+        self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
         self.last_result: QpResult | None = None
         if hasattr(backend, "set_pattern"):
             backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
+
+    @property
+    def params(self) -> IdQpParams:
+        return self._params
+
+    @params.setter
+    def params(self, value: IdQpParams) -> None:
+        """New parameters (the cone template follows; the weights are those of __init__)."""
+        self._params = value
+        self._cone_S = _cone_template(value)
 
     def _structure_pattern(self) -> np.ndarray:
         """(m, n) bool structural nonzeros of C for any state (both feet loaded)."""
@@ -197,7 +220,7 @@ class IdQp:
             q[cols] = -self._wf * inp.w_des[i]
             # cone: S T w <= 0, first row -Fz <= -f_min
             rows = slice(18 + N_CONE_ROWS * i, 18 + N_CONE_ROWS * (i + 1))
-            C[rows, cols] = cone_rows(inp.geom[i], p)
+            C[rows, cols] = cone_rows(inp.geom[i], p, self._cone_S)
             hi[rows] = 0.0
             hi[rows.start] = -p.f_min
         return np.diag(diag), q, C, lo, hi, lb, ub

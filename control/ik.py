@@ -24,8 +24,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 from control.qp_backends import solve_box_qp
+
+
+def _dposv(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, int]:
+    """Solve H x = g for symmetric positive definite H (LAPACK dposv, without the checks of
+    numpy.linalg.solve, several times faster on 38 x 38)."""
+    _, x, info = dposv(H, g, lower=False, overwrite_a=False, overwrite_b=False)
+    return x, info
 
 
 @dataclass(frozen=True)
@@ -204,7 +212,9 @@ class WholeBodyIk:
         ub[6:] = np.minimum(ub[6:], p.limit_gain * (self.q_upper - q[7:]) / self.dt)
         lb[6:] = np.maximum(lb[6:], p.limit_gain * (self.q_lower - q[7:]) / self.dt)
         np.minimum(lb, ub, out=lb)
-        v = np.linalg.solve(H, g)
+        v, info = _dposv(H, g)
+        if info != 0:  # not positive definite (cannot happen with w_damp > 0)
+            v = np.linalg.lstsq(H, g, rcond=None)[0]
         violation = max(float(np.max(v - ub)), float(np.max(lb - v)))
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
