@@ -31,6 +31,7 @@ The child runs in its own session, so Ctrl-C on the terminal reaches only the ru
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -40,6 +41,7 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -318,11 +320,33 @@ _NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan|NaN|-?Infinity)")
 # Frames from the logger to the writer child: header (kind, payload bytes, log time ns).
 _HEADER = struct.Struct("<BIq")
 _SETUP, _ROW, _STATE, _RAW, _META, _FINISH = range(6)
-_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 #: Queued tick rows are written once they reach this size (~20 ticks), or with any other frame.
 _FLUSH_BYTES = 32 * 1024
 #: Scheduling niceness of the writer child: it must not preempt the control loop.
 WRITER_NICENESS = 10
+
+
+@contextlib.contextmanager
+def deferred_sigint() -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) back for the duration of the block, then deliver it.
+
+    Masking the signal is not enough in a threaded process (numpy's BLAS threads): the
+    kernel hands SIGINT to another thread and Python still raises KeyboardInterrupt in the
+    main thread. So the Python-level handler is swapped for one that only records the
+    signal; on exit the previous handler is restored and the signal re-raised. Outside the
+    main thread (where handlers cannot be set) the block runs unprotected.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            signal.raise_signal(signal.SIGINT)
 
 
 def _versions(extra: dict[str, str]) -> dict[str, str]:
@@ -517,24 +541,22 @@ class McapLogger:
 
         Batching (one write per ~10 ticks instead of per tick) matters on a busy machine:
         each write wakes the writer child, which would otherwise preempt the loop every tick.
-        SIGINT/SIGTERM are held back while writing, so Ctrl-C during a blocked write cannot
-        leave half a frame in the pipe (it is raised right after).
+        Ctrl-C is deferred while writing (:func:`deferred_sigint`), so that it cannot leave
+        half a frame in the pipe when a write blocks; it is raised right after.
         """
         if not self._buf:
             return
         data = memoryview(bytes(self._buf))
         self._buf.clear()
         fd = self._pipe.fileno()
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
-        try:
-            while data:
-                data = data[os.write(fd, data) :]
-        except OSError as exc:
-            self._closed = True
-            code = self._proc.wait()
-            raise LogError(f"{self.path}: the log writer stopped (exit code {code})") from exc
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        with deferred_sigint():
+            try:
+                while data:
+                    data = data[os.write(fd, data) :]
+            except OSError as exc:
+                self._closed = True
+                code = self._proc.wait()
+                raise LogError(f"{self.path}: the log writer stopped (exit code {code})") from exc
 
     def tick(self, record: TickRecord, mj_data: Any) -> None:
         """Log one control tick (time series), and the state and poses at ``rate_hz``."""

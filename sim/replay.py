@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.mcap_log import LogError, RunLog, read_log
+from sim.mcap_log import LogError, RunLog, deferred_sigint, read_log
 
 
 def model_from_log(log: RunLog) -> Any:
@@ -182,16 +182,23 @@ def play_viewer(replay: Replay, speed: float = 1.0, loop: bool = False) -> None:
     import mujoco.viewer
 
     before = set(threading.enumerate())
-    viewer = mujoco.viewer.launch_passive(replay.model, replay.data)
+    deferred = deferred_sigint()  # Ctrl-C while the viewer starts would orphan its UI thread
+    deferred.__enter__()
+    try:
+        viewer = mujoco.viewer.launch_passive(replay.model, replay.data)
+    except BaseException:
+        deferred.__exit__(None, None, None)
+        raise
     ui_threads = set(threading.enumerate()) - before
-    with viewer.lock():  # follow the robot, as the video does
-        cam = _camera(replay.model)
-        viewer.cam.type, viewer.cam.trackbodyid = cam.type, cam.trackbodyid
-        viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = (
-            cam.distance, cam.azimuth, cam.elevation,
-        )  # fmt: skip
     t0 = float(replay.log.state_t[0])
     try:
+        deferred.__exit__(None, None, None)  # a Ctrl-C during the start is raised here
+        with viewer.lock():  # follow the robot, as the video does
+            cam = _camera(replay.model)
+            viewer.cam.type, viewer.cam.trackbodyid = cam.type, cam.trackbodyid
+            viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = (
+                cam.distance, cam.azimuth, cam.elevation,
+            )  # fmt: skip
         while viewer.is_running():
             start = time.perf_counter()
             for i in range(len(replay.log.state_t)):

@@ -511,3 +511,20 @@ def test_walk_scene_has_the_plan(standing):
     assert len(loops) == 2 + len(walk["step_lengths"])  # one footprint per footstep
     strips = [ln for ln in plan["lines"] if ln["type"] == fx.LINE_STRIP]
     assert len(strips) == 3  # CoM, its ground track, ZMP
+
+
+def test_ctrl_c_is_deferred_to_the_end_of_a_pipe_write():
+    import os
+    import signal
+    import time
+
+    from sim.mcap_log import deferred_sigint
+
+    reached_end = False
+    with pytest.raises(KeyboardInterrupt):
+        with deferred_sigint():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here: it must only record the signal
+            reached_end = True
+    assert reached_end
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -82,3 +82,47 @@ def test_viewer_without_display_says_to_use_video(tmp_path):
     assert proc.returncode == 2
     assert "--video" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert Path(path).exists()
+
+
+def test_viewer_plays_and_exits_cleanly_under_xvfb(tmp_path):
+    """With a display (a virtual X server where Xvfb is installed) the viewer opens, shows
+    the robot, and Ctrl-C closes it without crashing GLFW."""
+    import os
+    import shutil
+    import signal
+    import time
+
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+    path = tmp_path / "s.mcap"
+    stand(path, 200)
+    display = f":{90 + os.getpid() % 100}"
+    xvfb = subprocess.Popen(["Xvfb", display, "-screen", "0", "800x600x24"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        time.sleep(1.0)
+        env = {**os.environ, "DISPLAY": display}
+        env.pop("MUJOCO_GL", None)
+        cmd = [sys.executable, "-m", "sim.cli", "replay", str(path)]
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)  # fmt: skip
+        try:
+            from PIL import ImageGrab
+
+            shot = None
+            for _ in range(120):  # wait for the window to show something
+                time.sleep(0.25)
+                shot = np.asarray(ImageGrab.grab(xdisplay=display).convert("L"))
+                if shot.std() > 20 or proc.poll() is not None:
+                    break
+            assert proc.poll() is None, proc.communicate()[1]
+            assert shot is not None and shot.std() > 20  # the viewer drew a scene
+            proc.send_signal(signal.SIGINT)
+            _out, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        assert proc.returncode == 0, err[-2000:]
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=10)
