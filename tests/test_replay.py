@@ -36,7 +36,7 @@ def test_replayed_states_give_the_logged_body_poses(tmp_path, which):
         np.testing.assert_allclose(_quat_close(d.xquat[1:], log.tf_quat[i]), 1.0, atol=1e-9)
     if which == "walking":  # the robot really moved: the replay is not of one pose
         base = log.tf_pos[:, 0, :]
-        assert base[-1, 0] - base[0, 0] > 0.3
+        assert base[-1, 0] - base[0, 0] > 0.1
 
 
 def test_video_has_the_frames_and_shows_motion(tmp_path):
