@@ -35,7 +35,9 @@ class ControllerParams:
     ``kp_base``/``kd_base``: joint-like feedback for the base orientation (towards the IK's
     upright base; weighted by ``IdQpParams.w_qdd_base_ang``).
     ``kp_com_z``/``kd_com_z`` (1/s^2, 1/s): CoM height feedback in the desired vertical
-    force. ``early_touchdown``: see :meth:`WholeBodyController.step`.
+    force. ``early_touchdown``: see :meth:`WholeBodyController.step`. ``feet_relative``: the
+    CoM/ZMP feedback takes the plan relative to the measured support feet (weighted
+    displacement of the loaded soles), not in absolute world coordinates.
     ``rolling_pitch_rad``: above this |pitch| a foot's contact region is its contact line.
     ``k_dcm`` (1/s): DCM feedback on the desired ZMP (:func:`control.wrench.dcm_zmp_shift`;
     0 disables it, leaving the paper's law).
@@ -55,13 +57,16 @@ class ControllerParams:
     kp_com_z: float = 100.0
     kd_com_z: float = 20.0
     early_touchdown: bool = True
+    feet_relative: bool = True
+    #: the ID QP keeps its torques within this fraction of the motor limits (0: no rows)
+    qp_torque_fraction: float = 0.0
     contact_from_measured_pitch: bool = False
     rolling_pitch_meas_rad: float = 0.03
     rolling_pitch_rad: float = 0.005
     kp_leg: float = 2000.0
     kd_leg: float = 20.0
-    kp_ankle: float = 100.0
-    kd_ankle: float = 3.0
+    kp_ankle: float = 300.0
+    kd_ankle: float = 6.0
     kp_torso: float = 600.0
     kd_torso: float = 12.0
     kp_arm: float = 150.0
@@ -155,7 +160,9 @@ class WholeBodyController:
         locked = tuple(n for n in model.names[2:] if n.startswith(p.locked_prefixes))
         self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik, locked)
         self.foot_ids = self.ik.foot_ids
-        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs())
+        lim = np.asarray(tau_limit, dtype=float)
+        qp_tau = p.qp_torque_fraction * lim if p.qp_torque_fraction > 0 else None
+        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
         self.mass = float(pin.computeTotalMass(model))
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
@@ -255,8 +262,18 @@ class WholeBodyController:
         com_vel = data.vcom[0]
         self.com_meas, self.com_vel_meas = com, com_vel
         omega = np.sqrt(-GRAVITY[2] / max(sample.com[2] - sample.zmp[2], 0.1))
+        # the plan relative to where the support feet really are: its CoM and ZMP move with
+        # the weighted displacement of the loaded soles from their planned positions
+        fr, fl = self.foot_ids
+        delta = sample.w_r * (data.oMf[fr].translation - sample.foot_r_pos) + sample.w_l * (
+            data.oMf[fl].translation - sample.foot_l_pos
+        )
+        delta[2] = 0.0
+        if not p.feet_relative:
+            delta[:] = 0.0
+        com_ref = sample.com + delta
         if p.k_dcm > 0.0:
-            shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, sample.com, sample.com_vel)
+            shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, com_ref, sample.com_vel)
         else:
             shift = np.zeros(3)
         # vertical: planned CoM acceleration plus height feedback (our addition)
@@ -265,7 +282,7 @@ class WholeBodyController:
             + p.kp_com_z * (sample.com[2] - com[2])
             + p.kd_com_z * (sample.com_vel[2] - com_vel[2])
         )
-        f_tot = lipm_force(self.mass, com, sample.zmp + shift, acc_z)
+        f_tot = lipm_force(self.mass, com, sample.zmp + delta + shift, acc_z)
         refs = (
             (
                 sample.w_r,

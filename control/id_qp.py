@@ -138,10 +138,15 @@ class IdQp:
         backend,
         params: IdQpParams | None = None,
         leg_dofs: tuple[np.ndarray, np.ndarray] | None = None,
+        tau_limit: np.ndarray | None = None,
     ) -> None:
         """``leg_dofs``: the v indices that each foot's Jacobian depends on besides the base
-        (structural sparsity for back ends with a fixed pattern; None: dense)."""
+        (structural sparsity for back ends with a fixed pattern; None: dense).
+        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows (None: no
+        torque rows; the PD output is clipped anyway)."""
         self.nv = nv
+        self.tau_limit = None if tau_limit is None else np.asarray(tau_limit, float)
+        self.n_tau = 0 if tau_limit is None else nv - 6
         self.leg_dofs = leg_dofs
         self.n = nv + 12
         self.backend = backend
@@ -152,7 +157,7 @@ class IdQp:
         d[3:6] = p.w_qdd_base_ang
         self._wq = d
         self._wf = np.array([p.w_force] * 3 + [p.w_moment] * 3)
-        self.m = 18 + 2 * N_CONE_ROWS
+        self.m = 18 + 2 * N_CONE_ROWS + self.n_tau
         self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
@@ -183,6 +188,7 @@ class IdQp:
                 mask[6 + 6 * i : 12 + 6 * i, :6] = True
                 mask[6 + 6 * i : 12 + 6 * i, self.leg_dofs[i]] = True
             mask[18 + N_CONE_ROWS * i : 18 + N_CONE_ROWS * (i + 1), cols] = True
+        mask[18 + 2 * N_CONE_ROWS :, :] = True  # torque rows (dense)
         return mask
 
     def build(self, inp: IdQpInput):
@@ -223,6 +229,15 @@ class IdQp:
             C[rows, cols] = cone_rows(inp.geom[i], p, self._cone_S)
             hi[rows] = 0.0
             hi[rows.start] = -p.f_min
+        if self.n_tau:
+            # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
+            rows = slice(18 + 2 * N_CONE_ROWS, self.m)
+            C[rows, :nv] = inp.M[6:]
+            for i in range(2):
+                if inp.loaded[i]:
+                    C[rows, nv + 6 * i : nv + 6 * i + 6] = -inp.J[i][:, 6:].T
+            lo[rows] = -self.tau_limit - inp.h[6:]
+            hi[rows] = self.tau_limit - inp.h[6:]
         return np.diag(diag), q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
