@@ -39,6 +39,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from log_fixtures import standing_ticks, talos  # noqa: E402
 
 import sim.mcap_log as ml  # noqa: E402
+import sim.mcap_writer as mw  # noqa: E402
 
 
 class _State:
@@ -142,7 +143,7 @@ def bench_writer_inprocess(ticks, rate_hz: float, compression: str) -> float:
         try:
             sys.stdin = open(frames)  # noqa: SIM115 (the writer reads sys.stdin.buffer)
             t0 = time.process_time()
-            ml._writer_main(fd)
+            mw._writer_main(fd)
             cpu = time.process_time() - t0
         finally:
             sys.stdin.close()

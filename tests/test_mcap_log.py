@@ -27,14 +27,13 @@ from sim.mcap_log import (
     STATE_TOPIC,
     TF_TOPIC,
     TS_TOPIC,
-    Field,
     LogError,
     McapLogger,
-    _TopicFormatter,
     channels,
     iter_messages,
     read_log,
 )
+from sim.mcap_writer import Field, _TopicFormatter
 
 N_TICKS = 250
 RATE_HZ = 100.0
