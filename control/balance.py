@@ -19,13 +19,14 @@ import pinocchio as pin
 @dataclass(frozen=True)
 class BalanceParams:
     """Gains of the angular-rate feedback (N m s/rad) and of the orientation feedback
-    (N m/rad), per world axis x (roll), y (pitch); no yaw feedback."""
+    (N m/rad), per world axis x (roll), y (pitch), z (yaw)."""
 
     k_roll: float = 40.0
     k_pitch: float = 40.0
     k_yaw: float = 0.0
     kr_roll: float = 1000.0
     kr_pitch: float = 1000.0
+    kr_yaw: float = 0.0
 
 
 def balance_moment(
@@ -47,8 +48,9 @@ def balance_moment(
     if omega_ref is not None:
         omega = omega - omega_ref
     n = -np.array([params.k_roll, params.k_pitch, params.k_yaw]) * omega
-    if rot_ref is not None and (params.kr_roll or params.kr_pitch):
+    if rot_ref is not None and (params.kr_roll or params.kr_pitch or params.kr_yaw):
         e = pin.log3(base_rot @ rot_ref.T)
         n[0] -= params.kr_roll * e[0]
         n[1] -= params.kr_pitch * e[1]
+        n[2] -= params.kr_yaw * e[2]
     return n

@@ -12,7 +12,7 @@ Order of the actuated joints: Pinocchio's joint order (``model.names[2:]``), one
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -60,6 +60,8 @@ class ControllerParams:
     feet_relative: bool = True
     #: the ID QP keeps its torques within this fraction of the motor limits (0: no rows)
     qp_torque_fraction: float = 0.0
+    #: time constant of the swing-foot placement correction (s; 0 disables it)
+    placement_tau_s: float = 0.0
     contact_from_measured_pitch: bool = False
     rolling_pitch_meas_rad: float = 0.03
     rolling_pitch_rad: float = 0.005
@@ -168,6 +170,7 @@ class WholeBodyController:
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p, ankle_joints)
         self._zero_v = np.zeros(model.nv)
+        self._offset = [np.zeros(3), np.zeros(3)]
         self._tril = np.tril_indices(model.nv, -1)
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
         self._pitch_table = None
@@ -190,6 +193,7 @@ class WholeBodyController:
         self.ik.reset(q_init)
         self.ik.converge(sample, iterations)
         self._prev_ref_vel = [None, None]
+        self._offset = [np.zeros(3), np.zeros(3)]
         return self.ik.q.copy()
 
     def _contact_point(self, pitch: float) -> np.ndarray | None:
@@ -224,6 +228,37 @@ class WholeBodyController:
             rot, np.zeros(3), s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw
         )
 
+    def _ik_sample(self, sample):
+        """The sample the IK tracks: with ``placement_correction``, each swing foot's target
+        moves so that the real foot lands where the plan says in the world.
+
+        The IK world and the real world differ by the placement error of the stance foot.
+        A swing foot i gets the offset o_i -> 2 o_j - (p_j,meas - p_j,plan) (stance foot j,
+        horizontal), low-pass filtered; offsets freeze while a foot is in contact, and the
+        CoM target moves by the weighted offsets of the feet."""
+        p = self.params
+        if p.placement_tau_s <= 0.0:
+            return sample
+        contact = (sample.contact_r, sample.contact_l)
+        plan_pos = (sample.foot_r_pos, sample.foot_l_pos)
+        a = min(self.dt / p.placement_tau_s, 1.0)
+        for i, j in ((0, 1), (1, 0)):
+            if contact[i] or not contact[j]:
+                continue
+            e_j = self.data.oMf[self.foot_ids[j]].translation - plan_pos[j]
+            target = 2.0 * self._offset[j] - e_j
+            target[2] = 0.0
+            self._offset[i] += a * (target - self._offset[i])
+        o_r, o_l = self._offset
+        if not (o_r.any() or o_l.any()):
+            return sample
+        return replace(
+            sample,
+            foot_r_pos=sample.foot_r_pos + o_r,
+            foot_l_pos=sample.foot_l_pos + o_l,
+            com=sample.com + sample.w_r * o_r + sample.w_l * o_l,
+        )
+
     def step(
         self,
         sample,
@@ -241,12 +276,13 @@ class WholeBodyController:
         account for its contact instead of fighting it."""
         model, data, p = self.model, self.data, self.params
         t0 = time.perf_counter()
-        q_des, v_des, a_ff = self.ik.step(sample)
-        t1 = time.perf_counter()
-        # dynamics terms at the measured state
+        # measured kinematics first (the foot placement correction of the IK needs them)
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.computeJointJacobians(model, data)
         pin.updateFramePlacements(model, data)
+        q_des, v_des, a_ff = self.ik.step(self._ik_sample(sample))
+        t1 = time.perf_counter()
+        # dynamics terms at the measured state
         M = np.array(pin.crba(model, data, q))
         M[self._tril] = M.T[self._tril]  # crba fills the upper triangle
         h = pin.nonLinearEffects(model, data, q, v)

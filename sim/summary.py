@@ -6,7 +6,8 @@ Definitions:
 - ``mean_speed_kmh``: base forward distance from the first lift-off to the last touch-down of
   the PLAN (reference contacts), over that time (up to the fall if the robot fell).
 - ``peak_speed_kmh``: the highest forward CoM speed averaged over one step period
-  (ssp + dsp): max over t of (c_x(t + T) - c_x(t)) / T, measured CoM.
+  (ssp + dsp): max over t of (c_x(t + T) - c_x(t)) / T, measured CoM; after a fall only
+  windows that end at least one step period before the fall count.
 - ZMP tracking: a foot is a SUPPORT foot at a tick when its reference contact is on, its
   reference weight is at least ``SUPPORT_WEIGHT`` and it is measured in contact; the error is
   the horizontal distance between its measured and reference ZMP, both in the foot's
@@ -132,7 +133,11 @@ def summarize(
         mean_speed = (base[last, 0] - base[first, 0]) / (t[last] - t[first])
     else:
         mean_speed = 0.0
-    peak = peak_window_speed(t, com[:, 0], step_period_s or 0.0)
+    n_peak = n
+    if fell and step_period_s:
+        # a falling body speeds up: only windows that end one step period before the fall
+        n_peak = max(int(n - round(step_period_s / dt)), 1)
+    peak = peak_window_speed(t[:n_peak], com[:n_peak, 0], step_period_s or 0.0)
     err = trace.zmp_err_mm[:n]
     werr = trace.w_meas[:n, 0] - trace.w_ref[:n, 0]
     return {
