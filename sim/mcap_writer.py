@@ -168,6 +168,12 @@ def record_row(rec: TickRecord) -> np.ndarray:
 
 
 def ts_message_schema(topic: str, fields: Sequence[Field]) -> dict[str, Any]:
+    """JSON schema of a time-series message.
+
+    Numbers are ``"type": "number"`` with ``"nullable": true`` (null = not measured, e.g. the
+    ZMP of an unloaded foot), not ``"type": ["number", "null"]``: Foxglove's JSON-schema
+    parser accepts one type name per field and refuses the channel otherwise.
+    """
     props: dict[str, Any] = {}
     for f in fields:
         if f.kind == "b":
@@ -175,7 +181,7 @@ def ts_message_schema(topic: str, fields: Sequence[Field]) -> dict[str, Any]:
         elif f.kind == "e":
             item = {"type": "string", "enum": list(f.choices)}
         else:
-            item = {"type": ["number", "null"]}
+            item = {"type": "number", "nullable": True}
         if f.size > 1:
             item = {"type": "array", "items": item, "minItems": f.size, "maxItems": f.size}
         if f.unit:

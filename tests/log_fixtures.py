@@ -225,8 +225,11 @@ def _is_type(value, name: str) -> bool:
 def schema_errors(doc, schema: dict, where: str = "$") -> list[str]:
     """Errors of ``doc`` against the JSON-schema subset our schemas use (type, properties,
     required, additionalProperties false, items, minItems/maxItems, enum, const, oneOf,
-    minimum/maximum). Cross-checked against the ``jsonschema`` package where installed."""
+    minimum/maximum, and ``"nullable": true`` admitting null). Cross-checked against the
+    ``jsonschema`` package where installed."""
     errs: list[str] = []
+    if doc is None and schema.get("nullable") is True:  # our marker: null = not measured
+        return []
     if "type" in schema:
         types_ = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
         if not any(_is_type(doc, t) for t in types_):
@@ -260,4 +263,41 @@ def schema_errors(doc, schema: dict, where: str = "$") -> list[str]:
         if "items" in schema:
             for i, v in enumerate(doc):
                 errs += schema_errors(v, schema["items"], f"{where}[{i}]")
+    return errs
+
+
+_FOXGLOVE_TYPES = ("boolean", "string", "number", "integer", "object", "array")
+
+
+def foxglove_schema_errors(schema: dict, where: str = "$") -> list[str]:
+    """What Foxglove's JSON-schema parser (which turns a channel's schema into datatypes)
+    refuses: an object whose every property has ONE type name among boolean, string (no
+    contentEncoding but base64), number, integer, object, array, or a oneOf of numeric
+    consts; arrays of those but not of arrays; the root an object. Written from reading
+    foxglove/studio's packages/mcap-support/src/parseJsonSchema.ts."""
+    if schema.get("type") != "object":
+        return [f"{where}: expected type object, got {schema.get('type')!r}"]
+    errs = []
+    for name, prop in schema.get("properties", {}).items():
+        at = f"{where}.{name}"
+        if isinstance(prop.get("oneOf"), list):
+            if not all(isinstance(alt.get("const"), int | float) for alt in prop["oneOf"]):
+                errs.append(f"{at}: oneOf alternatives must be numeric consts")
+            continue
+        kind = prop.get("type")
+        if kind not in _FOXGLOVE_TYPES:
+            errs.append(f"{at}: unsupported type {kind!r}")
+        elif kind == "string" and prop.get("contentEncoding") not in (None, "base64"):
+            errs.append(f"{at}: unsupported contentEncoding")
+        elif kind == "object":
+            errs += foxglove_schema_errors(prop, at)
+        elif kind == "array":
+            item = prop.get("items", {})
+            ikind = item.get("type")
+            if ikind == "object":
+                errs += foxglove_schema_errors(item, at + "[]")
+            elif ikind not in ("boolean", "string", "number", "integer"):
+                errs.append(f"{at}[]: unsupported array item type {ikind!r}")
+            elif ikind == "string" and "contentEncoding" in item:
+                errs.append(f"{at}[]: contentEncoding on array items")
     return errs

@@ -16,7 +16,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from log_fixtures import SCENARIO_PATH, schema_errors, stand, walk_log
+from log_fixtures import SCENARIO_PATH, foxglove_schema_errors, schema_errors, stand, walk_log
 from mcap.reader import SeekingReader
 
 from sim import foxglove as fx
@@ -69,6 +69,7 @@ def test_channels_use_foxglove_schema_names(standing):
         assert c.message_encoding == "json"
         assert c.schema_encoding == "jsonschema"
         assert c.schema["title"] == c.schema_name
+        assert foxglove_schema_errors(c.schema) == [], c.topic  # Foxglove can load it
     assert info[TS_TOPIC].count == N_TICKS
     n_state = int(N_TICKS / 1000 * RATE_HZ) + 1  # every 10 ms from t = 0, plus the final state
     assert info[TF_TOPIC].count == info[STATE_TOPIC].count == n_state
@@ -126,8 +127,22 @@ def test_schema_check_agrees_with_jsonschema_and_can_fail(standing):
     scene = json.loads(json.dumps(docs[SCENE_TOPIC]))
     del scene["entities"][0]["lines"]
     assert schema_errors(scene, schemas[SCENE_TOPIC])
+    # and the Foxglove-loadability check can fail too
+    assert foxglove_schema_errors(
+        {"type": "object", "properties": {"x": {"type": ["number", "null"]}}}
+    )
+    assert foxglove_schema_errors(
+        {"type": "object", "properties": {"a": {"type": "array", "items": {"type": "array"}}}}
+    )
     scene["entities"][0]["lines"] = [{"type": 7}]
     assert schema_errors(scene, schemas[SCENE_TOPIC])
+    # and the Foxglove-loadability check can fail too
+    assert foxglove_schema_errors(
+        {"type": "object", "properties": {"x": {"type": ["number", "null"]}}}
+    )
+    assert foxglove_schema_errors(
+        {"type": "object", "properties": {"a": {"type": "array", "items": {"type": "array"}}}}
+    )
 
 
 def test_time_series_equal_the_records(standing):
