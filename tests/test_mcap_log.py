@@ -193,7 +193,7 @@ def test_state_and_tf_equal_the_simulation(standing):
     for i, t in enumerate(log.state_t):
         time_, qpos, qvel, xpos, xquat = by_time[round(t * 1e9)]
         assert log.state_t[i] == time_
-        np.testing.assert_array_equal(log.qpos[i], qpos)  # exact (shortest repr)
+        np.testing.assert_array_equal(log.qpos[i], qpos)  # exact (17 significant digits)
         np.testing.assert_array_equal(log.qvel[i], qvel)
         np.testing.assert_allclose(log.tf_pos[i], xpos[1:], rtol=0, atol=1e-8)
         np.testing.assert_allclose(log.tf_quat[i], xquat[1:], rtol=0, atol=1e-8)
