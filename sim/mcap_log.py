@@ -104,21 +104,21 @@ def deferred_sigint() -> Iterator[None]:
             signal.raise_signal(signal.SIGINT)
 
 
-def _versions(extra: dict[str, str]) -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for mod in ("mujoco", "pinocchio", "qpsolvers", "numpy", "mcap"):
-        try:
-            module = __import__(mod)
-            out[mod if mod != "pinocchio" else "pin"] = str(getattr(module, "__version__", "?"))
-        except Exception as exc:  # a missing package is recorded, not fatal
-            out[mod] = f"unavailable ({type(exc).__name__})"
-    try:
-        from importlib.metadata import version
+#: Distributions whose versions the ``versions`` record holds (the QP back ends included).
+VERSIONED = ("mujoco", "pin", "qpsolvers", "daqp", "osqp", "proxsuite", "clarabel", "numpy",
+             "scipy", "mcap", "example-robot-data", "heeltoe")  # fmt: skip
 
-        out["heeltoe"] = version("heeltoe")
-    except Exception:
-        out["heeltoe"] = "?"
-    out.update({k: str(v) for k, v in extra.items()})
+
+def _versions() -> dict[str, str]:
+    """Python and package versions (from the installed distributions' metadata)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for dist in VERSIONED:
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = "not installed"
     return out
 
 
@@ -270,7 +270,7 @@ class McapLogger:
             "nv": int(mj_model.nv),
             "metadata": {
                 "scenario": {"path": str(scenario_path), "text": str(scenario_text)},
-                "versions": _versions({}),
+                "versions": _versions(),
                 "git": _git_info(),
                 "run": _json_values(run),
             },

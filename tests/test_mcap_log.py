@@ -207,7 +207,12 @@ def test_metadata_records(standing):
     assert log.scenario_path == str(SCENARIO_PATH)
     versions = log.metadata["versions"]
     assert versions["mujoco"] == mujoco.__version__
-    assert {"pin", "qpsolvers", "numpy", "mcap", "python"} <= set(versions)
+    assert {"pin", "qpsolvers", "daqp", "osqp", "numpy", "mcap", "python"} <= set(versions)
+    import pinocchio
+    import qpsolvers
+
+    assert versions["pin"] == pinocchio.__version__
+    assert versions["qpsolvers"] == qpsolvers.__version__
     assert "commit" in log.metadata["git"]
     assert log.run["robot"] == "talos" and log.run["rate_hz"] == RATE_HZ
     assert log.summary["ended"] == "completed"

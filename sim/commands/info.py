@@ -101,9 +101,13 @@ def describe(path: str | Path) -> list[str]:
     )
     v, g = log.metadata.get("versions", {}), log.metadata.get("git", {})
     commit = g.get("commit", "?")[:12] + (" (dirty)" if g.get("dirty") == "true" else "")
+    backend = str(run.get("qp_backend", s.get("qp_backend", "")))
+    qp_pkg = next((p for p in ("daqp", "osqp", "proxsuite", "clarabel") if p in backend), None)
+    qp_ver = f", {qp_pkg} {v[qp_pkg]}" if qp_pkg and qp_pkg in v else ""
     lines.append(
         f"software   heeltoe {v.get('heeltoe', '?')} at {commit}; mujoco {v.get('mujoco', '?')}, "
-        f"pin {v.get('pin', '?')}, qpsolvers {v.get('qpsolvers', '?')}, python {v.get('python')}"
+        f"pin {v.get('pin', '?')}, qpsolvers {v.get('qpsolvers', '?')}{qp_ver}, "
+        f"python {v.get('python')}"
     )
     ts = log.ts
     n = len(ts["t"])
