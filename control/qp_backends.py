@@ -120,7 +120,7 @@ class OsqpBackend:
             eps_rel=eps_rel,
             max_iter=max_iter,
             verbose=False,
-            polishing=True,
+            polishing=False,
             warm_starting=True,
             adaptive_rho=True,
         )

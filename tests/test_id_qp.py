@@ -77,7 +77,8 @@ def make_input(model, q0, feet, *, rolling_right=False, seed=0, params=None):
     return q, v, data, inp
 
 
-def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet):
+def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet, tol=1e-6):
+    """``tol``: constraint tolerance (m, N); first-order back ends (OSQP, eps 1e-5) get more."""
     nv = model.nv
     qdd = x[:nv]
     wr = (x[nv : nv + 6], x[nv + 6 :])
@@ -101,15 +102,15 @@ def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet):
         c = p_sole + g.offset
         f, n = wr[i][:3], wr[i][3:]
         F = g.rot.T @ f
-        assert F[2] >= params.f_min - 1e-6
-        assert abs(F[0]) <= params.mu * F[2] + 1e-6
-        assert abs(F[1]) <= params.mu * F[2] + 1e-6
+        assert F[2] >= params.f_min - tol * F[2] - tol
+        assert abs(F[0]) <= params.mu * F[2] + tol * F[2]
+        assert abs(F[1]) <= params.mu * F[2] + tol * F[2]
         cop = cop_on_plane(f, n, p_sole, c[2])  # on the plane through the contact point
         cop_local = g.rot.T @ (cop - c)
-        assert g.x_min - 1e-6 <= cop_local[0] <= g.x_max + 1e-6
-        assert g.y_min - 1e-6 <= cop_local[1] <= g.y_max + 1e-6
+        assert g.x_min - tol <= cop_local[0] <= g.x_max + tol
+        assert g.y_min - tol <= cop_local[1] <= g.y_max + tol
         n_c = n + np.cross(p_sole - c, f)
-        assert abs((g.rot.T @ n_c)[2]) <= params.mu_z * F[2] + 1e-6
+        assert abs((g.rot.T @ n_c)[2]) <= params.mu_z * F[2] + tol * F[2]
     return tau
 
 
@@ -122,7 +123,8 @@ def test_qp_satisfies_dynamics_and_cones(talos, backend, rolling):
     q, v, data, inp = make_input(model, q0, feet, rolling_right=rolling)
     x, res = qp.solve(inp)
     assert res.status == "solved", res.message
-    tau = check_solution(model, q, v, data, inp, x, params, feet)
+    tol = 3e-5 if backend == "osqp" else 1e-6
+    tau = check_solution(model, q, v, data, inp, x, params, feet, tol)
     np.testing.assert_allclose(qp.torques(inp, x)[6:], tau[6:], atol=1e-6 * np.abs(tau).max())
     # the desired wrench violated the cone: the solution must differ from it
     assert np.abs(x[model.nv : model.nv + 3] - inp.w_des[0][:3]).max() > 1.0

@@ -170,3 +170,17 @@ def test_bad_backend_is_a_one_line_error(capsys):
     assert cli_main(["run", str(SHORT), "--qp", "nope", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert "nope" in err and "allowed" in err and "\n" not in err
+
+
+def test_osqp_backend_walks():
+    """The native OSQP back end drives the same walk through lift-off and a full step."""
+    from control.controller import ControllerParams
+
+    sc = load_scenario(SHORT)
+    cp = replace(ControllerParams(), qp_backend="osqp")
+    sim = Simulation(make_plan(sc), models.get_robot("talos"), sc.sole, RunOptions(controller=cp))
+    for _ in range(2400):
+        sim.step()
+    assert not sim.fell
+    assert sim.controller.qp.failures == 0
+    assert sim.trace.contact_meas[:2400, 0].min() == 0  # the right foot did lift off
