@@ -77,6 +77,8 @@ class LogError(HeeltoeError):
     """A log file cannot be written or read."""
 
 
+#: Lowest rate of ``/tf``, ``/sim/state`` and the markers (Hz).
+MIN_RATE_HZ = 100.0
 #: Queued tick rows are written once they reach this size (~20 ticks), or with any other frame.
 _FLUSH_BYTES = 32 * 1024
 
@@ -186,8 +188,8 @@ class McapLogger:
         scenario_text, scenario_path: the scenario file's text and path.
         plan: the :class:`planner.plan.Plan` (footprints and reference paths), or None.
         joint_names: actuated joint names in the order of ``TickRecord.q``.
-        rate_hz: rate of ``/tf``, ``/sim/state`` and the ``/scene`` markers (>= 1; the
-            time series are written every tick).
+        rate_hz: rate of ``/tf``, ``/sim/state`` and the ``/scene/markers`` (>= 100 Hz; at
+            most once per tick; the ``/ts`` time series are written every tick).
         metadata: extra run facts (robot, sole, qp_backend, ...) stored in the ``run`` record.
 
     Use as a context manager, or call :meth:`close` with the run summary (in a ``finally``).
@@ -208,8 +210,11 @@ class McapLogger:
         metadata: dict[str, Any] | None = None,
         compression: str = "zstd",
     ) -> None:
-        if not rate_hz >= 1.0:
-            raise LogError(f"McapLogger: rate_hz: {rate_hz} not allowed; allowed: >= 1 Hz")
+        if not rate_hz >= MIN_RATE_HZ:
+            raise LogError(
+                f"McapLogger: rate_hz: {rate_hz} not allowed; allowed: >= {MIN_RATE_HZ:g} Hz "
+                "(states and poses are logged at most once per tick)"
+            )
         if compression not in ("zstd", "lz4", "none"):
             raise LogError(f"McapLogger: compression: {compression!r}; allowed zstd, lz4, none")
         self.path = Path(path)

@@ -346,6 +346,16 @@ def test_truncated_file_reads_up_to_its_last_complete_chunk(tmp_path):
     assert "INCOMPLETE" in describe(cut)[0]
 
 
+def test_state_rate_is_configurable(tmp_path):
+    path = tmp_path / "fast.mcap"
+    stand(path, 100, rate_hz=250.0)
+    log = read_log(path)
+    # every 4 ms from t = 0 (25 states in 0..99 ms), plus the final state at 100 ms
+    assert log.counts[TF_TOPIC] == log.counts[STATE_TOPIC] == 26
+    np.testing.assert_allclose(np.diff(log.state_t[:-1]), 0.004, atol=1e-12)
+    assert log.run["rate_hz"] == 250.0
+
+
 def test_bad_output_path_is_a_clear_error(tmp_path):
     from log_fixtures import talos
 
@@ -355,7 +365,7 @@ def test_bad_output_path_is_a_clear_error(tmp_path):
         McapLogger(bad, mj_model=m, scenario_text="", scenario_path="x", plan=None, joint_names=[])
     with pytest.raises(LogError, match="rate_hz"):
         McapLogger(tmp_path / "a.mcap", mj_model=m, scenario_text="", scenario_path="x",
-                   plan=None, joint_names=[], rate_hz=0.0)  # fmt: skip
+                   plan=None, joint_names=[], rate_hz=50.0)  # fmt: skip
 
 
 def test_not_a_log_is_a_clear_error(tmp_path):
