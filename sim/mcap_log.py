@@ -237,7 +237,7 @@ class McapLogger:
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "sim.mcap_writer", "--writer-fd", str(fd)],
                 stdin=subprocess.PIPE,
-                bufsize=0,  # unbuffered: a frame is in the pipe once tick() returns
+                bufsize=0,  # unbuffered: _flush() writes the batches itself
                 pass_fds=(fd,),
                 start_new_session=True,
                 cwd=str(Path(__file__).resolve().parent.parent),
@@ -283,7 +283,11 @@ class McapLogger:
         self._send(_SETUP, 0, json.dumps(setup).encode())
         from sim.scene import static_scene
 
-        scene = static_scene(mj_model, plan, t_ns=0)
+        try:
+            scene = static_scene(mj_model, plan, t_ns=0)
+        except Exception as exc:  # leave a finished file that says why, then report it
+            self.close({"ended": "error", "error": f"static scene: {exc!r}"})
+            raise LogError(f"{self.path}: cannot build the static scene: {exc}") from exc
         self._send(_RAW, 0, b"\x00" + json.dumps(scene, separators=(",", ":")).encode())
 
     # -- writing ------------------------------------------------------------------------

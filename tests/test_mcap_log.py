@@ -557,3 +557,24 @@ def test_ctrl_c_is_deferred_to_the_end_of_a_pipe_write():
             reached_end = True
     assert reached_end
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_plan_the_scene_cannot_use_is_a_clear_error(tmp_path):
+    from log_fixtures import talos
+
+    _robot, _sole, m, _pm = talos()
+
+    class BrokenPlan:
+        footsteps = ()
+        duration = 1.0
+
+        def sample(self, t):
+            raise RuntimeError("no samples")
+
+    path = tmp_path / "broken.mcap"
+    with pytest.raises(LogError, match="static scene"):
+        McapLogger(path, mj_model=m, scenario_text="", scenario_path="x", plan=BrokenPlan(),
+                   joint_names=[])  # fmt: skip
+    log = read_log(path)  # the file is still finished, and says why
+    assert log.complete and log.summary["ended"] == "error"
+    assert "no samples" in log.summary["error"]
