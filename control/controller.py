@@ -60,6 +60,8 @@ class ControllerParams:
     feet_relative: bool = True
     #: the ID QP keeps its torques within this fraction of the motor limits (0: no rows)
     qp_torque_fraction: float = 0.0
+    #: joints whose torque the QP bounds (names starting with these)
+    qp_torque_prefixes: tuple[str, ...] = ("leg_", "torso_")
     #: time constant of the swing-foot placement correction (s; 0 disables it)
     placement_tau_s: float = 0.0
     contact_from_measured_pitch: bool = False
@@ -69,6 +71,8 @@ class ControllerParams:
     kd_leg: float = 20.0
     kp_ankle: float = 300.0
     kd_ankle: float = 6.0
+    kp_ankle_swing: float = 300.0  # = kp_ankle: no scheduling (2000 was not better)
+    kd_ankle_swing: float = 6.0
     kp_torso: float = 600.0
     kd_torso: float = 12.0
     kp_arm: float = 150.0
@@ -136,8 +140,9 @@ class WholeBodyController:
         tau_limit: (nv - 6,) motor torque limits (N m).
         dt: control period (s).
         params: gains; ``params.qp_backend`` names the QP back end.
-        ankle_joints: names of the ankle joints (their own PD gains: a compliant ankle lets
-            the sole settle flat on the ground).
+        ankle_joints: names of the ankle joints, the right foot's first, then the left's
+            (their own PD gains: a compliant ankle lets a loaded sole settle on the ground;
+            a swing foot's ankle gets the stiffer ``kp_ankle_swing``).
         sole_profile: the curved sole (``planner.sole.SoleProfile``): where it touches the
             ground at a given pitch (contact line of a rolling foot).
     """
@@ -163,12 +168,25 @@ class WholeBodyController:
         self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik, locked)
         self.foot_ids = self.ik.foot_ids
         lim = np.asarray(tau_limit, dtype=float)
-        qp_tau = p.qp_torque_fraction * lim if p.qp_torque_fraction > 0 else None
+        qp_tau = None
+        if p.qp_torque_fraction > 0:
+            limited = np.array([n.startswith(p.qp_torque_prefixes) for n in model.names[2:]])
+            qp_tau = np.where(limited, p.qp_torque_fraction * lim, 1e6)
         self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
         self.mass = float(pin.computeTotalMass(model))
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p, ankle_joints)
+        # ankle joints per foot (first half of ankle_joints: right, second half: left)
+        names = list(model.names[2:])
+        half = len(ankle_joints) // 2
+        self._ankles = (
+            np.array([names.index(n) for n in ankle_joints[:half]], dtype=int),
+            np.array([names.index(n) for n in ankle_joints[half:]], dtype=int),
+        )
+        self._swing_gains = joint_pd_gains(
+            model, replace(p, kp_ankle=p.kp_ankle_swing, kd_ankle=p.kd_ankle_swing), ankle_joints
+        )
         self._zero_v = np.zeros(model.nv)
         self._offset = [np.zeros(3), np.zeros(3)]
         self._tril = np.tril_indices(model.nv, -1)
@@ -388,7 +406,17 @@ class WholeBodyController:
         x, res = self.qp.solve(inp)
         t3 = time.perf_counter()
         tau_des = self.qp.torques(inp, x)[6:]
-        tau = pd_torque(self.gains, self.tau_limit, tau_des, q_des[7:], v_des[6:], q[7:], v[6:])
+        gains = self.gains
+        if not (loaded[0] and loaded[1]) and p.kp_ankle_swing != p.kp_ankle:
+            # a swing foot's ankle is stiff (holds the foot against the swing's inertia)
+            kp, kd = self.gains.kp.copy(), self.gains.kd.copy()
+            for i in range(2):
+                if not loaded[i]:
+                    idx = self._ankles[i]
+                    kp[idx] = self._swing_gains.kp[idx]
+                    kd[idx] = self._swing_gains.kd[idx]
+            gains = PdGains(kp, kd)
+        tau = pd_torque(gains, self.tau_limit, tau_des, q_des[7:], v_des[6:], q[7:], v[6:])
         t4 = time.perf_counter()
         nv = model.nv
         return ControlOutput(
