@@ -56,6 +56,8 @@ class RunOptions:
     fall: FallCriteria = field(default_factory=FallCriteria)
     #: extra simulated time after the plan ends (standing still on the last sample)
     settle_s: float = 0.5
+    #: simulated time before t = 0 in which the robot settles on the first sample
+    pre_roll_s: float = 0.05
     records: bool = False  # keep every TickRecord in memory (tests)
 
 
@@ -171,7 +173,6 @@ class Simulation:
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self.k = 0
-        self._contact_meas: tuple[bool, bool] | None = None
         self.fell = False
         self.fall_time_s: float | None = None
         self.fall_reason = ""
@@ -199,6 +200,18 @@ class Simulation:
         out = self.controller.step(s0, q, v, gyro)
         self.controller.reset(q_ref, s0)
         self.drive = DelayedDrive(self.jmap.n_joints, out.tau)
+        # pre-roll: the robot settles on its soles under the controller holding the first
+        # sample (contacts established before t = 0; not recorded, time restarts at 0)
+        contact = None
+        for _ in range(int(round(self.options.pre_roll_s / self.dt))):
+            q, v, gyro = self.measure_state()
+            out = self.controller.step(s0, q, v, gyro, contact)
+            d.ctrl[:] = self.jmap.tau_to_ctrl(self.drive.push(out.tau))
+            mujoco.mj_step(self.mj_model, d)
+            m = self.soles.measure(d)
+            contact = (m[0].in_contact, m[1].in_contact)
+        self._contact_meas = contact
+        d.time = 0.0
 
     # ------------------------------------------------------------------ state
     def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
