@@ -67,8 +67,8 @@ def _contact_fields() -> list[Field]:
         ("zmp_l_meas", "measured left-foot ZMP, world (m)"),
         ("zmp_r_ref_foot", "reference right ZMP in the reference right sole frame (m)"),
         ("zmp_l_ref_foot", "reference left ZMP in the reference left sole frame (m)"),
-        ("zmp_r_meas_foot", "measured right ZMP in the reference right sole frame (m)"),
-        ("zmp_l_meas_foot", "measured left ZMP in the reference left sole frame (m)"),
+        ("zmp_r_meas_foot", "measured right ZMP in the measured right sole frame (m)"),
+        ("zmp_l_meas_foot", "measured left ZMP in the measured left sole frame (m)"),
     ]
     out = [Field("t", unit="s"), Field("phase", kind="e", choices=PHASES)]
     out += [Field(k, 3, unit=u) for k, u in v3]

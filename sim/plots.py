@@ -6,7 +6,8 @@
 - ``fig9_pitch.png`` (Fig. 9): each foot's measured pitch against time with its measured
   contact periods shaded (reference pitch dashed).
 - ``fig11_weight_zmp.png`` (Fig. 11): reference vs measured weight ratio of the right foot,
-  and each support foot's ZMP x in its reference sole frame, reference vs measured.
+  and each support foot's ZMP x in its sole frame (reference in the planned, measured in
+  the actual sole frame), reference vs measured.
 - ``torques.png``: every joint's applied (and desired) torque against its motor limit.
 
 The footsteps and the sole come from the scenario text stored in the log (no re-planning).

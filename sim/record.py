@@ -32,8 +32,11 @@ class TickRecord:
         zmp_r_meas, zmp_l_meas: (3,) measured ZMP (centre of pressure) of each foot, world
             frame; NaN where the foot carries no load.
         zmp_r_meas_foot, zmp_l_meas_foot: (3,) the measured ZMP of each foot expressed in that
-            foot's REFERENCE foothold/sole frame (x forward along the foot).
-        zmp_r_ref_foot, zmp_l_ref_foot: (3,) the reference ZMP of each foot in the same frame.
+            foot's MEASURED (actual, simulated) sole frame (x forward along the foot).
+        zmp_r_ref_foot, zmp_l_ref_foot: (3,) the reference ZMP of each foot expressed in that
+            foot's REFERENCE (planned) sole frame: both are "the ZMP in the local coordinate
+            of the support foot" (paper, Fig. 11), so their difference leaves out where the
+            foot landed (world-frame ZMPs: ``zmp_*_meas`` and ``ref.zmp_*``).
         w_r_meas, w_l_meas: measured weight ratio of each foot (vertical force of the foot
             over the total vertical contact force; in [0, 1], both sum to 1 when loaded).
         contact_r_meas, contact_l_meas: whether the foot touches the ground.

@@ -266,13 +266,14 @@ class Simulation:
     def _record(self, t, s, q, v, gyro, out, applied, meas) -> TickRecord | None:
         ctrl = self.controller
         cr, cl = meas
-        # reference sole frames
-        zr_f = s.foot_r_rot.T @ (cr.zmp - s.foot_r_pos)
-        zl_f = s.foot_l_rot.T @ (cl.zmp - s.foot_l_pos)
-        zr_ref = s.foot_r_rot.T @ (s.zmp_r - s.foot_r_pos)
-        zl_ref = s.foot_l_rot.T @ (s.zmp_l - s.foot_l_pos)
+        # measured ZMP in the MEASURED sole frame (MuJoCo sole sites), reference ZMP in the
+        # reference sole frame (the paper's Fig. 11: ZMP in the support foot's local frame)
         R_r = self.mj_data.site_xmat[self._site_ids[0]].reshape(3, 3)
         R_l = self.mj_data.site_xmat[self._site_ids[1]].reshape(3, 3)
+        zr_f = R_r.T @ (cr.zmp - self.mj_data.site_xpos[self._site_ids[0]])
+        zl_f = R_l.T @ (cl.zmp - self.mj_data.site_xpos[self._site_ids[1]])
+        zr_ref = s.foot_r_rot.T @ (s.zmp_r - s.foot_r_pos)
+        zl_ref = s.foot_l_rot.T @ (s.zmp_l - s.foot_l_pos)
         pr, pl = foot_pitch(R_r), foot_pitch(R_l)
         self.trace.add(
             self.k,
@@ -289,6 +290,7 @@ class Simulation:
             cr.in_contact,
             cl.in_contact,
             out.qp_status != "solved",
+            world=(cr.zmp, cl.zmp, s.zmp_r, s.zmp_l),
         )
         if not self.options.records and self.logger is None:
             return None

@@ -8,10 +8,14 @@ Definitions:
 - ``peak_speed_kmh``: the highest forward CoM speed averaged over one step period
   (ssp + dsp): max over t of (c_x(t + T) - c_x(t)) / T, measured CoM; after a fall only
   windows that end at least one step period before the fall count.
-- ZMP tracking: a foot is a SUPPORT foot at a tick when its reference contact is on, its
-  reference weight is at least ``SUPPORT_WEIGHT`` and it is measured in contact; the error is
-  the horizontal distance between its measured and reference ZMP, both in the foot's
-  reference sole frame (mm). ``all`` pools both feet.
+- ZMP tracking (``zmp_rms_mm``, ``zmp_peak_mm``): a foot is a SUPPORT foot at a tick when its
+  reference contact is on, its reference weight is at least ``SUPPORT_WEIGHT`` and it is
+  measured in contact; the error is the x-y distance between its measured ZMP expressed in
+  the MEASURED (actual) sole frame and its reference ZMP expressed in the REFERENCE sole
+  frame (mm): the ZMP "in the local coordinate of the support foot" of the paper's Fig. 11,
+  so a foot that landed off its planned foothold is not counted as ZMP error. ``all`` pools
+  both feet. ``zmp_world_rms_mm``: same ticks, the horizontal distance between measured and
+  reference ZMP in world coordinates (includes the foot placement error).
 - Weight tracking: |w_r,meas - w_r,ref| over all ticks (w_l = 1 - w_r whenever a foot is
   loaded, so one foot suffices).
 """
@@ -40,6 +44,7 @@ class RunTrace:
     w_meas: np.ndarray  # (n, 2)
     contact_meas: np.ndarray  # (n, 2) bool
     zmp_err_mm: np.ndarray  # (n, 2) horizontal error in the foot frame, NaN if not support
+    zmp_world_err_mm: np.ndarray  # (n, 2) horizontal error in world coordinates, same ticks
     qp_failed: np.ndarray  # (n,) bool
 
     @classmethod
@@ -53,13 +58,31 @@ class RunTrace:
             w_meas=np.zeros((n, 2)),
             contact_meas=np.zeros((n, 2), bool),
             zmp_err_mm=np.full((n, 2), np.nan),
+            zmp_world_err_mm=np.full((n, 2), np.nan),
             qp_failed=np.zeros(n, bool),
         )
 
     def add(
-        self, k, t, s, base, com, zr_f, zl_f, zr_ref, zl_ref, w_r, w_l, c_r, c_l, qp_failed
+        self,
+        k,
+        t,
+        s,
+        base,
+        com,
+        zr_f,
+        zl_f,
+        zr_ref,
+        zl_ref,
+        w_r,
+        w_l,
+        c_r,
+        c_l,
+        qp_failed,
+        world=None,
     ) -> None:
-        """Store tick k (foot-frame ZMPs (3,) measured and reference)."""
+        """Store tick k (foot-frame ZMPs (3,) measured and reference; ``world``: optional
+        world-frame ZMPs (3,) (right measured, left measured, right reference, left
+        reference))."""
         self.t[k] = t
         self.base[k] = base
         self.com[k] = com
@@ -72,8 +95,12 @@ class RunTrace:
         ):
             if c_ref and c and w >= SUPPORT_WEIGHT:
                 self.zmp_err_mm[k, i] = 1e3 * np.hypot(zm[0] - zr[0], zm[1] - zr[1])
+                if world is not None:
+                    d = world[i] - world[2 + i]
+                    self.zmp_world_err_mm[k, i] = 1e3 * np.hypot(d[0], d[1])
             else:
                 self.zmp_err_mm[k, i] = np.nan
+                self.zmp_world_err_mm[k, i] = np.nan
         self.qp_failed[k] = qp_failed
 
 
@@ -139,6 +166,7 @@ def summarize(
         n_peak = max(int(n - round(step_period_s / dt)), 1)
     peak = peak_window_speed(t[:n_peak], com[:n_peak, 0], step_period_s or 0.0)
     err = trace.zmp_err_mm[:n]
+    werr_zmp = trace.zmp_world_err_mm[:n]
     werr = trace.w_meas[:n, 0] - trace.w_ref[:n, 0]
     return {
         "ended": ended,
@@ -154,6 +182,11 @@ def summarize(
             "right": _peak(err[:, 0]),
             "left": _peak(err[:, 1]),
             "all": _peak(err.ravel()),
+        },
+        "zmp_world_rms_mm": {
+            "right": _rms(werr_zmp[:, 0]),
+            "left": _rms(werr_zmp[:, 1]),
+            "all": _rms(werr_zmp.ravel()),
         },
         "weight_rms": _rms(werr),
         "weight_peak": _peak(werr),

@@ -405,17 +405,23 @@ def test_walk_log_recomputes_the_run_summary():
     w = round(0.8 / 1e-3)
     v_peak = np.max((com[w:, 0] - com[:-w, 0]) / (w * 1e-3))
     assert 3.6 * v_peak == pytest.approx(summary["peak_speed_kmh"], **close)
-    # ZMP tracking of each support foot, in its reference sole frame (mm)
-    errs = {}
+    # ZMP tracking of each support foot: measured ZMP in the measured sole frame against the
+    # reference ZMP in the reference sole frame (mm); also in world coordinates
+    errs, errs_w = {}, {}
     for side, s in (("right", "r"), ("left", "l")):
         sup = ts[f"contact_{s}_ref"] & ts[f"contact_{s}_meas"] & (ts[f"w_{s}_ref"] >= 0.25)
         d = (ts[f"zmp_{s}_meas_foot"] - ts[f"zmp_{s}_ref_foot"])[sup, :2]
         errs[side] = 1e3 * np.hypot(d[:, 0], d[:, 1])
+        dw = (ts[f"zmp_{s}_meas"] - ts[f"zmp_{s}_ref"])[sup, :2]
+        errs_w[side] = 1e3 * np.hypot(dw[:, 0], dw[:, 1])
         assert sup.sum() > 100  # the feet really supported the robot
     errs["all"] = np.concatenate([errs["right"], errs["left"]])
     for key, e in errs.items():
         assert np.sqrt(np.mean(e**2)) == pytest.approx(summary["zmp_rms_mm"][key], rel=1e-6)
         assert e.max() == pytest.approx(summary["zmp_peak_mm"][key], rel=1e-6)
+    errs_w["all"] = np.concatenate([errs_w["right"], errs_w["left"]])
+    for key, e in errs_w.items():
+        assert np.sqrt(np.mean(e**2)) == pytest.approx(summary["zmp_world_rms_mm"][key], rel=1e-6)
     werr = ts["w_r_meas"] - ts["w_r_ref"]
     assert np.sqrt(np.mean(werr**2)) == pytest.approx(summary["weight_rms"], rel=1e-9)
     assert np.abs(werr).max() == pytest.approx(summary["weight_peak"], rel=1e-9)
@@ -426,6 +432,9 @@ def test_walk_log_recomputes_the_run_summary():
         assert again[key] == pytest.approx(summary[key], **close)
     for key in ("right", "left", "all"):
         assert again["zmp_rms_mm"][key] == pytest.approx(summary["zmp_rms_mm"][key], rel=1e-6)
+        assert again["zmp_world_rms_mm"][key] == pytest.approx(
+            summary["zmp_world_rms_mm"][key], rel=1e-6
+        )
 
 
 def summary_ticks(summary: dict) -> int:

@@ -39,6 +39,7 @@ SUMMARY_KEYS = (
     "longest_step_m",
     "zmp_rms_mm",
     "zmp_peak_mm",
+    "zmp_world_rms_mm",
     "weight_rms",
     "weight_peak",
     "qp_failures",
@@ -106,8 +107,40 @@ def test_summary_matches_records(recorded):
             if c_ref and c and w >= 0.25:
                 errs.append(1e3 * np.hypot(*(zm - zr)[:2]))
     assert res["zmp_rms_mm"]["all"] == pytest.approx(np.sqrt(np.mean(np.square(errs))))
+    # the same support ticks in world coordinates
+    errs_w = []
+    for r in recs:
+        for c_ref, w, c, zm, zr in (
+            (r.ref.contact_r, r.ref.w_r, r.contact_r_meas, r.zmp_r_meas, r.ref.zmp_r),
+            (r.ref.contact_l, r.ref.w_l, r.contact_l_meas, r.zmp_l_meas, r.ref.zmp_l),
+        ):
+            if c_ref and c and w >= 0.25:
+                errs_w.append(1e3 * np.hypot(*(zm - zr)[:2]))
+    assert res["zmp_world_rms_mm"]["all"] == pytest.approx(np.sqrt(np.mean(np.square(errs_w))))
     w_err = [r.w_r_meas - r.ref.w_r for r in recs]
     assert res["weight_rms"] == pytest.approx(np.sqrt(np.mean(np.square(w_err))))
+
+
+def test_measured_zmp_is_on_the_measured_sole(recorded):
+    """The measured ZMP in the MEASURED sole frame lies on the sole: on its curve (the
+    sole's x-z outline; flat in the middle, rising on the heel and toe arcs) and inside its
+    width, whether or not the foot landed where the plan put it."""
+    sc, sim, _ = recorded
+    curve = sc.sole.outline(200)  # (M, 2) [x, z], heel tip to toe tip
+    assert np.all(np.diff(curve[:, 0]) > 0)
+    n = 0
+    for r in sim.records:
+        for loaded, z in (
+            (r.contact_r_meas, r.zmp_r_meas_foot),
+            (r.contact_l_meas, r.zmp_l_meas_foot),
+        ):
+            if not loaded:
+                continue
+            n += 1
+            assert curve[0, 0] <= z[0] <= curve[-1, 0]
+            assert z[2] == pytest.approx(np.interp(z[0], curve[:, 0], curve[:, 1]), abs=2e-3)
+            assert abs(z[1]) <= 0.5 * sc.sole.width + 1e-3
+    assert n > 1000
 
 
 def test_sole_wrenches_match_contact_forces(recorded):

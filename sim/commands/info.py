@@ -48,6 +48,8 @@ def summary_from_log(log: RunLog, step_period_s: float | None = None) -> dict[st
             ts["w_r_meas"][k], ts["w_l_meas"][k],
             bool(ts["contact_r_meas"][k]), bool(ts["contact_l_meas"][k]),
             ts["qp_status"][k] != "solved",
+            world=(ts["zmp_r_meas"][k], ts["zmp_l_meas"][k],
+                   ts["zmp_r_ref"][k], ts["zmp_l_ref"][k]),
         )  # fmt: skip
     dt = float(log.run.get("timestep_s", 1e-3))
     out = summarize(

@@ -111,6 +111,7 @@ def run_scenario(
         "longest_step_m",
         "zmp_rms_mm",
         "zmp_peak_mm",
+        "zmp_world_rms_mm",
         "weight_rms",
         "weight_peak",
         "qp_failures",
