@@ -191,54 +191,107 @@ class IdQp:
         mask[18 + 2 * N_CONE_ROWS :, :] = True  # torque rows (dense)
         return mask
 
+    def _alloc(self) -> None:
+        """Preallocated QP arrays that :meth:`build` fills in place (constant parts set)."""
+        nv, n, m = self.nv, self.n, self.m
+        self._P = np.zeros((n, n))
+        self._Pd = self._P.reshape(-1)[:: n + 1]  # view on the diagonal
+        self._Pd[:nv] = self._wq
+        self._neg_wq = -self._wq
+        self._neg_wf = -self._wf
+        self._q = np.zeros(n)
+        self._C = np.zeros((m, n))
+        self._lo = np.full(m, -np.inf)
+        self._hi = np.full(m, np.inf)
+        self._lb = np.full(n, -np.inf)
+        self._ub = np.full(n, np.inf)
+        self._loaded_prev: list[bool | None] = [None, None]
+        self._S_cone = np.empty((N_CONE_ROWS, 6))
+        self._rx = np.zeros((3, 3))
+
+    def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
+        """:func:`cone_rows` written into ``out`` (11, 6) (same arithmetic, no allocation)."""
+        S = self._S_cone
+        S[:] = self._cone_S
+        S[5, 2] = -geom.x_max
+        S[6, 2] = geom.x_min
+        S[7, 2] = -geom.y_max
+        S[8, 2] = geom.y_min
+        RT = geom.rot.T
+        r = geom.offset
+        rx = self._rx
+        rx[0, 1], rx[0, 2] = -r[2], r[1]
+        rx[1, 0], rx[1, 2] = r[2], -r[0]
+        rx[2, 0], rx[2, 1] = -r[1], r[0]
+        SN = S[:, 3:] @ RT
+        np.subtract(S[:, :3] @ RT, SN @ rx, out=out[:, :3])
+        out[:, 3:] = SN
+
     def build(self, inp: IdQpInput):
-        """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``."""
-        nv, n, p = self.nv, self.n, self.params
-        diag = np.empty(n)
-        diag[:nv] = self._wq
-        q = np.zeros(n)
-        q[:nv] = -self._wq * inp.qdd_des
-        C = np.zeros((self.m, n))
-        lo = np.full(self.m, -np.inf)
-        hi = np.full(self.m, np.inf)
+        """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.
+
+        The arrays are buffers of this object, overwritten by the next call."""
+        nv, p = self.nv, self.params
+        if not hasattr(self, "_P"):
+            self._alloc()
+        P, Pd, q, C = self._P, self._Pd, self._q, self._C
+        lo, hi, lb, ub = self._lo, self._hi, self._lb, self._ub
+        np.multiply(self._neg_wq, inp.qdd_des, out=q[:nv])
         # floating-base rows: M_b qdd - sum J_b^T w = -h_b
         C[:6, :nv] = inp.M[:6]
-        lo[:6] = -inp.h[:6]
-        hi[:6] = -inp.h[:6]
-        lb = np.full(n, -np.inf)
-        ub = np.full(n, np.inf)
+        np.negative(inp.h[:6], out=lo[:6])
+        hi[:6] = lo[:6]
+        n_cone0 = 18
+        tau_rows = 18 + 2 * N_CONE_ROWS
         for i in range(2):
-            cols = slice(nv + 6 * i, nv + 6 * i + 6)
+            c0 = nv + 6 * i
+            a0 = 6 + 6 * i
+            r0 = n_cone0 + N_CONE_ROWS * i
             if not inp.loaded[i]:
-                diag[cols] = 1.0
-                lb[cols] = 0.0
-                ub[cols] = 0.0
+                if self._loaded_prev[i] is not False:
+                    Pd[c0 : c0 + 6] = 1.0
+                    q[c0 : c0 + 6] = 0.0
+                    lb[c0 : c0 + 6] = 0.0
+                    ub[c0 : c0 + 6] = 0.0
+                    C[:6, c0 : c0 + 6] = 0.0
+                    C[a0 : a0 + 6, :nv] = 0.0
+                    lo[a0 : a0 + 6] = -np.inf
+                    hi[a0 : a0 + 6] = np.inf
+                    C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6] = 0.0
+                    hi[r0 : r0 + N_CONE_ROWS] = np.inf
+                    if self.n_tau:
+                        C[tau_rows:, c0 : c0 + 6] = 0.0
+                    self._loaded_prev[i] = False
+                else:
+                    q[c0 : c0 + 6] = 0.0
                 continue
+            if self._loaded_prev[i] is not True:
+                lb[c0 : c0 + 6] = -np.inf
+                ub[c0 : c0 + 6] = np.inf
+                Pd[c0 : c0 + 6] = self._wf
+                hi[r0 : r0 + N_CONE_ROWS] = 0.0
+                self._loaded_prev[i] = True
             J = inp.J[i]
-            C[:6, cols] = -J[:, :6].T
+            np.negative(J[:, :6].T, out=C[:6, c0 : c0 + 6])
             # contact acceleration: J qdd + J' v = a_des
-            acc = slice(6 + 6 * i, 12 + 6 * i)
-            C[acc, :nv] = J
-            lo[acc] = inp.a_des[i] - inp.Jdv[i]
-            hi[acc] = lo[acc]
+            C[a0 : a0 + 6, :nv] = J
+            np.subtract(inp.a_des[i], inp.Jdv[i], out=lo[a0 : a0 + 6])
+            hi[a0 : a0 + 6] = lo[a0 : a0 + 6]
             # wrench task
-            diag[cols] = self._wf
-            q[cols] = -self._wf * inp.w_des[i]
+            np.multiply(self._neg_wf, inp.w_des[i], out=q[c0 : c0 + 6])
             # cone: S T w <= 0, first row -Fz <= -f_min
-            rows = slice(18 + N_CONE_ROWS * i, 18 + N_CONE_ROWS * (i + 1))
-            C[rows, cols] = cone_rows(inp.geom[i], p, self._cone_S)
-            hi[rows] = 0.0
-            hi[rows.start] = -p.f_min
+            self._cone_into(C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6], inp.geom[i])
+            hi[r0] = -p.f_min
         if self.n_tau:
             # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
-            rows = slice(18 + 2 * N_CONE_ROWS, self.m)
-            C[rows, :nv] = inp.M[6:]
+            C[tau_rows:, :nv] = inp.M[6:]
             for i in range(2):
                 if inp.loaded[i]:
-                    C[rows, nv + 6 * i : nv + 6 * i + 6] = -inp.J[i][:, 6:].T
-            lo[rows] = -self.tau_limit - inp.h[6:]
-            hi[rows] = self.tau_limit - inp.h[6:]
-        return np.diag(diag), q, C, lo, hi, lb, ub
+                    c0 = nv + 6 * i
+                    np.negative(inp.J[i][:, 6:].T, out=C[tau_rows:, c0 : c0 + 6])
+            np.subtract(-self.tau_limit, inp.h[6:], out=lo[tau_rows:])
+            np.subtract(self.tau_limit, inp.h[6:], out=hi[tau_rows:])
+        return P, q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution."""

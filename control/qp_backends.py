@@ -22,7 +22,6 @@ name raises :class:`QpBackendError`.
 from __future__ import annotations
 
 import time
-from ctypes import c_int
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,25 +66,32 @@ class DaqpBackend:
         self._daqp = daqp
         self.primal_tol = primal_tol
         self.iter_limit = iter_limit
+        self._nm: tuple[int, int] | None = None
 
     def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
         n = q.size
         m = C.shape[0]
-        bu = np.empty(n + m)
-        bl = np.empty(n + m)
-        bu[:n] = np.minimum(ub, _INF)
-        bl[:n] = np.maximum(lb, -_INF)
-        bu[n:] = np.minimum(hi, _INF)
-        bl[n:] = np.maximum(lo, -_INF)
-        sense = np.zeros(n + m, dtype=c_int)
-        sense[n:][lo >= hi] = 5  # equality: active + immutable
-        sense[:n][lb >= ub] = 5
+        if self._nm != (n, m):
+            self._nm = (n, m)
+            self._bu = np.empty(n + m)
+            self._bl = np.empty(n + m)
+            self._sense = np.zeros(n + m, dtype=np.intc)  # = ctypes c_int
+            self._eq = np.empty(n + m, dtype=bool)
+        bu, bl, sense, eq = self._bu, self._bl, self._sense, self._eq
+        np.minimum(ub, _INF, out=bu[:n])
+        np.maximum(lb, -_INF, out=bl[:n])
+        np.minimum(hi, _INF, out=bu[n:])
+        np.maximum(lo, -_INF, out=bl[n:])
+        # equality (lo >= hi, lb >= ub): 5 = active + immutable
+        np.greater_equal(lb, ub, out=eq[:n])
+        np.greater_equal(lo, hi, out=eq[n:])
+        np.multiply(eq, 5, out=sense)
         t0 = time.perf_counter()
         try:
             x, _, exitflag, _ = self._daqp.solve(
                 P,
                 q,
-                np.ascontiguousarray(C),
+                C if C.flags.c_contiguous else np.ascontiguousarray(C),
                 bu,
                 bl,
                 sense,
@@ -153,18 +159,35 @@ class OsqpBackend:
         s.setup(P0, q, A0, l, u, **self.settings)
         self._solver = s
         self._shape = (n, m)
+        # flat indices of the stored entries for the per-tick value updates: P, and the C
+        # part of A (the identity rows of the bounds never change, entries keep their value)
+        self._P_flat = np.ravel_multi_index(self._P_idx, (n, n))
+        in_C = self._A_idx[0] < m
+        self._A_C_pos = np.flatnonzero(in_C)
+        self._A_C_flat = np.ravel_multi_index((self._A_idx[0][in_C], self._A_idx[1][in_C]), (m, n))
+        self._Px = np.empty(self._P_flat.size)
+        self._Ax = A0.data.copy()
+        self._l = np.empty(m + n)
+        self._u = np.empty(m + n)
 
     def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
-        n = q.size
-        l = np.maximum(np.concatenate((lo, lb)), -_INF)
-        u = np.minimum(np.concatenate((hi, ub)), _INF)
+        n, m = q.size, C.shape[0]
         t0 = time.perf_counter()
         try:
-            if self._solver is None or self._shape != (n, C.shape[0]):
+            if self._solver is None or self._shape != (n, m):
+                l = np.maximum(np.concatenate((lo, lb)), -_INF)
+                u = np.minimum(np.concatenate((hi, ub)), _INF)
                 self._setup(P, q, C, l, u)
             else:
-                Cfull = np.vstack((C, np.eye(n)))
-                self._solver.update(q=q, l=l, u=u, Px=P[self._P_idx], Ax=Cfull[self._A_idx])
+                l, u = self._l, self._u
+                np.maximum(lo, -_INF, out=l[:m])
+                np.maximum(lb, -_INF, out=l[m:])
+                np.minimum(hi, _INF, out=u[:m])
+                np.minimum(ub, _INF, out=u[m:])
+                Px, Ax = self._Px, self._Ax
+                np.take(P.reshape(-1), self._P_flat, out=Px)
+                Ax[self._A_C_pos] = np.take(C.reshape(-1), self._A_C_flat)
+                self._solver.update(q=q, l=l, u=u, Px=Px, Ax=Ax)
             res = self._solver.solve(raise_error=False)
         except Exception as exc:
             self._solver = None
