@@ -1,0 +1,256 @@
+"""Regression tests on ZMP and weight tracking error: four short Talos walks in MuJoCo.
+
+Each walk runs once per test session through the real run loop (``sim.runner.Simulation``:
+plan -> IK -> wrench -> ID QP -> delayed PD -> ``mj_step`` -> measured contact), records kept:
+
+================================  ============  ========  ===================================
+scenario                          contact       sole      steps (m)
+================================  ============  ========  ===================================
+talos_short.toml                  flat          clothoid  0.2, 0.2, 0.2, 0
+talos_short_circular.toml         flat          circular  0.2, 0.2, 0.2, 0
+talos_short_heeltoe.toml          heel-to-toe   clothoid  0.3, 0.45, 0.45, 0.3, 0
+talos_short_heeltoe_circular.toml heel-to-toe   circular  0.3, 0.45, 0.45, 0.3, 0
+================================  ============  ========  ===================================
+
+The bounds are on the run summary's fields (``zmp_rms_mm``, ``zmp_peak_mm``, ``weight_rms``,
+``weight_peak``, ``qp_failures``, ``fell``), so they hold whatever frame the summary measures the
+ZMP in. Every bound is the value measured on 2026-12-13 (the runs are deterministic: three runs
+gave the same numbers to the last digit) plus a margin: x 1.3 or + 2 mm, whichever is larger,
+for ZMP errors; x 1.3 or + 0.01, whichever is larger, for weight-ratio errors. A change of the
+controller, planner or simulation that degrades tracking by more than that fails here; one that
+improves it should lower the bounds (run ``pytest tests/test_tracking_regression.py -s`` to
+print the measured values).
+
+Weight peak: in the heel-to-toe walks the summary's ``weight_peak`` comes from contact
+transients at touch-down (the landing heel touches 15-40 ms before the plan's touch-down and
+bounces for a few ticks, so one foot is briefly unloaded: errors of 0.75-0.91 for single ticks).
+A bound x 1.3 would exceed 1, the largest error a weight ratio can have, so there it is
+replaced by what is meaningful: the peak weight error more than 50 ms away from every planned
+touch-down and lift-off, and the number of ticks at which the error exceeds 0.1 (how long the
+transients last). The flat walks have no such spikes and keep the bound on ``weight_peak``.
+
+Rolling: in the heel-to-toe walks the measured sole pitch (MuJoCo sole site, TickRecord
+``pitch_*_meas``) must reach 80 % of the planned peak toe-off and heel-strike pitch of each
+foot; in the flat walks the plan's pitch is 0 and the measured pitch stays within 1 deg.
+
+The summary's tracking figures are also recomputed here from the per-tick records, per foot and
+pooled, RMS and peak, for the three scenarios that tests/test_runner.py and
+tests/test_mcap_log.py do not already recompute (they cover talos_short).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import models
+from planner.plan import plan as make_plan
+from planner.scenario import load_scenario
+from sim.record import TickRecord
+from sim.runner import RunOptions, Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAT = ("talos_short", "talos_short_circular")
+HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
+SCENARIOS = FLAT + HEELTOE
+
+# Measured 2026-12-13 (daqp back end, default ControllerParams), value -> bound:
+#                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
+# talos_short          2.925 / 3.328 / 2.456           9.493             0.00588      0.0725
+# talos_short_circular 2.804 / 3.122 / 2.446           9.327             0.00527      0.0671
+# talos_short_heeltoe  9.843 / 8.830 / 10.61           59.32             0.01933      (0.755)
+# ..._heeltoe_circular 7.558 / 7.732 / 7.410           63.06             0.02293      (0.911)
+# heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
+# changes 0.0116 / 0.0116; ticks with |weight error| > 0.1: 33 / 43.
+ZMP_RMS_MM = {  # (all, right, left)
+    "talos_short": (4.925, 5.328, 4.456),
+    "talos_short_circular": (4.804, 5.122, 4.446),
+    "talos_short_heeltoe": (12.80, 11.48, 13.79),
+    "talos_short_heeltoe_circular": (9.825, 10.05, 9.633),
+}
+ZMP_PEAK_MM = {
+    "talos_short": 12.34,
+    "talos_short_circular": 12.13,
+    "talos_short_heeltoe": 77.12,
+    "talos_short_heeltoe_circular": 81.98,
+}
+WEIGHT_RMS = {
+    "talos_short": 0.0159,
+    "talos_short_circular": 0.0153,
+    "talos_short_heeltoe": 0.0293,
+    "talos_short_heeltoe_circular": 0.0330,
+}
+WEIGHT_PEAK = {"talos_short": 0.0943, "talos_short_circular": 0.0872}
+#: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
+WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0216, "talos_short_heeltoe_circular": 0.0216}
+WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 43, "talos_short_heeltoe_circular": 56}
+#: window around each planned touch-down / lift-off excluded from WEIGHT_PEAK_AWAY (s)
+CONTACT_EVENT_WINDOW_S = 0.05
+WEIGHT_SPIKE = 0.1
+#: fraction of the planned peak toe-off / heel-strike pitch the measured pitch must reach
+ROLL_FRACTION = 0.8
+#: the planned roll itself (so that the roll check cannot pass on a plan that stopped rolling)
+MIN_PLANNED_TOE_DEG = 8.0
+MIN_PLANNED_HEEL_DEG = 4.0
+#: flat walks: largest measured sole pitch (deg), swing included; measured 0.22 deg
+FLAT_PITCH_DEG = 1.0
+
+
+@dataclass(frozen=True)
+class Walk:
+    """One simulated walk: the summary fields of ``Simulation.run`` and the records."""
+
+    name: str
+    summary: dict[str, Any]
+    records: list[TickRecord]
+    n_ticks: int
+
+
+def simulate(name: str) -> Walk:
+    sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+    sim = Simulation(make_plan(sc), models.get_robot("talos"), sc.sole, RunOptions(records=True))
+    summary = sim.run(step_period_s=sc.timing.ssp + sc.timing.dsp)
+    return Walk(name, summary, sim.records, sim.n_ticks)
+
+
+@pytest.fixture(scope="module")
+def walks() -> dict[str, Walk]:
+    """The four walks, simulated once for this module (about 25 s on this machine)."""
+    return {name: simulate(name) for name in SCENARIOS}
+
+
+def series(walk: Walk) -> dict[str, np.ndarray]:
+    """Per-tick arrays from the records: t (n,), pitch_meas / pitch_ref / contact_ref (n, 2)
+    (right, left), w_err (n,) = w_r measured - reference."""
+    r = walk.records
+    return {
+        "t": np.array([x.t for x in r]),
+        "pitch_meas": np.array([(x.pitch_r_meas, x.pitch_l_meas) for x in r]),
+        "pitch_ref": np.array([(x.ref.pitch_r, x.ref.pitch_l) for x in r]),
+        "contact_ref": np.array([(x.ref.contact_r, x.ref.contact_l) for x in r]),
+        "w_err": np.array([x.w_r_meas - x.ref.w_r for x in r]),
+    }
+
+
+def tracking_from_records(records: list[TickRecord], support_weight: float) -> dict[str, Any]:
+    """ZMP (mm) and weight tracking recomputed tick by tick from the records, with the
+    summary's definitions written out again: a foot counts at a tick when its reference
+    contact is on, its reference weight is at least ``support_weight`` and it is measured in
+    contact; its error is the horizontal distance of measured and reference foot-frame ZMP."""
+    errs: dict[str, list[float]] = {"right": [], "left": []}
+    for r in records:
+        for side, c_ref, w, c, zm, zr in (
+            ("right", r.ref.contact_r, r.ref.w_r, r.contact_r_meas, r.zmp_r_meas_foot,
+             r.zmp_r_ref_foot),
+            ("left", r.ref.contact_l, r.ref.w_l, r.contact_l_meas, r.zmp_l_meas_foot,
+             r.zmp_l_ref_foot),
+        ):  # fmt: skip
+            if c_ref and c and w >= support_weight:
+                dx, dy = zm[0] - zr[0], zm[1] - zr[1]
+                errs[side].append(1e3 * (dx * dx + dy * dy) ** 0.5)
+    errs["all"] = errs["right"] + errs["left"]
+    w = [r.w_r_meas - r.ref.w_r for r in records]
+    return {
+        "zmp_rms_mm": {k: float(np.sqrt(np.mean(np.square(e)))) for k, e in errs.items()},
+        "zmp_peak_mm": {k: max(e) for k, e in errs.items()},
+        "n_support": {k: len(e) for k, e in errs.items()},
+        "weight_rms": float(np.sqrt(np.mean(np.square(w)))),
+        "weight_peak": max(abs(x) for x in w),
+    }
+
+
+def near_contact_events(t: np.ndarray, contact_ref: np.ndarray, window_s: float) -> np.ndarray:
+    """(n,) bool: ticks within ``window_s`` of a change of either foot's planned contact."""
+    changes = np.flatnonzero(np.any(contact_ref[1:] != contact_ref[:-1], axis=1)) + 1
+    events = t[changes]
+    return np.any(np.abs(t[:, None] - events[None, :]) <= window_s + 1e-9, axis=1)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_walk_completes_without_qp_failure(walks, name):
+    w = walks[name]
+    s = w.summary
+    assert s["ended"] == "completed" and not s["fell"], s["fall_reason"]
+    assert len(w.records) == w.n_ticks
+    assert s["qp_failures"] == 0
+    assert all(r.qp_status == "solved" for r in w.records)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_zmp_tracking_within_bounds(walks, name):
+    s = walks[name].summary
+    print(f"\n{name}: zmp_rms_mm {s['zmp_rms_mm']} zmp_peak_mm {s['zmp_peak_mm']}")
+    rms_all, rms_r, rms_l = ZMP_RMS_MM[name]
+    assert s["zmp_rms_mm"]["all"] < rms_all
+    assert s["zmp_rms_mm"]["right"] < rms_r
+    assert s["zmp_rms_mm"]["left"] < rms_l
+    assert s["zmp_peak_mm"]["all"] < ZMP_PEAK_MM[name]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_weight_tracking_within_bounds(walks, name):
+    w = walks[name]
+    s = w.summary
+    ts = series(w)
+    away = ~near_contact_events(ts["t"], ts["contact_ref"], CONTACT_EVENT_WINDOW_S)
+    peak_away = float(np.max(np.abs(ts["w_err"][away])))
+    spikes = int(np.sum(np.abs(ts["w_err"]) > WEIGHT_SPIKE))
+    print(
+        f"\n{name}: weight_rms {s['weight_rms']:.5f} weight_peak {s['weight_peak']:.4f} "
+        f"peak away from contact changes {peak_away:.4f} ticks > {WEIGHT_SPIKE}: {spikes}"
+    )
+    assert s["weight_rms"] < WEIGHT_RMS[name]
+    assert away.mean() > 0.8  # the windows leave most of the walk
+    if name in WEIGHT_PEAK:
+        assert s["weight_peak"] < WEIGHT_PEAK[name]
+    else:
+        assert peak_away < WEIGHT_PEAK_AWAY[name]
+        assert spikes < WEIGHT_SPIKE_TICKS[name]
+
+
+@pytest.mark.parametrize("name", HEELTOE)
+def test_heel_to_toe_walks_roll(walks, name):
+    """Each foot's measured pitch reaches 80 % of its planned toe-off and heel-strike peaks."""
+    ts = series(walks[name])
+    meas, ref = np.degrees(ts["pitch_meas"]), np.degrees(ts["pitch_ref"])
+    for i, side in enumerate(("right", "left")):
+        toe_ref, heel_ref = ref[:, i].max(), ref[:, i].min()
+        toe, heel = meas[:, i].max(), meas[:, i].min()
+        print(
+            f"\n{name} {side}: toe {toe:.2f} / {toe_ref:.2f} deg, heel {heel:.2f} / {heel_ref:.2f}"
+        )
+        assert toe_ref > MIN_PLANNED_TOE_DEG and heel_ref < -MIN_PLANNED_HEEL_DEG
+        assert toe > ROLL_FRACTION * toe_ref, side
+        assert heel < ROLL_FRACTION * heel_ref, side
+        # and the peaks happen while the plan rolls that foot, not elsewhere
+        k_toe, k_heel = meas[:, i].argmax(), meas[:, i].argmin()
+        assert ref[k_toe, i] > 0.5 * toe_ref and ref[k_heel, i] < 0.5 * heel_ref, side
+
+
+@pytest.mark.parametrize("name", FLAT)
+def test_flat_walks_keep_the_soles_flat(walks, name):
+    ts = series(walks[name])
+    assert np.all(ts["pitch_ref"] == 0.0)
+    peak = np.degrees(np.abs(ts["pitch_meas"]).max())
+    print(f"\n{name}: largest measured sole pitch {peak:.3f} deg")
+    assert peak < FLAT_PITCH_DEG
+
+
+@pytest.mark.parametrize("name", SCENARIOS[1:])  # talos_short: tests/test_runner.py
+def test_summary_equals_recomputation_from_records(walks, name):
+    from sim.summary import SUPPORT_WEIGHT
+
+    w = walks[name]
+    s = w.summary
+    again = tracking_from_records(w.records, SUPPORT_WEIGHT)
+    for side in ("right", "left"):
+        assert again["n_support"][side] > 1000  # each foot supported for > 1 s
+    for key in ("right", "left", "all"):
+        assert s["zmp_rms_mm"][key] == pytest.approx(again["zmp_rms_mm"][key], rel=1e-9)
+        assert s["zmp_peak_mm"][key] == pytest.approx(again["zmp_peak_mm"][key], rel=1e-12)
+    assert s["weight_rms"] == pytest.approx(again["weight_rms"], rel=1e-9)
+    assert s["weight_peak"] == pytest.approx(again["weight_peak"], rel=1e-12)
