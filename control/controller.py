@@ -190,6 +190,7 @@ class WholeBodyController:
         self._zero_v = np.zeros(model.nv)
         self._offset = [np.zeros(3), np.zeros(3)]
         self._tril = np.tril_indices(model.nv, -1)
+        self._triu_mask = np.triu(np.ones((model.nv, model.nv), dtype=bool))
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
         self._pitch_table = None
         if sole_profile is not None:
@@ -214,6 +215,12 @@ class WholeBodyController:
         self._offset = [np.zeros(3), np.zeros(3)]
         return self.ik.q.copy()
 
+    def _full_inertia(self, m_upper: np.ndarray) -> np.ndarray:
+        """(nv, nv) symmetric inertia (new array) from crba's upper triangle."""
+        M = m_upper.T.copy()
+        np.copyto(M, m_upper, where=self._triu_mask)
+        return M
+
     def _contact_point(self, pitch: float) -> np.ndarray | None:
         """(3,) sole-frame contact point of the curved sole at ``pitch`` (table), or None."""
         if self._pitch_table is None:
@@ -227,8 +234,7 @@ class WholeBodyController:
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
-        oMf = self.data.oMf[self.foot_ids[i]]
-        R = oMf.rotation
+        R = self.data.oMf[self.foot_ids[i]].rotation
         rot = yaw_rotation(rotation_yaw(R))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
@@ -301,8 +307,7 @@ class WholeBodyController:
         q_des, v_des, a_ff = self.ik.step(self._ik_sample(sample))
         t1 = time.perf_counter()
         # dynamics terms at the measured state
-        M = np.array(pin.crba(model, data, q))
-        M[self._tril] = M.T[self._tril]  # crba fills the upper triangle
+        M = self._full_inertia(pin.crba(model, data, q))
         h = pin.nonLinearEffects(model, data, q, v)
         qdd_des = a_ff.copy()
         qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])

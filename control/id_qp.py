@@ -312,7 +312,8 @@ class IdQp:
     def torques(self, inp: IdQpInput, x: np.ndarray) -> np.ndarray:
         """(nv,) generalized forces M qdd + h - sum_i J_i^T w_i (rows 6: are the joints)."""
         nv = self.nv
-        tau = inp.M @ x[:nv] + inp.h
+        tau = inp.M @ x[:nv]
+        tau += inp.h
         for i in range(2):
             if inp.loaded[i]:
                 tau -= inp.J[i].T @ x[nv + 6 * i : nv + 6 * i + 6]

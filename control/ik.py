@@ -144,6 +144,22 @@ class WholeBodyIk:
         w[18:20] = p.w_am_xy
         w[20] = p.w_am
         self._sqrt_w = np.sqrt(w)
+        # preallocated work arrays of solve_velocity
+        self._am = p.w_am > 0.0 or p.w_am_xy > 0.0
+        col = np.ones(nv)
+        if self.locked.size:
+            col[self.locked] = 0.0
+        self._W = self._sqrt_w[:, None] * col[None, :]
+        self._Jw = np.empty((21, nv))
+        self._bw = np.empty(21)
+        self._H = np.empty((nv, nv))
+        self._g = np.empty(nv)
+        self._w_post_k = p.w_posture * p.k_posture
+        self._ub = self.v_max.copy()
+        self._neg_v_max = -self.v_max
+        self._lb = self._neg_v_max.copy()
+        self._tmp = np.empty(nv - 6)
+        self._tmp_v = np.empty(nv)
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from configuration ``q`` (nq,) at rest."""
@@ -180,45 +196,57 @@ class WholeBodyIk:
         # CoM (rows 0:3)
         J[0:3] = pin.jacobianCenterOfMass(model, data, False)
         b[0:3] = sample.com_vel + p.k_com * (sample.com - data.com[0])
-        # feet (rows 3:9 right, 9:15 left)
+        # feet (rows 3:9 right, 9:15 left): [v_ref; w_ref] + K_foot [position; rotation error]
         fr, fl = self.foot_ids
         J[3:9] = pin.getFrameJacobian(model, data, fr, pin.LOCAL_WORLD_ALIGNED)
         J[9:15] = pin.getFrameJacobian(model, data, fl, pin.LOCAL_WORLD_ALIGNED)
-        b[3:6] = sample.foot_r_vel
-        b[6:9] = sample.foot_r_angvel
-        b[9:12] = sample.foot_l_vel
-        b[12:15] = sample.foot_l_angvel
-        b[3:9] += p.k_foot * self._foot_error(fr, sample.foot_r_pos, sample.foot_r_rot)
-        b[9:15] += p.k_foot * self._foot_error(fl, sample.foot_l_pos, sample.foot_l_rot)
+        k_foot = p.k_foot
+        oMf = data.oMf
+        for r0, fid, pos, rot, vel, angvel in (
+            (3, fr, sample.foot_r_pos, sample.foot_r_rot, sample.foot_r_vel, sample.foot_r_angvel),
+            (9, fl, sample.foot_l_pos, sample.foot_l_rot, sample.foot_l_vel, sample.foot_l_angvel),
+        ):
+            M = oMf[fid]
+            b[r0 : r0 + 3] = vel + k_foot * (pos - M.translation)
+            b[r0 + 3 : r0 + 6] = angvel + k_foot * pin.log3(rot @ M.rotation.T)
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
-        b[15:18] = p.k_base * pin.log3(R_base_ref @ data.oMf[self.base_id].rotation.T)
+        b[15:18] = p.k_base * pin.log3(R_base_ref @ oMf[self.base_id].rotation.T)
         # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
-        if p.w_am > 0.0 or p.w_am_xy > 0.0:
+        if self._am:
             J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
-        Jw = J * self._sqrt_w[:, None]
-        bw = b * self._sqrt_w
-        if self.locked.size:
-            Jw[:, self.locked] = 0.0
-        H = Jw.T @ Jw
+        # sqrt weights per row; the columns of the locked joints are zero
+        Jw, bw, H, g = self._Jw, self._bw, self._H, self._g
+        np.multiply(J, self._W, out=Jw)
+        np.multiply(b, self._sqrt_w, out=bw)
+        np.matmul(Jw.T, Jw, out=H)
         H += self._h_const
-        g = Jw.T @ bw
+        np.matmul(Jw.T, bw, out=g)
         # posture
-        g[6:] += p.w_posture * p.k_posture * (self.q_posture[7:] - q[7:])
+        g[6:] += self._w_post_k * (self.q_posture[7:] - q[7:])
         # bounds: velocity limits and the position limits reached within limit_gain of a period
-        ub = self.v_max.copy()
-        lb = -ub
-        ub[6:] = np.minimum(ub[6:], p.limit_gain * (self.q_upper - q[7:]) / self.dt)
-        lb[6:] = np.maximum(lb[6:], p.limit_gain * (self.q_lower - q[7:]) / self.dt)
+        ub, lb, tmp = self._ub, self._lb, self._tmp
+        np.subtract(self.q_upper, q[7:], out=tmp)
+        tmp *= p.limit_gain
+        tmp /= self.dt
+        np.minimum(self.v_max[6:], tmp, out=ub[6:])
+        np.subtract(self.q_lower, q[7:], out=tmp)
+        tmp *= p.limit_gain
+        tmp /= self.dt
+        np.maximum(self._neg_v_max[6:], tmp, out=lb[6:])
         np.minimum(lb, ub, out=lb)
         v, info = _dposv(H, g)
         if info != 0:  # not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(H, g, rcond=None)[0]
-        violation = max(float(np.max(v - ub)), float(np.max(lb - v)))
+        tv = self._tmp_v
+        violation = max(
+            float(np.maximum.reduce(np.subtract(v, ub, out=tv))),
+            float(np.maximum.reduce(np.subtract(lb, v, out=tv))),
+        )
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
-            vb = solve_box_qp(H, -g, lb, ub)
+            vb = solve_box_qp(H.copy(), -g, lb.copy(), ub.copy())
             if vb is not None:
                 return vb
         if violation > 0.0:

@@ -32,7 +32,9 @@ def pd_torque(
 ) -> np.ndarray:
     """(n,) tau_des + Kp (q_des - q) + Kd (qd_des - qd), clipped to +-tau_limit (n,)."""
     tau = tau_des + gains.kp * (q_des - q) + gains.kd * (qd_des - qd)
-    return np.clip(tau, -tau_limit, tau_limit)
+    # = np.clip(tau, -tau_limit, tau_limit), without np.clip's Python-level overhead
+    np.maximum(tau, -tau_limit, out=tau)
+    return np.minimum(tau, tau_limit, out=tau)
 
 
 class DelayedDrive:

@@ -17,6 +17,7 @@ body other than the soles touching the floor.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -84,27 +85,29 @@ class SoleWrenches:
             raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
         self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
         self.ground_z = ground_z
+        self._origin = np.zeros(3)  # reference point of the torques (read only)
 
     def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
         """(right, left) contact after ``mj_step`` (computes ``cfrc_ext``)."""
         mujoco.mj_rnePostConstraint(self.model, data)
+        cfrc, scom = data.cfrc_ext, data.subtree_com
         forces, torques = [], []
         for b, r in zip(self.bodies, self.roots, strict=True):
-            c = data.cfrc_ext[b]  # [torque about subtree_com[root]; force]
+            c = cfrc[b]  # [torque about subtree_com[root]; force]
             f = c[3:].copy()
-            p = data.subtree_com[r]
+            px, py, pz = scom[r]
+            fx, fy, fz = f
             # torque about the world origin: tau + p x f
-            t = c[:3] + np.array(
-                [p[1] * f[2] - p[2] * f[1], p[2] * f[0] - p[0] * f[2], p[0] * f[1] - p[1] * f[0]]
-            )
+            t = c[:3] + np.array([py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx])
             forces.append(f)
             torques.append(t)
-        total = max(forces[0][2], 0.0) + max(forces[1][2], 0.0)
+        fz_r, fz_l = float(forces[0][2]), float(forces[1][2])
+        total = max(fz_r, 0.0) + max(fz_l, 0.0)
         out = []
-        for f, t in zip(forces, torques, strict=True):
-            loaded = f[2] > MIN_CONTACT_FORCE_N
-            zmp = cop_on_plane(f, t, np.zeros(3), self.ground_z) if loaded else np.full(3, np.nan)
-            ratio = max(f[2], 0.0) / total if total > MIN_CONTACT_FORCE_N else 0.0
+        for f, t, fz in zip(forces, torques, (fz_r, fz_l), strict=True):
+            loaded = fz > MIN_CONTACT_FORCE_N
+            zmp = cop_on_plane(f, t, self._origin, self.ground_z) if loaded else np.full(3, np.nan)
+            ratio = max(fz, 0.0) / total if total > MIN_CONTACT_FORCE_N else 0.0
             out.append(FootContact(force=f, zmp=zmp, weight_ratio=ratio, in_contact=loaded))
         return out[0], out[1]
 
@@ -171,6 +174,12 @@ class Simulation:
         R_frame = self._imu_data.oMf[self._imu_frame].rotation
         R_site = d0.site_xmat[imu_site].reshape(3, 3)
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
+        self._R_off_T = self._R_off.T.copy()
+        self._R_site = np.empty(9)
+        self._q_rel = pin.neutral(self.pin_model)  # base at the identity
+        self._q_rel[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        self._v_rel = np.zeros(self.pin_model.nv)
+        self._sole_geoms = np.array(sorted(self.contact._geom_side), dtype=int)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self.k = 0
         self.fell = False
@@ -220,19 +229,19 @@ class Simulation:
         q, v = self.jmap.mj_to_pin(d.qpos, d.qvel)
         # IMU frame relative to the base from the encoders (base at identity, at rest)
         model, idata = self.pin_model, self._imu_data
-        q_rel = q.copy()
-        q_rel[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
-        v_rel = v.copy()
-        v_rel[:6] = 0.0
+        q_rel, v_rel = self._q_rel, self._v_rel  # base parts stay identity / zero
+        q_rel[7:] = q[7:]
+        v_rel[6:] = v[6:]
         pin.forwardKinematics(model, idata, q_rel, v_rel)
         pin.updateFramePlacement(model, idata, self._imu_frame)
         R_bI = idata.oMf[self._imu_frame].rotation
         w_rel = pin.getFrameVelocity(model, idata, self._imu_frame, pin.WORLD).angular
         # IMU readings, site axes -> Pinocchio IMU frame axes
-        R_site = np.empty(9)
-        mujoco.mju_quat2Mat(R_site, d.sensordata[self._quat_adr : self._quat_adr + 4])
-        R_I = R_site.reshape(3, 3) @ self._R_off.T
-        w_I = self._R_off @ d.sensordata[self._gyro_adr : self._gyro_adr + 3]
+        R_site = self._R_site
+        sd = d.sensordata
+        mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
+        R_I = R_site.reshape(3, 3) @ self._R_off_T
+        w_I = self._R_off @ sd[self._gyro_adr : self._gyro_adr + 3]
         R_base = R_I @ R_bI.T
         quat = pin.Quaternion(R_base)
         quat.normalize()
@@ -271,9 +280,6 @@ class Simulation:
         zl_f = s.foot_l_rot.T @ (cl.zmp - s.foot_l_pos)
         zr_ref = s.foot_r_rot.T @ (s.zmp_r - s.foot_r_pos)
         zl_ref = s.foot_l_rot.T @ (s.zmp_l - s.foot_l_pos)
-        R_r = self.mj_data.site_xmat[self._site_ids[0]].reshape(3, 3)
-        R_l = self.mj_data.site_xmat[self._site_ids[1]].reshape(3, 3)
-        pr, pl = foot_pitch(R_r), foot_pitch(R_l)
         self.trace.add(
             self.k,
             t,
@@ -292,6 +298,9 @@ class Simulation:
         )
         if not self.options.records and self.logger is None:
             return None
+        R_r = self.mj_data.site_xmat[self._site_ids[0]].reshape(3, 3)
+        R_l = self.mj_data.site_xmat[self._site_ids[1]].reshape(3, 3)
+        pr, pl = foot_pitch(R_r), foot_pitch(R_l)
         quat = np.array([q[6], q[3], q[4], q[5]])
         rec = TickRecord(
             t=t,
@@ -326,17 +335,39 @@ class Simulation:
 
     logger: Any = None
 
+    def _maybe_non_sole_contact(self) -> bool:
+        """Whether some floor contact involves a geom other than the soles' (vectorised
+        pre-test of :meth:`sim.contact.ContactMeasure.non_sole_ground_contacts`)."""
+        d = self.mj_data
+        if d.ncon == 0:
+            return False
+        g = d.contact.geom  # (ncon, 2)
+        floor = self.contact.floor_id
+        other = np.where(g[:, 0] == floor, g[:, 1], np.where(g[:, 1] == floor, g[:, 0], -1))
+        other = other[other >= 0]
+        return bool(other.size) and not bool(np.isin(other, self._sole_geoms).all())
+
     def _check_fall(self, t: float, q: np.ndarray) -> None:
         f = self.options.fall
         reason = ""
         if q[2] < f.min_base_height_m:
             reason = f"base height {q[2]:.3f} m below {f.min_base_height_m} m"
         else:
-            R = pin.Quaternion(q[3:7]).matrix()
-            tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+            # cheap test first: R_zz of the base quaternion against cos(max tilt) with a
+            # margin; the exact tilt only near or past the limit (same decisions)
+            x, y = float(q[3]), float(q[4])
+            r_zz = 1.0 - 2.0 * (x * x + y * y)
+            tilt = 0.0
+            if r_zz < math.cos(math.radians(f.max_tilt_deg)) + 1e-6:
+                R = pin.Quaternion(q[3:7]).matrix()
+                tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
             if tilt > f.max_tilt_deg:
                 reason = f"base tilted {tilt:.1f} deg beyond {f.max_tilt_deg} deg"
-            elif f.non_sole_contact and self.k % f.contact_check_every == 0:
+            elif (
+                f.non_sole_contact
+                and self.k % f.contact_check_every == 0
+                and self._maybe_non_sole_contact()
+            ):
                 bodies = self.contact.non_sole_ground_contacts(self.mj_data)
                 if bodies:
                     reason = "non-sole ground contact: " + ", ".join(bodies)

@@ -63,17 +63,21 @@ class RunTrace:
         self.t[k] = t
         self.base[k] = base
         self.com[k] = com
-        self.contact_ref[k] = (s.contact_r, s.contact_l)
-        self.w_ref[k] = (s.w_r, s.w_l)
-        self.w_meas[k] = (w_r, w_l)
-        self.contact_meas[k] = (c_r, c_l)
-        for i, (zm, zr, c_ref, w, c) in enumerate(
-            ((zr_f, zr_ref, s.contact_r, s.w_r, c_r), (zl_f, zl_ref, s.contact_l, s.w_l, c_l))
-        ):
-            if c_ref and c and w >= SUPPORT_WEIGHT:
-                self.zmp_err_mm[k, i] = 1e3 * np.hypot(zm[0] - zr[0], zm[1] - zr[1])
-            else:
-                self.zmp_err_mm[k, i] = np.nan
+        cr_ref, cl_ref, wr_ref, wl_ref = s.contact_r, s.contact_l, s.w_r, s.w_l
+        cref, wref, wmeas, cmeas = self.contact_ref, self.w_ref, self.w_meas, self.contact_meas
+        cref[k, 0], cref[k, 1] = cr_ref, cl_ref
+        wref[k, 0], wref[k, 1] = wr_ref, wl_ref
+        wmeas[k, 0], wmeas[k, 1] = w_r, w_l
+        cmeas[k, 0], cmeas[k, 1] = c_r, c_l
+        err = self.zmp_err_mm
+        if cr_ref and c_r and wr_ref >= SUPPORT_WEIGHT:
+            err[k, 0] = 1e3 * np.hypot(zr_f[0] - zr_ref[0], zr_f[1] - zr_ref[1])
+        else:
+            err[k, 0] = np.nan
+        if cl_ref and c_l and wl_ref >= SUPPORT_WEIGHT:
+            err[k, 1] = 1e3 * np.hypot(zl_f[0] - zl_ref[0], zl_f[1] - zl_ref[1])
+        else:
+            err[k, 1] = np.nan
         self.qp_failed[k] = qp_failed
 
 
