@@ -38,6 +38,7 @@ def run_backend(sc, pl, robot, backend: str, seconds: float) -> dict:
     times = {k: np.zeros(n) for k in STAGES}
     d, m = sim.mj_data, sim.mj_model
     t_loop = time.perf_counter()
+    c_loop = time.thread_time()
     k = 0
     for k in range(n):
         t0 = time.perf_counter()
@@ -65,10 +66,12 @@ def run_backend(sc, pl, robot, backend: str, seconds: float) -> dict:
         if q[2] < 0.7:
             break
     wall = time.perf_counter() - t_loop
+    cpu = time.thread_time() - c_loop
     n_done = k + 1
     return {
         "times": {s: v[:n_done] for s, v in times.items()},
         "rtf": n_done * sim.dt / wall,
+        "rtf_cpu": n_done * sim.dt / cpu,
         "fell": bool(q[2] < 0.7),
         "qp_failures": sim.controller.qp.failures,
         "n": n_done,
@@ -103,7 +106,7 @@ def main() -> int:
     print(f"scenario {sc.path}, {args.seconds} s simulated per back end")
     print(f"baseline: bare mj_step (free fall from rest) median {base:.1f} us")
     header = "  ".join(f"{s:>14s}" for s in STAGES)
-    print(f"{'backend':18s} {header}   RTF   tick/mj_step  fell  qp_fail")
+    print(f"{'backend':18s} {header}   RTF  RTF(cpu)  tick/mj_step  fell  qp_fail")
     for b in args.backends:
         r = run_backend(sc, pl, robot, b, args.seconds)
         cells = []
@@ -112,11 +115,15 @@ def main() -> int:
             cells.append(f"{np.median(x):6.0f}/{np.percentile(x, 99):6.0f}")
         ratio = np.median(r["times"]["tick"]) * 1e6 / base
         print(
-            f"{b:18s} {'  '.join(cells)}   {r['rtf']:4.2f}   {ratio:8.1f}      "
+            f"{b:18s} {'  '.join(cells)}   {r['rtf']:4.2f}  {r['rtf_cpu']:6.2f}   "
+            f"{ratio:8.1f}      "
             f"{'yes' if r['fell'] else 'no ':3s}  {r['qp_failures']}",
             flush=True,
         )
-    print("cells: median/p99 in us per tick; RTF = simulated time / wall time of the loop")
+    print(
+        "cells: median/p99 in us per tick; RTF = simulated time / wall time of the loop; "
+        "RTF(cpu) = simulated time / CPU time of this thread (less sensitive to other load)"
+    )
     return 0
 
 

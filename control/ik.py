@@ -20,6 +20,7 @@ the desired joint configuration and velocity for the inverse dynamics and the PD
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,19 +62,19 @@ class IkParams:
 
 def yaw_rotation(yaw: float) -> np.ndarray:
     """(3, 3) rotation about world z by ``yaw`` (rad)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
 def rotation_yaw(R: np.ndarray) -> float:
     """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground."""
-    return float(np.arctan2(R[1, 0], R[0, 0]))
+    return math.atan2(R[1, 0], R[0, 0])
 
 
 def mean_foot_yaw(rot_r: np.ndarray, rot_l: np.ndarray) -> float:
     """Yaw (rad) halfway between the two feet's yaws (shortest way round)."""
     yr, yl = rotation_yaw(rot_r), rotation_yaw(rot_l)
-    return yr + 0.5 * float(np.arctan2(np.sin(yl - yr), np.cos(yl - yr)))
+    return yr + 0.5 * math.atan2(math.sin(yl - yr), math.cos(yl - yr))
 
 
 class WholeBodyIk:

@@ -93,14 +93,16 @@ class SoleWrenches:
         cfrc, scom = data.cfrc_ext, data.subtree_com
         forces, torques = [], []
         for b, r in zip(self.bodies, self.roots, strict=True):
-            c = cfrc[b]  # [torque about subtree_com[root]; force]
-            f = c[3:].copy()
-            px, py, pz = scom[r]
-            fx, fy, fz = f
+            # [torque about subtree_com[root]; force], as Python floats (same arithmetic)
+            tx, ty, tz, fx, fy, fz = cfrc[b].tolist()
+            px, py, pz = scom[r].tolist()
             # torque about the world origin: tau + p x f
-            t = c[:3] + np.array([py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx])
-            forces.append(f)
-            torques.append(t)
+            forces.append(np.array((fx, fy, fz)))
+            torques.append(
+                np.array(
+                    (tx + (py * fz - pz * fy), ty + (pz * fx - px * fz), tz + (px * fy - py * fx))
+                )
+            )
         fz_r, fz_l = float(forces[0][2]), float(forces[1][2])
         total = max(fz_r, 0.0) + max(fz_l, 0.0)
         out = []
