@@ -207,12 +207,16 @@ class IdQp:
         self._ub = np.full(n, np.inf)
         self._loaded_prev: list[bool | None] = [None, None]
         self._S_cone = np.empty((N_CONE_ROWS, 6))
+        self._S_cone_src: np.ndarray | None = None
         self._rx = np.zeros((3, 3))
 
     def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
         """:func:`cone_rows` written into ``out`` (11, 6) (same arithmetic, no allocation)."""
         S = self._S_cone
-        S[:] = self._cone_S
+        if self._S_cone_src is not self._cone_S:  # new parameters: new template
+            S[:] = self._cone_S
+            self._S_cone_src = self._cone_S
+        # only the CoP entries (column F_z, rows 5-8) differ from the template
         S[5, 2] = -geom.x_max
         S[6, 2] = geom.x_min
         S[7, 2] = -geom.y_max

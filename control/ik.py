@@ -156,11 +156,13 @@ class WholeBodyIk:
         self._H = np.empty((nv, nv))
         self._g = np.empty(nv)
         self._w_post_k = p.w_posture * p.k_posture
-        self._ub = self.v_max.copy()
         self._neg_v_max = -self.v_max
-        self._lb = self._neg_v_max.copy()
-        self._tmp = np.empty(nv - 6)
-        self._tmp_v = np.empty(nv)
+        self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
+        self._q_lim = np.stack((self.q_upper, self.q_lower))
+        self._tmp = np.empty((2, nv - 6))
+        self._tmp_v = np.empty((2, nv))
+        self._e = np.empty(12)  # feet errors [pos_r; rot_r; pos_l; rot_l]
+        self._v_feet = np.empty(12)
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from configuration ``q`` (nq,) at rest."""
@@ -201,15 +203,19 @@ class WholeBodyIk:
         fr, fl = self.foot_ids
         J[3:9] = pin.getFrameJacobian(model, data, fr, pin.LOCAL_WORLD_ALIGNED)
         J[9:15] = pin.getFrameJacobian(model, data, fl, pin.LOCAL_WORLD_ALIGNED)
-        k_foot = p.k_foot
         oMf = data.oMf
-        for r0, fid, pos, rot, vel, angvel in (
-            (3, fr, sample.foot_r_pos, sample.foot_r_rot, sample.foot_r_vel, sample.foot_r_angvel),
-            (9, fl, sample.foot_l_pos, sample.foot_l_rot, sample.foot_l_vel, sample.foot_l_angvel),
-        ):
-            M = oMf[fid]
-            b[r0 : r0 + 3] = vel + k_foot * (pos - M.translation)
-            b[r0 + 3 : r0 + 6] = angvel + k_foot * pin.log3(rot @ M.rotation.T)
+        Mr, Ml = oMf[fr], oMf[fl]
+        e = self._e
+        np.subtract(sample.foot_r_pos, Mr.translation, out=e[0:3])
+        e[3:6] = pin.log3(sample.foot_r_rot @ Mr.rotation.T)
+        np.subtract(sample.foot_l_pos, Ml.translation, out=e[6:9])
+        e[9:12] = pin.log3(sample.foot_l_rot @ Ml.rotation.T)
+        e *= p.k_foot
+        vf = np.concatenate(
+            (sample.foot_r_vel, sample.foot_r_angvel, sample.foot_l_vel, sample.foot_l_angvel),
+            out=self._v_feet,
+        )
+        np.add(vf, e, out=b[3:15])
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
@@ -227,24 +233,20 @@ class WholeBodyIk:
         # posture
         g[6:] += self._w_post_k * (self.q_posture[7:] - q[7:])
         # bounds: velocity limits and the position limits reached within limit_gain of a period
-        ub, lb, tmp = self._ub, self._lb, self._tmp
-        np.subtract(self.q_upper, q[7:], out=tmp)
+        bounds, tmp = self._bounds, self._tmp
+        ub, lb = bounds[0], bounds[1]
+        np.subtract(self._q_lim, q[7:], out=tmp)  # rows: upper, lower limit
         tmp *= p.limit_gain
         tmp /= self.dt
-        np.minimum(self.v_max[6:], tmp, out=ub[6:])
-        np.subtract(self.q_lower, q[7:], out=tmp)
-        tmp *= p.limit_gain
-        tmp /= self.dt
-        np.maximum(self._neg_v_max[6:], tmp, out=lb[6:])
+        np.minimum(self.v_max[6:], tmp[0], out=ub[6:])
+        np.maximum(self._neg_v_max[6:], tmp[1], out=lb[6:])
         np.minimum(lb, ub, out=lb)
         v, info = _dposv(H, g)
         if info != 0:  # not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(H, g, rcond=None)[0]
-        tv = self._tmp_v
-        violation = max(
-            float(np.maximum.reduce(np.subtract(v, ub, out=tv))),
-            float(np.maximum.reduce(np.subtract(lb, v, out=tv))),
-        )
+        # max(v - ub) and max(lb - v) = -min(v - lb)
+        dv = np.subtract(v, bounds, out=self._tmp_v)
+        violation = max(float(np.maximum.reduce(dv[0])), -float(np.minimum.reduce(dv[1])))
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
             vb = solve_box_qp(H.copy(), -g, lb.copy(), ub.copy())

@@ -18,6 +18,7 @@ Definitions:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -71,11 +72,11 @@ class RunTrace:
         cmeas[k, 0], cmeas[k, 1] = c_r, c_l
         err = self.zmp_err_mm
         if cr_ref and c_r and wr_ref >= SUPPORT_WEIGHT:
-            err[k, 0] = 1e3 * np.hypot(zr_f[0] - zr_ref[0], zr_f[1] - zr_ref[1])
+            err[k, 0] = 1e3 * math.hypot(zr_f[0] - zr_ref[0], zr_f[1] - zr_ref[1])
         else:
             err[k, 0] = np.nan
         if cl_ref and c_l and wl_ref >= SUPPORT_WEIGHT:
-            err[k, 1] = 1e3 * np.hypot(zl_f[0] - zl_ref[0], zl_f[1] - zl_ref[1])
+            err[k, 1] = 1e3 * math.hypot(zl_f[0] - zl_ref[0], zl_f[1] - zl_ref[1])
         else:
             err[k, 1] = np.nan
         self.qp_failed[k] = qp_failed
