@@ -181,7 +181,7 @@ class Simulation:
         self._q_rel = pin.neutral(self.pin_model)  # base at the identity
         self._q_rel[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         self._v_rel = np.zeros(self.pin_model.nv)
-        self._sole_geoms = np.array(sorted(self.contact._geom_side), dtype=int)
+        self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self.k = 0
         self.fell = False
@@ -338,16 +338,19 @@ class Simulation:
     logger: Any = None
 
     def _maybe_non_sole_contact(self) -> bool:
-        """Whether some floor contact involves a geom other than the soles' (vectorised
-        pre-test of :meth:`sim.contact.ContactMeasure.non_sole_ground_contacts`)."""
+        """Whether some floor contact involves a geom other than the soles' (fast pre-test of
+        :meth:`sim.contact.ContactMeasure.non_sole_ground_contacts`, same decision)."""
         d = self.mj_data
         if d.ncon == 0:
             return False
-        g = d.contact.geom  # (ncon, 2)
-        floor = self.contact.floor_id
-        other = np.where(g[:, 0] == floor, g[:, 1], np.where(g[:, 1] == floor, g[:, 0], -1))
-        other = other[other >= 0]
-        return bool(other.size) and not bool(np.isin(other, self._sole_geoms).all())
+        floor, soles = self.contact.floor_id, self._sole_geoms
+        for g1, g2 in d.contact.geom.tolist():
+            if g1 == floor:
+                if g2 not in soles:
+                    return True
+            elif g2 == floor and g1 not in soles:
+                return True
+        return False
 
     def _check_fall(self, t: float, q: np.ndarray) -> None:
         f = self.options.fall
