@@ -205,6 +205,24 @@ def test_bad_backend_is_a_one_line_error(capsys):
     assert "nope" in err and "allowed" in err and "\n" not in err
 
 
+@pytest.mark.parametrize(
+    ("robot_table", "expected"),
+    [
+        ("", "robot.name: missing; heeltoe run needs [robot] name = one of g1, talos"),
+        ('[robot]\nname = "asimo"\n', "robot.name: unknown robot 'asimo'; choose one of g1, talos"),
+    ],
+)
+def test_scenario_without_known_robot_is_a_one_line_error(tmp_path, capsys, robot_table, expected):
+    text = SHORT.read_text().replace('[robot]\nname = "talos"\n', robot_table)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    out = tmp_path / "summary.json"
+    assert cli_main(["run", str(bad), "--summary", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"heeltoe run: error: {bad}: {expected}"]
+    assert not out.exists()
+
+
 def test_osqp_backend_walks():
     """The native OSQP back end drives the same walk through lift-off and a full step."""
     from control.controller import ControllerParams

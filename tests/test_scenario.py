@@ -80,7 +80,7 @@ def test_paper_fig8_as_in_the_paper():
     assert xs[-1] == pytest.approx(sum(sc.walk.step_lengths)) and xs[-1] == xs[-2]
     ys = sorted({round(f.y, 6) for f in sc.footsteps})
     assert ys == [-0.1025, 0.1025]
-    assert sc.robot == {"name": "talos"}
+    assert sc.robot == {}  # the paper's robot: planner only, no [robot] table
     # the 0.7 m step needs 48 deg of toe pitch (eq. (19)); the sole's tip reaches 60 deg
     assert math.degrees(sc.sole.max_pitch_toe) == pytest.approx(60.0)
 

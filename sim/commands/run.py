@@ -48,13 +48,32 @@ def longest_step(footsteps: Any) -> float:
     return max((abs(b - a) for a, b in zip(xs[:-1], xs[1:], strict=True)), default=0.0)
 
 
+def scenario_robot(sc: Any) -> Any:
+    """The robot a scenario names in ``[robot] name``; a one-line ScenarioError otherwise."""
+    import models
+    from planner.errors import ScenarioError
+
+    names = ", ".join(models.list_robots())
+    name = sc.robot.get("name")
+    if not isinstance(name, str):
+        problem = "missing" if name is None else f"must be a string, got {name!r}"
+        raise ScenarioError(
+            sc.path, "robot.name", f"{problem}; heeltoe run needs [robot] name = one of {names}"
+        )
+    try:
+        return models.get_robot(name)
+    except models.UnknownRobotError:
+        raise ScenarioError(
+            sc.path, "robot.name", f"unknown robot {name!r}; choose one of {names}"
+        ) from None
+
+
 def run_scenario(
     path: str, qp: str | None = None, log: str | None = None, progress: bool = True
 ) -> dict[str, Any]:
     """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md)."""
     from dataclasses import replace
 
-    import models
     from control.controller import ControllerParams
     from control.qp_backends import DEFAULT_BACKEND, make_backend
     from planner.plan import plan as make_plan
@@ -62,8 +81,7 @@ def run_scenario(
     from sim.runner import RunOptions, Simulation
 
     sc = load_scenario(path)
-    robot_name = sc.robot.get("name", "talos")
-    robot = models.get_robot(str(robot_name))
+    robot = scenario_robot(sc)
     backend = qp or DEFAULT_BACKEND
     make_backend(backend)  # unknown name: one-line error before planning
     pl = make_plan(sc)
