@@ -10,17 +10,24 @@ Prints medians over several repeats, in the same process:
 4. ``to_arrays(1e-3)`` (the npz of ``heeltoe plan --out``), per sample;
 5. a baseline: building a plain dict of the same 29 fields from a cached row, so that the
    ratio sample / baseline is comparable across machines.
+
+BLAS runs single-threaded (as in bench_planner.py): the planner's matrices are small, and a
+multi-threaded OpenBLAS only adds contention on this shared 2-core machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # before numpy is imported
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
