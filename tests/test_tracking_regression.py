@@ -58,25 +58,27 @@ FLAT = ("talos_short", "talos_short_circular")
 HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
 SCENARIOS = FLAT + HEELTOE
 
-# Measured 2026-12-13 (daqp back end, default ControllerParams), value -> bound:
+# Measured 2026-12-13 (daqp back end, default ControllerParams; ZMP of a support foot measured
+# in its measured sole frame against the reference in the reference sole frame), value -> bound
+# (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
-# talos_short          2.925 / 3.328 / 2.456           9.493             0.00588      0.0725
-# talos_short_circular 2.804 / 3.122 / 2.446           9.327             0.00527      0.0671
-# talos_short_heeltoe  9.843 / 8.830 / 10.61           59.32             0.01933      (0.755)
-# ..._heeltoe_circular 7.558 / 7.732 / 7.410           63.06             0.02293      (0.911)
+# talos_short          2.140 / 2.287 / 1.982           7.966             0.00588      0.0725
+# talos_short_circular 2.037 / 2.135 / 1.933           7.074             0.00527      0.0671
+# talos_short_heeltoe  7.247 / 7.650 / 6.895           59.74             0.01933      (0.755)
+# ..._heeltoe_circular 4.990 / 5.289 / 4.728           62.79             0.02293      (0.911)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
 # changes 0.0116 / 0.0116; ticks with |weight error| > 0.1: 33 / 43.
 ZMP_RMS_MM = {  # (all, right, left)
-    "talos_short": (4.925, 5.328, 4.456),
-    "talos_short_circular": (4.804, 5.122, 4.446),
-    "talos_short_heeltoe": (12.80, 11.48, 13.79),
-    "talos_short_heeltoe_circular": (9.825, 10.05, 9.633),
+    "talos_short": (4.14, 4.29, 3.98),
+    "talos_short_circular": (4.04, 4.14, 3.93),
+    "talos_short_heeltoe": (9.42, 9.94, 8.96),
+    "talos_short_heeltoe_circular": (6.99, 7.29, 6.73),
 }
 ZMP_PEAK_MM = {
-    "talos_short": 12.34,
-    "talos_short_circular": 12.13,
-    "talos_short_heeltoe": 77.12,
-    "talos_short_heeltoe_circular": 81.98,
+    "talos_short": 10.36,
+    "talos_short_circular": 9.20,
+    "talos_short_heeltoe": 77.66,
+    "talos_short_heeltoe_circular": 81.63,
 }
 WEIGHT_RMS = {
     "talos_short": 0.0159,
