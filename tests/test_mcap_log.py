@@ -587,3 +587,28 @@ def test_a_plan_the_scene_cannot_use_is_a_clear_error(tmp_path):
     log = read_log(path)  # the file is still finished, and says why
     assert log.complete and log.summary["ended"] == "error"
     assert "no samples" in log.summary["error"]
+
+
+def test_heeltoe_run_log_rate_sets_the_pose_and_state_rate(tmp_path, capsys):
+    """``--log-rate 250``: /tf and /sim/state every 4 ticks; below 100 Hz: one-line error."""
+    from sim.cli import main
+
+    path = tmp_path / "fast.mcap"
+    code = main(["run", str(SCENARIO_PATH), "--log", str(path), "--log-rate", "250",
+                 "--no-progress"])  # fmt: skip
+    assert code == 0
+    capsys.readouterr()
+    log = read_log(path)
+    n_ticks = log.counts[TS_TOPIC]
+    times = [log_ns for _topic, _schema, log_ns, _msg in iter_messages(path, [TF_TOPIC])]
+    # every 4 ms of simulated time between the first tick's and the last tick's poses
+    assert np.all(np.diff(times)[1:-1] == 4_000_000)
+    assert log.counts[TF_TOPIC] == log.counts[STATE_TOPIC] == len(times)
+    assert abs(len(times) - n_ticks / 4) <= 2
+
+    bad = tmp_path / "slow.mcap"
+    code = main(["run", str(SCENARIO_PATH), "--log", str(bad), "--log-rate", "50",
+                 "--no-progress"])  # fmt: skip
+    assert code == 2 and not bad.exists()
+    err = capsys.readouterr().err.strip()
+    assert err == "heeltoe run: error: --log-rate: 50 Hz not allowed; allowed: >= 100 Hz"

@@ -38,6 +38,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "warm-started), qpsolvers:<solver>",
     )
     p.add_argument("--log", metavar="RUN.mcap", help="write an MCAP log of the run")
+    p.add_argument(
+        "--log-rate",
+        metavar="HZ",
+        type=float,
+        default=100.0,
+        help="rate of /tf, /sim/state and /scene/markers in the log (>= 100 Hz, default 100; "
+        "the /ts time series are always logged every 1 ms tick)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_command)
 
@@ -69,17 +77,29 @@ def scenario_robot(sc: Any) -> Any:
 
 
 def run_scenario(
-    path: str, qp: str | None = None, log: str | None = None, progress: bool = True
+    path: str,
+    qp: str | None = None,
+    log: str | None = None,
+    progress: bool = True,
+    log_rate_hz: float = 100.0,
 ) -> dict[str, Any]:
-    """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md)."""
+    """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md).
+
+    ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``.
+    """
     from dataclasses import replace
 
     from control.controller import ControllerParams
     from control.qp_backends import DEFAULT_BACKEND, make_backend
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
+    from sim.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
 
+    if log and not log_rate_hz >= MIN_RATE_HZ:  # before planning: nothing is written
+        raise LogError(
+            f"--log-rate: {log_rate_hz:g} Hz not allowed; allowed: >= {MIN_RATE_HZ:g} Hz"
+        )
     sc = load_scenario(path)
     robot = scenario_robot(sc)
     backend = qp or DEFAULT_BACKEND
@@ -98,6 +118,7 @@ def run_scenario(
             scenario_path=sc.path,
             plan=pl,
             joint_names=sim.jmap.joint_names,
+            rate_hz=log_rate_hz,
             metadata={"robot": robot.name, "qp_backend": backend},
         )
     summary: dict[str, Any] = {"scenario": sc.path, "robot": robot.name, "qp_backend": backend}
@@ -142,7 +163,13 @@ def run_scenario(
 
 
 def run_command(args: argparse.Namespace) -> int:
-    summary = run_scenario(args.scenario, args.qp, args.log, progress=not args.no_progress)
+    summary = run_scenario(
+        args.scenario,
+        args.qp,
+        args.log,
+        progress=not args.no_progress,
+        log_rate_hz=args.log_rate,
+    )
     text = json.dumps(summary, indent=2)
     print(text)
     if args.summary:
