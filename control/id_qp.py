@@ -94,16 +94,28 @@ def cone_rows(
     origin: F = R^T f, N = R^T (n - r x f), r = offset.
     """
     S = (_cone_template(params) if template is None else template).copy()
+    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, np.zeros((3, 3)), geom)
+
+
+def write_cone_rows(
+    out: np.ndarray, S: np.ndarray, rx: np.ndarray, geom: ContactGeometry
+) -> np.ndarray:
+    """:func:`cone_rows` written into ``out`` (11, 6), without allocating.
+
+    ``S`` (11, 6) is a copy of the template whose CoP entries (column F_z, rows 5-8) are set
+    here; ``rx`` is a (3, 3) buffer with a zero diagonal for the cross-product matrix of r.
+    """
     S[5, 2] = -geom.x_max
     S[6, 2] = geom.x_min
     S[7, 2] = -geom.y_max
     S[8, 2] = geom.y_min
-    RT = geom.rot.T
     r = geom.offset
-    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-    out = np.empty((N_CONE_ROWS, 6))
+    rx[0, 1], rx[0, 2] = -r[2], r[1]
+    rx[1, 0], rx[1, 2] = r[2], -r[0]
+    rx[2, 0], rx[2, 1] = -r[1], r[0]
+    RT = geom.rot.T
     SN = S[:, 3:] @ RT
-    out[:, :3] = S[:, :3] @ RT - SN @ rx
+    np.subtract(S[:, :3] @ RT, SN @ rx, out=out[:, :3])
     out[:, 3:] = SN
     return out
 
@@ -211,25 +223,11 @@ class IdQp:
         self._rx = np.zeros((3, 3))
 
     def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
-        """:func:`cone_rows` written into ``out`` (11, 6) (same arithmetic, no allocation)."""
-        S = self._S_cone
+        """:func:`cone_rows` written into ``out`` (11, 6) with this object's buffers."""
         if self._S_cone_src is not self._cone_S:  # new parameters: new template
-            S[:] = self._cone_S
+            self._S_cone[:] = self._cone_S
             self._S_cone_src = self._cone_S
-        # only the CoP entries (column F_z, rows 5-8) differ from the template
-        S[5, 2] = -geom.x_max
-        S[6, 2] = geom.x_min
-        S[7, 2] = -geom.y_max
-        S[8, 2] = geom.y_min
-        RT = geom.rot.T
-        r = geom.offset
-        rx = self._rx
-        rx[0, 1], rx[0, 2] = -r[2], r[1]
-        rx[1, 0], rx[1, 2] = r[2], -r[0]
-        rx[2, 0], rx[2, 1] = -r[1], r[0]
-        SN = S[:, 3:] @ RT
-        np.subtract(S[:, :3] @ RT, SN @ rx, out=out[:, :3])
-        out[:, 3:] = SN
+        write_cone_rows(out, self._S_cone, self._rx, geom)
 
     def build(self, inp: IdQpInput):
         """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.
