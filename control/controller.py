@@ -22,7 +22,7 @@ from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import IkParams, WholeBodyIk, rotation_yaw, yaw_rotation
 from control.pd import PdGains, pd_torque
 from control.qp_backends import DEFAULT_BACKEND, make_backend
-from control.wrench import GRAVITY, cop_in_sole, dcm_zmp_shift, desired_wrench, lipm_force
+from control.wrench import GRAVITY, cop_in_sole, dcm_zmp_shift, desired_wrench, plan_force
 
 
 @dataclass(frozen=True)
@@ -341,7 +341,7 @@ class WholeBodyController:
             + p.kp_com_z * (sample.com[2] - com[2])
             + p.kd_com_z * (sample.com_vel[2] - com_vel[2])
         )
-        f_tot = lipm_force(self.mass, com, sample.zmp + delta + shift, acc_z)
+        f_tot = plan_force(self.mass, com, com_ref, sample.com_acc, sample.zmp[2], shift, acc_z)
         refs = (
             (
                 sample.w_r,

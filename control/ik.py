@@ -45,7 +45,9 @@ class IkParams:
     w_foot: float = 1.0e4
     w_base: float = 10.0
     w_am: float = 0.05  # yaw (vertical) component of the centroidal angular momentum
-    w_am_xy: float = 0.05  # roll and pitch components
+    #: roll and pitch components: 0 by default, the plan's CoM carries them instead
+    #: (control.dynamics_filter); penalising them leans the torso into its pitch stop
+    w_am_xy: float = 0.0
     w_posture: float = 1.0e-2
     w_damp: float = 1.0e-6
     k_com: float = 200.0
@@ -58,6 +60,8 @@ class IkParams:
     velocity_limit_scale: float = 1.0
     #: further scale of the velocity limit of joints whose name starts with a prefix
     velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
+    #: posture weight multipliers of joints whose name starts with a prefix
+    posture_scale_by_prefix: tuple[tuple[str, float], ...] = ()
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
@@ -100,6 +104,7 @@ class WholeBodyIk:
         params: IkParams | None = None,
         locked: tuple[str, ...] = (),
     ) -> None:
+        self._settings = (model, foot_frames, base_frame, q_posture, dt, params, locked)
         self.model = model
         self.data = model.createData()
         self.params = params or IkParams()
@@ -130,8 +135,13 @@ class WholeBodyIk:
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
         # constant part of the Hessian: posture (joints) and damping
+        w_post = np.full(nv - 6, p.w_posture)
+        for prefix, scale in p.posture_scale_by_prefix:
+            for j in range(2, model.njoints):
+                if model.names[j].startswith(prefix):
+                    w_post[model.joints[j].idx_v - 6] *= scale
         self._h_const = np.eye(nv) * p.w_damp
-        self._h_const[6:, 6:] += np.eye(nv - 6) * p.w_posture
+        self._h_const[6:, 6:] += np.diag(w_post)
         self.limit_hits = 0
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
@@ -155,7 +165,7 @@ class WholeBodyIk:
         self._bw = np.empty(21)
         self._H = np.empty((nv, nv))
         self._g = np.empty(nv)
-        self._w_post_k = p.w_posture * p.k_posture
+        self._w_post_k = w_post * p.k_posture
         self._neg_v_max = -self.v_max
         self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
         self._q_lim = np.stack((self.q_upper, self.q_lower))
@@ -163,6 +173,11 @@ class WholeBodyIk:
         self._tmp_v = np.empty((2, nv))
         self._e = np.empty(12)  # feet errors [pos_r; rot_r; pos_l; rot_l]
         self._v_feet = np.empty(12)
+
+    def fresh(self) -> WholeBodyIk:
+        """A new IK with the same model, frames, posture, period, weights and locked joints,
+        at the posture (for replays that must not disturb this one)."""
+        return WholeBodyIk(*self._settings)
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from configuration ``q`` (nq,) at rest."""

@@ -79,9 +79,31 @@ def dcm_zmp_shift(
     return (1.0 + k_dcm / omega) * e
 
 
-def lipm_force(mass: float, com: np.ndarray, zmp: np.ndarray, com_acc_z: float) -> np.ndarray:
-    """(3,) total contact force along the line from the ZMP to the CoM (no moment about the
-    CoM), with vertical part m (c''_z + g): f_xy = f_z (c_xy - p_xy) / (c_z - p_z)."""
+def plan_force(
+    mass: float,
+    com: np.ndarray,
+    com_ref: np.ndarray,
+    com_acc_ref: np.ndarray,
+    zmp_z: float,
+    shift: np.ndarray,
+    com_acc_z: float,
+) -> np.ndarray:
+    """(3,) total contact force: the plan's CoM acceleration plus LIPM feedback.
+
+    f_z = m (c''_z + g) and f_xy = m c''_ref,xy + (f_z / (c_z - p_z)) (c - c_ref - shift)_xy,
+    with ``shift`` the DCM shift of the desired ZMP (:func:`dcm_zmp_shift`). For a LIPM plan,
+    c''_ref = omega^2 (c_ref - p_ref) (eq. (1)), this is the force along the line from the
+    shifted ZMP p_ref + shift to the CoM (to the ratio of the measured to the planned height),
+    with no moment about the CoM; for a plan whose CoM
+    carries the whole-body correction of :mod:`control.dynamics_filter` it keeps the
+    horizontal force that the corrected CoM motion needs instead of pointing it at the CoM.
+    """
     fz = mass * (com_acc_z - GRAVITY[2])
-    s = fz / (com[2] - zmp[2])
-    return np.array([s * (com[0] - zmp[0]), s * (com[1] - zmp[1]), fz])
+    s = fz / (com[2] - zmp_z)
+    return np.array(
+        [
+            mass * com_acc_ref[0] + s * (com[0] - com_ref[0] - shift[0]),
+            mass * com_acc_ref[1] + s * (com[1] - com_ref[1] - shift[1]),
+            fz,
+        ]
+    )

@@ -97,6 +97,36 @@ _SETTERS = {name: getattr(PlanSample, name).__set__ for name in PlanSample.__slo
 
 
 @dataclass(frozen=True)
+class ComOffset:
+    """A correction added to the plan's CoM, sampled on a uniform grid from t = 0.
+
+    Made by :func:`control.dynamics_filter.filter_plan` (whole-body dynamics the LIPM leaves
+    out); the planner only adds it. Between grid points the offsets are interpolated
+    linearly; outside the grid they are held.
+
+    Attributes:
+        dt: grid step (s).
+        pos, vel, acc: (N, 3) offsets of the CoM position (m), velocity (m/s) and
+            acceleration (m/s^2).
+    """
+
+    dt: float
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pos, vel, acc), each of shape t.shape + (3,), at times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        n = len(self.pos)
+        x = np.clip(t / self.dt, 0.0, n - 1)
+        i0 = np.minimum(np.floor(x).astype(int), max(n - 2, 0))
+        i1 = np.minimum(i0 + 1, n - 1)
+        a = (x - i0)[..., None]
+        return tuple((1.0 - a) * v[i0] + a * v[i1] for v in (self.pos, self.vel, self.acc))
+
+
+@dataclass(frozen=True)
 class GaitRow:
     """One support of one foot (footsteps 2 .. n-3, the ones both landed on and left).
 
@@ -127,6 +157,7 @@ class Plan:
         com_zmp: the stage-1 result; feet: the stage-2 trajectories.
         duration: plan length (s); com_height: h (m).
         stage1_time_s, stage2_time_s: wall-clock time of each stage when planned.
+        com_offset: correction added to the CoM (:class:`ComOffset`), or None.
     """
 
     def __init__(
@@ -137,6 +168,7 @@ class Plan:
         stage1_time_s: float = math.nan,
         stage2_time_s: float = math.nan,
         sample_dt: float = SAMPLE_DT,
+        com_offset: ComOffset | None = None,
     ) -> None:
         self.scenario = scenario
         self.com_zmp = com_zmp
@@ -144,7 +176,20 @@ class Plan:
         self.stage1_time_s = stage1_time_s
         self.stage2_time_s = stage2_time_s
         self.sample_dt = float(sample_dt)
+        self.com_offset = com_offset
         self._table_built = False
+
+    def with_com_offset(self, offset: ComOffset | None) -> Plan:
+        """The same plan with ``offset`` added to its CoM (ZMPs, weights and feet unchanged)."""
+        return Plan(
+            self.scenario,
+            self.com_zmp,
+            self.feet,
+            self.stage1_time_s,
+            self.stage2_time_s,
+            self.sample_dt,
+            offset,
+        )
 
     @property
     def footsteps(self) -> tuple[Footstep, ...]:
@@ -197,6 +242,9 @@ class Plan:
             "w_r": c.w_r,
             "w_l": c.w_l,
         }
+        if self.com_offset is not None:
+            dp, dv, da = self.com_offset.at(np.clip(t, 0.0, self.duration))
+            out["com"], out["com_vel"], out["com_acc"] = c.com + dp, c.com_vel + dv, c.com_acc + da
         for i, s in enumerate("rl"):
             out[f"foot_{s}_pos"] = f.pos[..., i, :]
             out[f"foot_{s}_rot"] = f.rot[..., i, :, :]

@@ -5,6 +5,9 @@ Every tick k (t = k dt):
 1. read the state as a robot would: joint encoders (MuJoCo joint qpos/qvel), base orientation
    from the IMU quaternion sensor and base angular rate from the IMU gyro; base POSITION and
    LINEAR VELOCITY come from the simulator state (a real robot would need an estimator);
+0. before the run, the plan's CoM gets the whole-body correction of
+   :mod:`control.dynamics_filter` (``RunOptions.dynamics_filter``; ``self.plan`` is the
+   corrected plan, ZMPs, weights and feet as planned);
 2. sample the plan at t, run the controller (IK -> wrench -> ID QP -> PD);
 3. apply the torque computed at the PREVIOUS tick (one-period delay, :class:`DelayedDrive`)
    and step MuJoCo;
@@ -29,6 +32,7 @@ import pinocchio as pin
 
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
+from control.dynamics_filter import DynamicsFilterParams, filter_plan
 from control.pd import DelayedDrive
 from planner.errors import HeeltoeError
 from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
@@ -60,6 +64,8 @@ class RunOptions:
     #: simulated time before t = 0 in which the robot settles on the first sample
     pre_roll_s: float = 0.05
     records: bool = False  # keep every TickRecord in memory (tests)
+    #: whole-body correction of the plan's CoM before the run (iterations 0: the plan as is)
+    dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
 
 
 def foot_pitch(R: np.ndarray) -> float:
@@ -156,6 +162,10 @@ class Simulation:
             opt.controller,
             ankle_joints=tuple(j for f in robot.feet for j in f.leg_joints[-2:]),
             sole_profile=sole,
+        )
+        # the plan's CoM corrected for the whole-body dynamics of the IK's motion
+        self.plan, self.dynamics_filter_rms_m = filter_plan(
+            plan, self.controller.ik.fresh, opt.dynamics_filter, self.dt
         )
         # IMU: sensors on a site fixed to the base link
         sens = {n: mjm.sensor(n) for n in ("imu_gyro", "imu_quat")}

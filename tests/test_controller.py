@@ -12,7 +12,7 @@ import pytest
 import models
 from control.balance import BalanceParams, balance_moment
 from control.pd import DelayedDrive
-from control.wrench import cop_in_sole, desired_wrench, lipm_force
+from control.wrench import cop_in_sole, desired_wrench, plan_force
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario
 from sim.contact import cop_on_plane
@@ -71,10 +71,17 @@ def test_desired_wrenches_sum_and_centres_of_pressure():
     mass = 90.0
     com = np.array([0.05, 0.02, 0.88])
     zmp = np.array([0.03, -0.01, 0.0])
-    f_tot = lipm_force(mass, com, zmp, 0.3)
+    # a LIPM reference through this state (eq. (1) with the vertical acceleration 0.3)
+    acc_ref = (9.81 + 0.3) / com[2] * (com - zmp)
+    acc_ref[2] = 0.3
+    f_tot = plan_force(mass, com, com, acc_ref, 0.0, np.zeros(3), 0.3)
     # the force points from the ZMP to the CoM: no moment about the CoM
     np.testing.assert_allclose(np.cross(zmp - com, f_tot), 0.0, atol=1e-9)
     assert f_tot[2] == pytest.approx(mass * (9.81 + 0.3))
+    # a DCM shift moves the ZMP the force points from
+    shift = np.array([0.01, -0.02, 0.0])
+    f_shift = plan_force(mass, com, com, acc_ref, 0.0, shift, 0.3)
+    np.testing.assert_allclose(np.cross(zmp + shift - com, f_shift), 0.0, atol=1e-9)
     feet = [
         (0.3, np.array([0.0, -0.085, 0.0]), np.array([0.02, -0.09, 0.0])),
         (0.7, np.array([0.1, 0.085, 0.0]), np.array([0.12, 0.07, 0.0])),

@@ -22,12 +22,12 @@ improves it should lower the bounds (run ``pytest tests/test_tracking_regression
 print the measured values).
 
 Weight peak: in the heel-to-toe walks the summary's ``weight_peak`` comes from contact
-transients at touch-down (the landing heel touches 15-40 ms before the plan's touch-down and
-bounces for a few ticks, so one foot is briefly unloaded: errors of 0.75-0.91 for single ticks).
-A bound x 1.3 would exceed 1, the largest error a weight ratio can have, so there it is
-replaced by what is meaningful: the peak weight error more than 50 ms away from every planned
-touch-down and lift-off, and the number of ticks at which the error exceeds 0.1 (how long the
-transients last). The flat walks have no such spikes and keep the bound on ``weight_peak``.
+transients at touch-down (the landing heel touches before the plan's touch-down and bounces
+for a few ticks, so one foot is briefly unloaded: errors of 0.75-0.91 for single ticks before
+the dynamics filter, 0.13-0.18 with it). Such single-tick spikes say little, so there the
+bound is replaced by what is meaningful: the peak weight error more than 50 ms away from every
+planned touch-down and lift-off, and the number of ticks at which the error exceeds 0.1 (how
+long the transients last). The flat walks have no such spikes and keep the bound on ``weight_peak``.
 
 Rolling: in the heel-to-toe walks the measured sole pitch (MuJoCo sole site, TickRecord
 ``pitch_*_meas``) must reach 80 % of the planned peak toe-off and heel-strike pitch of each
@@ -58,38 +58,41 @@ FLAT = ("talos_short", "talos_short_circular")
 HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
 SCENARIOS = FLAT + HEELTOE
 
-# Measured 2026-12-13 (daqp back end, default ControllerParams; ZMP of a support foot measured
-# in its measured sole frame against the reference in the reference sole frame), value -> bound
+# Measured 2026-12-13, second session (daqp back end, default ControllerParams with the
+# dynamics filter of the plan's CoM; ZMP of a support foot measured in its measured sole frame
+# against the reference in the reference sole frame), value -> bound
 # (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
-# talos_short          2.140 / 2.287 / 1.982           7.966             0.00588      0.0725
-# talos_short_circular 2.037 / 2.135 / 1.933           7.074             0.00527      0.0671
-# talos_short_heeltoe  7.247 / 7.650 / 6.895           59.74             0.01933      (0.755)
-# ..._heeltoe_circular 4.990 / 5.289 / 4.728           62.79             0.02293      (0.911)
+# talos_short          1.473 / 1.677 / 1.236           9.036             0.00815      0.0856
+# talos_short_circular 1.555 / 1.725 / 1.365           9.896             0.00783      0.0872
+# talos_short_heeltoe  3.108 / 3.853 / 2.314           30.32             0.01095      (0.130)
+# ..._heeltoe_circular 2.913 / 3.054 / 2.790           31.25             0.01383      (0.184)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
-# changes 0.0116 / 0.0116; ticks with |weight error| > 0.1: 33 / 43.
+# changes 0.0085 / 0.0085; ticks with |weight error| > 0.1: 18 / 36.
+# (Before the dynamics filter, first session: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 /
+# 62.8 mm, weight peak 0.755 / 0.911.)
 ZMP_RMS_MM = {  # (all, right, left)
-    "talos_short": (4.14, 4.29, 3.98),
-    "talos_short_circular": (4.04, 4.14, 3.93),
-    "talos_short_heeltoe": (9.42, 9.94, 8.96),
-    "talos_short_heeltoe_circular": (6.99, 7.29, 6.73),
+    "talos_short": (3.47, 3.68, 3.24),
+    "talos_short_circular": (3.56, 3.73, 3.36),
+    "talos_short_heeltoe": (5.11, 5.85, 4.31),
+    "talos_short_heeltoe_circular": (4.91, 5.05, 4.79),
 }
 ZMP_PEAK_MM = {
-    "talos_short": 10.36,
-    "talos_short_circular": 9.20,
-    "talos_short_heeltoe": 77.66,
-    "talos_short_heeltoe_circular": 81.63,
+    "talos_short": 11.75,
+    "talos_short_circular": 12.86,
+    "talos_short_heeltoe": 39.41,
+    "talos_short_heeltoe_circular": 40.62,
 }
 WEIGHT_RMS = {
-    "talos_short": 0.0159,
-    "talos_short_circular": 0.0153,
-    "talos_short_heeltoe": 0.0293,
-    "talos_short_heeltoe_circular": 0.0330,
+    "talos_short": 0.0182,
+    "talos_short_circular": 0.0178,
+    "talos_short_heeltoe": 0.0210,
+    "talos_short_heeltoe_circular": 0.0238,
 }
-WEIGHT_PEAK = {"talos_short": 0.0943, "talos_short_circular": 0.0872}
+WEIGHT_PEAK = {"talos_short": 0.1113, "talos_short_circular": 0.1134}
 #: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
-WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0216, "talos_short_heeltoe_circular": 0.0216}
-WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 43, "talos_short_heeltoe_circular": 56}
+WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0185, "talos_short_heeltoe_circular": 0.0185}
+WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 24, "talos_short_heeltoe_circular": 47}
 #: window around each planned touch-down / lift-off excluded from WEIGHT_PEAK_AWAY (s)
 CONTACT_EVENT_WINDOW_S = 0.05
 WEIGHT_SPIKE = 0.1

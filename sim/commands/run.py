@@ -116,7 +116,7 @@ def run_scenario(
             mj_model=sim.mj_model,
             scenario_text=sc.text,
             scenario_path=sc.path,
-            plan=pl,
+            plan=sim.plan,
             joint_names=sim.jmap.joint_names,
             rate_hz=log_rate_hz,
             metadata={"robot": robot.name, "qp_backend": backend},
