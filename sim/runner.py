@@ -21,6 +21,7 @@ body other than the soles touching the floor.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -404,9 +405,18 @@ class Simulation:
         self.logger = logger
         bar = ProgressBar(self.n_ticks) if progress else None
         ended = "completed"
+        # Ctrl-C stops the loop at a tick boundary (every simulated tick is also logged)
+        stop = []
+        try:
+            previous = signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+        except ValueError:  # not the main thread: Ctrl-C cannot reach this loop anyway
+            previous = None
         t0 = time.perf_counter()
         try:
             while self.k < self.n_ticks:
+                if stop:
+                    ended = "interrupted"
+                    break
                 rec = self.step()
                 if logger is not None:
                     logger.tick(rec, self.mj_data)
@@ -417,6 +427,9 @@ class Simulation:
                     break
         except KeyboardInterrupt:
             ended = "interrupted"
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         wall = time.perf_counter() - t0
         if bar is not None:
             bar.finish(self.k * self.dt)

@@ -43,6 +43,7 @@ SUMMARY_KEYS = (
     "weight_rms",
     "weight_peak",
     "qp_failures",
+    "dynamics_filter_mm",
     "real_time_factor",
 )
 
@@ -75,6 +76,17 @@ def test_short_walk_completes_with_tracking_bounds(short_run):
     assert s["longest_step_m"] == pytest.approx(0.2)
     # the feet end 0.6 m ahead: the base must have followed
     assert s["distance_m"] == pytest.approx(0.6, abs=0.05)
+    # the whole-body ZMP error of the IK's motion, one entry per replay, does not grow
+    f = s["dynamics_filter_mm"]
+    assert len(f) == 4 and f[-1] <= f[0]
+
+
+def test_bad_dynamics_filter_passes_is_a_one_line_error(tmp_path, capsys):
+    out = tmp_path / "summary.json"
+    code = cli_main(["run", str(SHORT), "--dynamics-filter", "-2", "--summary", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists()
+    assert len(err.splitlines()) == 1 and "--dynamics-filter" in err and ">= 0" in err
 
 
 def test_summary_matches_records(recorded):

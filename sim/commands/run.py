@@ -46,6 +46,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="rate of /tf, /sim/state and /scene/markers in the log (>= 100 Hz, default 100; "
         "the /ts time series are always logged every 1 ms tick)",
     )
+    p.add_argument(
+        "--dynamics-filter",
+        metavar="PASSES",
+        type=int,
+        default=None,
+        help="passes of the whole-body correction of the plan's CoM before the run "
+        "(control.dynamics_filter; default: DynamicsFilterParams.iterations; 0: the CoM as "
+        "planned)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_command)
 
@@ -82,20 +91,26 @@ def run_scenario(
     log: str | None = None,
     progress: bool = True,
     log_rate_hz: float = 100.0,
+    filter_passes: int | None = None,
 ) -> dict[str, Any]:
     """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md).
 
-    ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``.
+    ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``;
+    ``filter_passes`` overrides the passes of the plan's dynamics filter (None: default).
     """
     from dataclasses import replace
 
     from control.controller import ControllerParams
+    from control.dynamics_filter import DynamicsFilterParams
     from control.qp_backends import DEFAULT_BACKEND, make_backend
+    from planner.errors import HeeltoeError
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
 
+    if filter_passes is not None and filter_passes < 0:  # before planning
+        raise HeeltoeError(f"--dynamics-filter: {filter_passes} not allowed; allowed: >= 0")
     if log and not log_rate_hz >= MIN_RATE_HZ:  # before planning: nothing is written
         raise LogError(
             f"--log-rate: {log_rate_hz:g} Hz not allowed; allowed: >= {MIN_RATE_HZ:g} Hz"
@@ -105,7 +120,12 @@ def run_scenario(
     backend = qp or DEFAULT_BACKEND
     make_backend(backend)  # unknown name: one-line error before planning
     pl = make_plan(sc)
-    options = RunOptions(controller=replace(ControllerParams(), qp_backend=backend))
+    dyn = DynamicsFilterParams()
+    if filter_passes is not None:
+        dyn = replace(dyn, iterations=filter_passes)
+    options = RunOptions(
+        controller=replace(ControllerParams(), qp_backend=backend), dynamics_filter=dyn
+    )
     sim = Simulation(pl, robot, sc.sole, options)
     logger = None
     if log:
@@ -135,6 +155,7 @@ def run_scenario(
             logger = None
         raise
     summary["longest_step_m"] = longest_step(sc.footsteps)
+    summary["dynamics_filter_mm"] = [round(1e3 * e, 2) for e in sim.dynamics_filter_rms_m]
     order = (
         "scenario",
         "robot",
@@ -154,6 +175,7 @@ def run_scenario(
         "weight_rms",
         "weight_peak",
         "qp_failures",
+        "dynamics_filter_mm",
         "real_time_factor",
     )
     summary = {k: summary[k] for k in order}
@@ -169,6 +191,7 @@ def run_command(args: argparse.Namespace) -> int:
         args.log,
         progress=not args.no_progress,
         log_rate_hz=args.log_rate,
+        filter_passes=args.dynamics_filter,
     )
     text = json.dumps(summary, indent=2)
     print(text)
