@@ -60,8 +60,6 @@ class IkParams:
     velocity_limit_scale: float = 1.0
     #: further scale of the velocity limit of joints whose name starts with a prefix
     velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
-    #: posture weight multipliers of joints whose name starts with a prefix
-    posture_scale_by_prefix: tuple[tuple[str, float], ...] = ()
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
@@ -135,13 +133,8 @@ class WholeBodyIk:
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
         # constant part of the Hessian: posture (joints) and damping
-        w_post = np.full(nv - 6, p.w_posture)
-        for prefix, scale in p.posture_scale_by_prefix:
-            for j in range(2, model.njoints):
-                if model.names[j].startswith(prefix):
-                    w_post[model.joints[j].idx_v - 6] *= scale
         self._h_const = np.eye(nv) * p.w_damp
-        self._h_const[6:, 6:] += np.diag(w_post)
+        self._h_const[6:, 6:] += np.eye(nv - 6) * p.w_posture
         self.limit_hits = 0
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
@@ -165,7 +158,7 @@ class WholeBodyIk:
         self._bw = np.empty(21)
         self._H = np.empty((nv, nv))
         self._g = np.empty(nv)
-        self._w_post_k = w_post * p.k_posture
+        self._w_post_k = p.w_posture * p.k_posture
         self._neg_v_max = -self.v_max
         self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
         self._q_lim = np.stack((self.q_upper, self.q_lower))
