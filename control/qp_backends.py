@@ -74,6 +74,17 @@ class DaqpBackend:
     def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
         n = q.size
         m = C.shape[0]
+        # daqp's C code reads the arrays without checking their sizes: a mismatch would read
+        # past their ends (undefined results), so it is a status here
+        if (
+            P.shape != (n, n)
+            or C.shape != (m, n)
+            or lo.size != m
+            or hi.size != m
+            or (lb.size != n or ub.size != n)
+        ):
+            shapes = f"P {P.shape}, q ({n},), C {C.shape}, lo/hi ({lo.size}, {hi.size})"
+            return QpResult(None, "error", 0.0, f"daqp: inconsistent shapes: {shapes}")
         if self._nm != (n, m):
             self._nm = (n, m)
             self._bu = np.empty(n + m)
