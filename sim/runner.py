@@ -269,13 +269,19 @@ class Simulation:
     def step(self) -> TickRecord | None:
         """Advance one control period; returns the tick's record (or None when not kept)."""
         d, mjm = self.mj_data, self.mj_model
+        clock = time.perf_counter
+        t0 = clock()
         t = self.k * self.dt
         s = self.plan.sample(min(t, self.plan.duration))
+        t1 = clock()
         q, v, gyro = self.measure_state()
+        t2 = clock()
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
+        t3 = clock()
         applied = self.drive.push(out.tau)
         d.ctrl[:] = self.jmap.tau_to_ctrl(applied)
         mujoco.mj_step(mjm, d)
+        t4 = clock()
         self.last_output = out
         self.last_applied = applied
         meas = self.soles.measure(d)
@@ -283,7 +289,13 @@ class Simulation:
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1
+        self.stage_times_s = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, clock() - t4)
         return rec
+
+    #: wall times (s) of the last :meth:`step`'s parts: plan sample, state read, controller
+    #: (its own split: ``last_output.stage_times_s``), torque + ``mj_step``, contact
+    #: measurement + record + fall check
+    stage_times_s: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def _record(self, t, s, q, v, gyro, out, applied, meas) -> TickRecord | None:
         ctrl = self.controller
