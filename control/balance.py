@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from control.wrench import mat_vec
+
 
 @dataclass(frozen=True)
 class BalanceParams:
@@ -44,13 +46,14 @@ def balance_moment(
         omega_ref: (3,) reference angular rate, world axes (default zero).
         rot_ref: (3, 3) reference base orientation (default: no orientation feedback).
     """
-    omega = base_rot @ gyro
+    ox, oy, oz = mat_vec(base_rot, gyro)
     if omega_ref is not None:
-        omega = omega - omega_ref
-    n = -np.array([params.k_roll, params.k_pitch, params.k_yaw]) * omega
+        rx, ry, rz = omega_ref.tolist()
+        ox, oy, oz = ox - rx, oy - ry, oz - rz
+    n0, n1, n2 = -params.k_roll * ox, -params.k_pitch * oy, -params.k_yaw * oz
     if rot_ref is not None and (params.kr_roll or params.kr_pitch or params.kr_yaw):
-        e = pin.log3(base_rot @ rot_ref.T)
-        n[0] -= params.kr_roll * e[0]
-        n[1] -= params.kr_pitch * e[1]
-        n[2] -= params.kr_yaw * e[2]
-    return n
+        e0, e1, e2 = pin.log3(base_rot @ rot_ref.T).tolist()
+        n0 -= params.kr_roll * e0
+        n1 -= params.kr_pitch * e1
+        n2 -= params.kr_yaw * e2
+    return np.array((n0, n1, n2))

@@ -11,6 +11,7 @@ Order of the actuated joints: Pinocchio's joint order (``model.names[2:]``), one
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 
@@ -22,7 +23,19 @@ from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import IkParams, WholeBodyIk, rotation_yaw, yaw_rotation
 from control.pd import PdGains, pd_torque
 from control.qp_backends import DEFAULT_BACKEND, make_backend
-from control.wrench import GRAVITY, cop_in_sole, dcm_zmp_shift, desired_wrench, plan_force
+from control.wrench import (
+    GRAVITY,
+    cop_in_sole,
+    dcm_zmp_shift,
+    desired_wrench,
+    mat_t_vec,
+    mat_vec,
+    plan_force,
+)
+
+_G = -float(GRAVITY[2])  # m/s^2
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -187,10 +200,13 @@ class WholeBodyController:
         self._swing_gains = joint_pd_gains(
             model, replace(p, kp_ankle=p.kp_ankle_swing, kd_ankle=p.kd_ankle_swing), ankle_joints
         )
-        self._zero_v = np.zeros(model.nv)
+        # the per-tick path reads M from computeAllTerms, which fills the whole symmetric
+        # matrix in Pinocchio 4 (3 filled the upper triangle only): checked once here
+        d0 = model.createData()
+        pin.computeAllTerms(model, d0, np.asarray(q_posture, dtype=float), np.ones(model.nv))
+        if not np.array_equal(d0.M, d0.M.T):
+            raise RuntimeError("pinocchio.computeAllTerms left M unsymmetric (Pinocchio < 4?)")
         self._offset = [np.zeros(3), np.zeros(3)]
-        self._tril = np.tril_indices(model.nv, -1)
-        self._triu_mask = np.triu(np.ones((model.nv, model.nv), dtype=bool))
         self._prev_ref_vel: list[np.ndarray | None] = [None, None]
         self._pitch_table = None
         if sole_profile is not None:
@@ -215,12 +231,6 @@ class WholeBodyController:
         self._offset = [np.zeros(3), np.zeros(3)]
         return self.ik.q.copy()
 
-    def _full_inertia(self, m_upper: np.ndarray) -> np.ndarray:
-        """(nv, nv) symmetric inertia (new array) from crba's upper triangle."""
-        M = m_upper.T.copy()
-        np.copyto(M, m_upper, where=self._triu_mask)
-        return M
-
     def _contact_point(self, pitch: float) -> np.ndarray | None:
         """(3,) sole-frame contact point of the curved sole at ``pitch`` (table), or None."""
         if self._pitch_table is None:
@@ -228,13 +238,17 @@ class WholeBodyController:
         ph, x, z = self._pitch_table
         return np.array([np.interp(pitch, ph, x), 0.0, np.interp(pitch, ph, z)])
 
-    def _geometry(self, i: int, cop_sole: np.ndarray, pitch: float) -> ContactGeometry:
+    def _geometry(
+        self, i: int, cop_sole: np.ndarray, pitch: float, R: np.ndarray | None = None
+    ) -> ContactGeometry:
         """Contact region of foot i: the flat rectangle, or the contact line when rolling.
 
+        ``R`` (3, 3): the measured sole rotation (default: from ``self.data``).
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
-        R = self.data.oMf[self.foot_ids[i]].rotation
+        if R is None:
+            R = self.data.oMf[self.foot_ids[i]].rotation
         rot = yaw_rotation(rotation_yaw(R))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
@@ -247,10 +261,8 @@ class WholeBodyController:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
         if r_c is not None:
             tol = p.line_tolerance_m
-            return ContactGeometry(rot, R @ r_c, -tol, tol, -hw, hw)
-        return ContactGeometry(
-            rot, np.zeros(3), s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw
-        )
+            return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
+        return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
 
     def _ik_sample(self, sample):
         """The sample the IK tracks: with ``placement_correction``, each swing foot's target
@@ -300,48 +312,71 @@ class WholeBodyController:
         account for its contact instead of fighting it."""
         model, data, p = self.model, self.data, self.params
         t0 = time.perf_counter()
-        # measured kinematics first (the foot placement correction of the IK needs them)
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
-        pin.computeJointJacobians(model, data)
+        # measured kinematics and dynamics terms first, in one pass (the foot placement
+        # correction of the IK needs the frames): forward kinematics with zero acceleration
+        # (drift terms), joint Jacobians, M (whole, symmetric), h, CoM and its velocity
+        pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
+        t_ik = time.perf_counter()
         q_des, v_des, a_ff = self.ik.step(self._ik_sample(sample))
         t1 = time.perf_counter()
-        # dynamics terms at the measured state
-        M = self._full_inertia(pin.crba(model, data, q))
-        h = pin.nonLinearEffects(model, data, q, v)
+        M = data.M.copy()
+        h = data.nle.copy()
         qdd_des = a_ff.copy()
         qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])
         base_rot = data.oMi[1].rotation
         # base orientation towards the IK's (upright) base, local frame
         R_ik = pin.Quaternion(q_des[3:7]).matrix()
-        qdd_des[3:6] += p.kp_base * pin.log3(base_rot.T @ R_ik) + p.kd_base * (v_des[3:6] - v[3:6])
+        e0, e1, e2 = pin.log3(base_rot.T @ R_ik).tolist()
+        d0, d1, d2 = v_des[3:6].tolist()
+        m0, m1, m2 = v[3:6].tolist()
+        kp_b, kd_b = p.kp_base, p.kd_base
+        qdd_des[3:6] += (
+            kp_b * e0 + kd_b * (d0 - m0),
+            kp_b * e1 + kd_b * (d1 - m1),
+            kp_b * e2 + kd_b * (d2 - m2),
+        )
         n_bal = balance_moment(p.balance, base_rot, gyro, rot_ref=R_ik)
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
-        com = pin.centerOfMass(model, data, q, v, False)
-        com_vel = data.vcom[0]
+        com = data.com[0].copy()
+        com_vel = data.vcom[0].copy()
         self.com_meas, self.com_vel_meas = com, com_vel
-        omega = np.sqrt(-GRAVITY[2] / max(sample.com[2] - sample.zmp[2], 0.1))
+        s_com = sample.com.tolist()
+        s_zmp = sample.zmp.tolist()
+        omega = math.sqrt(_G / max(s_com[2] - s_zmp[2], 0.1))
         # the plan relative to where the support feet really are: its CoM and ZMP move with
         # the weighted displacement of the loaded soles from their planned positions
         fr, fl = self.foot_ids
-        delta = sample.w_r * (data.oMf[fr].translation - sample.foot_r_pos) + sample.w_l * (
-            data.oMf[fl].translation - sample.foot_l_pos
-        )
-        delta[2] = 0.0
-        if not p.feet_relative:
-            delta[:] = 0.0
-        com_ref = sample.com + delta
+        oMf = data.oMf
+        M_feet = (oMf[fr], oMf[fl])
+        R_feet = (M_feet[0].rotation, M_feet[1].rotation)
+        w_r, w_l = sample.w_r, sample.w_l
+        if p.feet_relative:
+            tr = M_feet[0].translation.tolist()
+            tl = M_feet[1].translation.tolist()
+            pr = sample.foot_r_pos.tolist()
+            pl = sample.foot_l_pos.tolist()
+            delta = (
+                w_r * (tr[0] - pr[0]) + w_l * (tl[0] - pl[0]),
+                w_r * (tr[1] - pr[1]) + w_l * (tl[1] - pl[1]),
+            )
+        else:
+            delta = (0.0, 0.0)
+        com_ref = np.array((s_com[0] + delta[0], s_com[1] + delta[1], s_com[2]))
         if p.k_dcm > 0.0:
             shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, com_ref, sample.com_vel)
+            sx, sy, sz = shift.tolist()
         else:
             shift = np.zeros(3)
+            sx = sy = sz = 0.0
         # vertical: planned CoM acceleration plus height feedback (our addition)
+        c_z, cv_z = float(com[2]), float(com_vel[2])
         acc_z = (
-            sample.com_acc[2]
-            + p.kp_com_z * (sample.com[2] - com[2])
-            + p.kd_com_z * (sample.com_vel[2] - com_vel[2])
+            float(sample.com_acc[2])
+            + p.kp_com_z * (s_com[2] - c_z)
+            + p.kd_com_z * (float(sample.com_vel[2]) - cv_z)
         )
-        f_tot = plan_force(self.mass, com, com_ref, sample.com_acc, sample.zmp[2], shift, acc_z)
+        f_tot = plan_force(self.mass, com, com_ref, sample.com_acc, s_zmp[2], shift, acc_z)
         refs = (
             (
                 sample.w_r,
@@ -365,25 +400,35 @@ class WholeBodyController:
             ),
         )
         Js, Jdvs, a_des, w_des, loaded, geoms = [], [], [], [], [], []
+        kd_c = p.kd_contact
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
             fid = self.foot_ids[i]
-            Js.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            Js.append(J)
             Jdvs.append(
                 pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
             )
-            v_ref = np.concatenate((vel, angvel))
+            v_ref = vel.tolist() + angvel.tolist()
             prev = self._prev_ref_vel[i]
-            a_ref = np.zeros(6) if prev is None else (v_ref - prev) / self.dt
             self._prev_ref_vel[i] = v_ref
-            v_meas = Js[-1] @ v
-            a_i = a_ref + p.kd_contact * (v_ref - v_meas)
+            v_meas = (J @ v).tolist()
+            if prev is None:
+                a_i = [0.0 + kd_c * (r - m) for r, m in zip(v_ref, v_meas, strict=True)]
+            else:
+                a_i = [
+                    (r - r0) / self.dt + kd_c * (r - m)
+                    for r, r0, m in zip(v_ref, prev, v_meas, strict=True)
+                ]
+            a_i = np.array(a_i)
+            R_meas = R_feet[i]
             if p.kp_contact_rot > 0.0:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
-                a_i[3:] += p.kp_contact_rot * pin.log3(rot @ data.oMf[fid].rotation.T)
+                a_i[3:] += p.kp_contact_rot * pin.log3(rot @ R_meas.T)
             a_des.append(a_i)
             cop = cop_in_sole(zmp, pos, rot)
-            R_meas = data.oMf[fid].rotation
-            w_des.append(desired_wrench(w, f_tot, cop + R_meas.T @ shift, R_meas, n_bal))
+            c0, c1, c2 = cop.tolist()
+            u0, u1, u2 = mat_t_vec(R_meas, (sx, sy, sz))
+            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_meas, n_bal))
             early = (
                 not contact
                 and contact_meas is not None
@@ -393,9 +438,9 @@ class WholeBodyController:
             )
             if early:
                 w_des[-1] = np.zeros(6)
-                a_des[-1] = -p.kd_contact * v_meas
+                a_des[-1] = -kd_c * np.array(v_meas)
             loaded.append(bool(contact) or early)
-            geoms.append(self._geometry(i, cop, pitch) if loaded[-1] else None)
+            geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
         inp = IdQpInput(
             M,
             h,
@@ -433,5 +478,5 @@ class WholeBodyController:
             wrench_des=np.concatenate(w_des),
             qp_status=res.status,
             qp_solve_time_s=res.solve_time_s,
-            stage_times_s=(t1 - t0, t2 - t1, t3 - t2, t4 - t3),
+            stage_times_s=(t1 - t_ik, t2 - t1 + t_ik - t0, t3 - t2, t4 - t3),
         )

@@ -164,8 +164,6 @@ class WholeBodyIk:
         self._q_lim = np.stack((self.q_upper, self.q_lower))
         self._tmp = np.empty((2, nv - 6))
         self._tmp_v = np.empty((2, nv))
-        self._e = np.empty(12)  # feet errors [pos_r; rot_r; pos_l; rot_l]
-        self._v_feet = np.empty(12)
 
     def fresh(self) -> WholeBodyIk:
         """A new IK with the same model, frames, posture, period, weights and locked joints,
@@ -204,30 +202,43 @@ class WholeBodyIk:
         J, b = self._J, self._b  # stacked sqrt-weighted task rows, filled in place
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        # CoM (rows 0:3)
+        # CoM (rows 0:3); the right-hand sides are built from Python floats (a numpy call on
+        # a (3,) vector costs more than its arithmetic)
         J[0:3] = pin.jacobianCenterOfMass(model, data, False)
-        b[0:3] = sample.com_vel + p.k_com * (sample.com - data.com[0])
+        k = p.k_com
+        b[0:3] = [
+            v + k * (r - c)
+            for v, r, c in zip(
+                sample.com_vel.tolist(), sample.com.tolist(), data.com[0].tolist(), strict=True
+            )
+        ]
         # feet (rows 3:9 right, 9:15 left): [v_ref; w_ref] + K_foot [position; rotation error]
         fr, fl = self.foot_ids
         J[3:9] = pin.getFrameJacobian(model, data, fr, pin.LOCAL_WORLD_ALIGNED)
         J[9:15] = pin.getFrameJacobian(model, data, fl, pin.LOCAL_WORLD_ALIGNED)
         oMf = data.oMf
         Mr, Ml = oMf[fr], oMf[fl]
-        e = self._e
-        np.subtract(sample.foot_r_pos, Mr.translation, out=e[0:3])
-        e[3:6] = pin.log3(sample.foot_r_rot @ Mr.rotation.T)
-        np.subtract(sample.foot_l_pos, Ml.translation, out=e[6:9])
-        e[9:12] = pin.log3(sample.foot_l_rot @ Ml.rotation.T)
-        e *= p.k_foot
-        vf = np.concatenate(
-            (sample.foot_r_vel, sample.foot_r_angvel, sample.foot_l_vel, sample.foot_l_angvel),
-            out=self._v_feet,
+        k = p.k_foot
+        e = [
+            r - m for r, m in zip(sample.foot_r_pos.tolist(), Mr.translation.tolist(), strict=True)
+        ]
+        e += pin.log3(sample.foot_r_rot @ Mr.rotation.T).tolist()
+        e += [
+            r - m for r, m in zip(sample.foot_l_pos.tolist(), Ml.translation.tolist(), strict=True)
+        ]
+        e += pin.log3(sample.foot_l_rot @ Ml.rotation.T).tolist()
+        vf = (
+            sample.foot_r_vel.tolist()
+            + sample.foot_r_angvel.tolist()
+            + sample.foot_l_vel.tolist()
+            + sample.foot_l_angvel.tolist()
         )
-        np.add(vf, e, out=b[3:15])
+        b[3:15] = [v + k * x for v, x in zip(vf, e, strict=True)]
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
-        b[15:18] = p.k_base * pin.log3(R_base_ref @ oMf[self.base_id].rotation.T)
+        k = p.k_base
+        b[15:18] = [k * x for x in pin.log3(R_base_ref @ oMf[self.base_id].rotation.T).tolist()]
         # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
         if self._am:
             J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]

@@ -17,18 +17,31 @@ import numpy as np
 
 #: Gravity vector (m/s^2), world frame.
 GRAVITY = np.array([0.0, 0.0, -9.81])
+_GRAVITY_Z = float(GRAVITY[2])
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3,) a x b (numpy's ``np.cross`` costs tens of microseconds on (3,) vectors)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+def mat_vec(R: np.ndarray, x) -> tuple[float, float, float]:
+    """R x for a (3, 3) ``R`` and a (3,) ``x`` (array or floats), as Python floats: a
+    numpy matmul costs several microseconds of call overhead on (3,) vectors."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    x0, x1, x2 = x.tolist() if isinstance(x, np.ndarray) else x
+    return (
+        r00 * x0 + r01 * x1 + r02 * x2,
+        r10 * x0 + r11 * x1 + r12 * x2,
+        r20 * x0 + r21 * x1 + r22 * x2,
     )
+
+
+def mat_t_vec(R: np.ndarray, x) -> tuple[float, float, float]:
+    """R^T x for a (3, 3) ``R`` and a (3,) ``x`` (array or floats), as Python floats."""
+    return mat_vec(R.T, x)
 
 
 def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
     """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)."""
-    return rot_ref.T @ (zmp_ref - pos_ref)
+    zx, zy, zz = zmp_ref.tolist()
+    px, py, pz = pos_ref.tolist()
+    return np.array(mat_t_vec(rot_ref, (zx - px, zy - py, zz - pz)))
 
 
 def desired_wrench(
@@ -47,11 +60,19 @@ def desired_wrench(
         rot_meas: (3, 3) measured sole-frame rotation (the CoP is carried with the foot).
         balance_moment: (3,) balance moment (N m, world), shared by weight.
     """
-    w = np.empty(6)
-    f = weight * total_force
-    w[:3] = f
-    w[3:] = cross(rot_meas @ cop_sole, f) + weight * balance_moment
-    return w
+    fx, fy, fz = (weight * c for c in total_force.tolist())
+    rx, ry, rz = mat_vec(rot_meas, cop_sole)
+    nx, ny, nz = balance_moment.tolist()
+    return np.array(
+        (
+            fx,
+            fy,
+            fz,
+            (ry * fz - rz * fy) + weight * nx,
+            (rz * fx - rx * fz) + weight * ny,
+            (rx * fy - ry * fx) + weight * nz,
+        )
+    )
 
 
 def total_contact_force(mass: float, com_acc_ref: np.ndarray) -> np.ndarray:
@@ -74,9 +95,14 @@ def dcm_zmp_shift(
     This feedback is OUR addition to the paper's balance law (which only feeds back the base
     angular rate): without it nothing brings the measured CoM back to the plan.
     """
-    e = com - com_ref + (com_vel - com_vel_ref) / omega
-    e[2] = 0.0
-    return (1.0 + k_dcm / omega) * e
+    cx, cy, _ = com.tolist()
+    rx, ry, _ = com_ref.tolist()
+    vx, vy, _ = com_vel.tolist()
+    ux, uy, _ = com_vel_ref.tolist()
+    gain = 1.0 + k_dcm / omega
+    return np.array(
+        (gain * (cx - rx + (vx - ux) / omega), gain * (cy - ry + (vy - uy) / omega), 0.0)
+    )
 
 
 def plan_force(
@@ -98,12 +124,10 @@ def plan_force(
     carries the whole-body correction of :mod:`control.dynamics_filter` it keeps the
     horizontal force that the corrected CoM motion needs instead of pointing it at the CoM.
     """
-    fz = mass * (com_acc_z - GRAVITY[2])
-    s = fz / (com[2] - zmp_z)
-    return np.array(
-        [
-            mass * com_acc_ref[0] + s * (com[0] - com_ref[0] - shift[0]),
-            mass * com_acc_ref[1] + s * (com[1] - com_ref[1] - shift[1]),
-            fz,
-        ]
-    )
+    cx, cy, cz = com.tolist()
+    rx, ry, _ = com_ref.tolist()
+    ax, ay, _ = com_acc_ref.tolist()
+    sx, sy, _ = shift.tolist()
+    fz = mass * (com_acc_z - _GRAVITY_Z)
+    s = fz / (cz - zmp_z)
+    return np.array((mass * ax + s * (cx - rx - sx), mass * ay + s * (cy - ry - sy), fz))

@@ -35,6 +35,7 @@ import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
 from control.pd import DelayedDrive
+from control.wrench import mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
 from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
 from sim.convert import JointMap
@@ -69,6 +70,17 @@ class RunOptions:
     dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
 
 
+_NAN3 = np.full(3, np.nan)
+_ORIGIN = (0.0, 0.0, 0.0)
+
+
+def _in_frame(R: np.ndarray, p: np.ndarray, origin: np.ndarray) -> tuple[float, float, float]:
+    """R^T (p - origin) of (3,) points in a frame of rotation R (3, 3), as Python floats."""
+    px, py, pz = p.tolist()
+    ox, oy, oz = origin.tolist()
+    return mat_t_vec(R, (px - ox, py - oy, pz - oz))
+
+
 def foot_pitch(R: np.ndarray) -> float:
     """Pitch (rad) of a sole frame rotation (3, 3) about its y axis, + when on the toe."""
     return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
@@ -92,33 +104,37 @@ class SoleWrenches:
             raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
         self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
         self.ground_z = ground_z
-        self._origin = np.zeros(3)  # reference point of the torques (read only)
 
     def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
         """(right, left) contact after ``mj_step`` (computes ``cfrc_ext``)."""
         mujoco.mj_rnePostConstraint(self.model, data)
         cfrc, scom = data.cfrc_ext, data.subtree_com
-        forces, torques = [], []
-        for b, r in zip(self.bodies, self.roots, strict=True):
-            # [torque about subtree_com[root]; force], as Python floats (same arithmetic)
-            tx, ty, tz, fx, fy, fz = cfrc[b].tolist()
-            px, py, pz = scom[r].tolist()
+        (br, bl), (rr, rl) = self.bodies, self.roots
+        out = []
+        # [torque about subtree_com[root]; force], as Python floats
+        for (tx, ty, tz, fx, fy, fz), (px, py, pz) in (
+            (cfrc[br].tolist(), scom[rr].tolist()),
+            (cfrc[bl].tolist(), scom[rl].tolist()),
+        ):
             # torque about the world origin: tau + p x f
-            forces.append(np.array((fx, fy, fz)))
-            torques.append(
-                np.array(
-                    (tx + (py * fz - pz * fy), ty + (pz * fx - px * fz), tz + (px * fy - py * fx))
+            out.append(
+                (
+                    (fx, fy, fz),
+                    (tx + (py * fz - pz * fy), ty + (pz * fx - px * fz), tz + (px * fy - py * fx)),
                 )
             )
-        fz_r, fz_l = float(forces[0][2]), float(forces[1][2])
+        fz_r, fz_l = out[0][0][2], out[1][0][2]
         total = max(fz_r, 0.0) + max(fz_l, 0.0)
-        out = []
-        for f, t, fz in zip(forces, torques, (fz_r, fz_l), strict=True):
+        feet = []
+        for f, t in out:
+            fz = f[2]
             loaded = fz > MIN_CONTACT_FORCE_N
-            zmp = cop_on_plane(f, t, self._origin, self.ground_z) if loaded else np.full(3, np.nan)
+            zmp = cop_on_plane(f, t, _ORIGIN, self.ground_z) if loaded else _NAN3.copy()
             ratio = max(fz, 0.0) / total if total > MIN_CONTACT_FORCE_N else 0.0
-            out.append(FootContact(force=f, zmp=zmp, weight_ratio=ratio, in_contact=loaded))
-        return out[0], out[1]
+            feet.append(
+                FootContact(force=np.array(f), zmp=zmp, weight_ratio=ratio, in_contact=loaded)
+            )
+        return feet[0], feet[1]
 
 
 class Simulation:
@@ -194,6 +210,10 @@ class Simulation:
         self._v_rel = np.zeros(self.pin_model.nv)
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
+        self._plan_duration = float(plan.duration)
+        if self.jmap.nu != self.jmap.n_joints:
+            raise HeeltoeError(f"robot {robot.name}: one actuator per joint expected")
+        self._ctrl_index = self.jmap.ctrl_index
         self.k = 0
         self.fell = False
         self.fall_time_s: float | None = None
@@ -238,8 +258,14 @@ class Simulation:
     # ------------------------------------------------------------------ state
     def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q (nq,), v (nv,), gyro (3,)) in Pinocchio conventions from the sensors."""
-        d = self.mj_data
-        q, v = self.jmap.mj_to_pin(d.qpos, d.qvel)
+        d, jm = self.mj_data, self.jmap
+        qpos, qvel = d.qpos, d.qvel
+        # encoders (joints), simulator (base position); base orientation and rates below
+        q = np.empty(jm.nq_pin)
+        v = np.empty(jm.nv_pin)
+        q[0:3] = qpos[0:3]
+        q[jm.pin_qadr] = qpos[jm.mj_qadr]
+        v[jm.pin_dadr] = qvel[jm.mj_dadr]
         # IMU frame relative to the base from the encoders (base at identity, at rest)
         model, idata = self.pin_model, self._imu_data
         q_rel, v_rel = self._q_rel, self._v_rel  # base parts stay identity / zero
@@ -254,15 +280,18 @@ class Simulation:
         sd = d.sensordata
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
         R_I = R_site.reshape(3, 3) @ self._R_off_T
-        w_I = self._R_off @ sd[self._gyro_adr : self._gyro_adr + 3]
+        w_I = mat_vec(self._R_off, sd[self._gyro_adr : self._gyro_adr + 3])
         R_base = R_I @ R_bI.T
         quat = pin.Quaternion(R_base)
         quat.normalize()
         q[3:7] = quat.coeffs()
-        gyro = R_bI @ w_I - w_rel  # base angular rate, base frame
+        # base angular rate, base frame
+        w0, w1, w2 = mat_vec(R_bI, w_I)
+        r0, r1, r2 = w_rel.tolist()
+        gyro = np.array((w0 - r0, w1 - r1, w2 - r2))
         v[3:6] = gyro
         # base linear velocity (simulator state, world) in the base frame
-        v[0:3] = R_base.T @ d.qvel[0:3]
+        v[0:3] = mat_t_vec(R_base, qvel[0:3])
         return q, v, gyro
 
     # ------------------------------------------------------------------ one tick
@@ -272,14 +301,14 @@ class Simulation:
         clock = time.perf_counter
         t0 = clock()
         t = self.k * self.dt
-        s = self.plan.sample(min(t, self.plan.duration))
+        s = self.plan.sample(min(t, self._plan_duration))
         t1 = clock()
         q, v, gyro = self.measure_state()
         t2 = clock()
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
         applied = self.drive.push(out.tau)
-        d.ctrl[:] = self.jmap.tau_to_ctrl(applied)
+        d.ctrl[self._ctrl_index] = applied  # = jmap.tau_to_ctrl (every actuator is a joint's)
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
@@ -303,12 +332,13 @@ class Simulation:
         # measured ZMP in the MEASURED sole frame (MuJoCo sole sites), reference ZMP in the
         # reference sole frame (the paper's Fig. 11: ZMP in the support foot's local frame)
         d = self.mj_data
-        R_r = d.site_xmat[self._site_ids[0]].reshape(3, 3)
-        R_l = d.site_xmat[self._site_ids[1]].reshape(3, 3)
-        zr_f = R_r.T @ (cr.zmp - d.site_xpos[self._site_ids[0]])
-        zl_f = R_l.T @ (cl.zmp - d.site_xpos[self._site_ids[1]])
-        zr_ref = s.foot_r_rot.T @ (s.zmp_r - s.foot_r_pos)
-        zl_ref = s.foot_l_rot.T @ (s.zmp_l - s.foot_l_pos)
+        sr, sl = self._site_ids
+        R_r = d.site_xmat[sr].reshape(3, 3)
+        R_l = d.site_xmat[sl].reshape(3, 3)
+        zr_f = _in_frame(R_r, cr.zmp, d.site_xpos[sr])
+        zl_f = _in_frame(R_l, cl.zmp, d.site_xpos[sl])
+        zr_ref = _in_frame(s.foot_r_rot, s.zmp_r, s.foot_r_pos)
+        zl_ref = _in_frame(s.foot_l_rot, s.zmp_l, s.foot_l_pos)
         self.trace.add(
             self.k,
             t,
@@ -330,6 +360,7 @@ class Simulation:
             return None
         pr, pl = foot_pitch(R_r), foot_pitch(R_l)
         quat = np.array([q[6], q[3], q[4], q[5]])
+        zr_f, zl_f, zr_ref, zl_ref = (np.array(x) for x in (zr_f, zl_f, zr_ref, zl_ref))
         rec = TickRecord(
             t=t,
             ref=s,
