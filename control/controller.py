@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from control.balance import BalanceParams, balance_moment
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
-from control.ik import IkParams, WholeBodyIk, rotation_yaw, yaw_rotation
+from control.ik import IkParams, WholeBodyIk, quat_matrix, rotation_yaw, yaw_rotation
 from control.pd import PdGains, pd_torque
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
@@ -326,7 +326,7 @@ class WholeBodyController:
         qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])
         base_rot = data.oMi[1].rotation
         # base orientation towards the IK's (upright) base, local frame
-        R_ik = pin.Quaternion(q_des[3:7]).matrix()
+        R_ik = quat_matrix(q_des[3:7])
         e0, e1, e2 = pin.log3(base_rot.T @ R_ik).tolist()
         d0, d1, d2 = v_des[3:6].tolist()
         m0, m1, m2 = v[3:6].tolist()

@@ -94,30 +94,34 @@ def cone_rows(
     origin: F = R^T f, N = R^T (n - r x f), r = offset.
     """
     S = (_cone_template(params) if template is None else template).copy()
-    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, np.zeros((3, 3)), geom)
+    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, np.zeros((6, 6)), geom)
 
 
 def write_cone_rows(
-    out: np.ndarray, S: np.ndarray, rx: np.ndarray, geom: ContactGeometry
+    out: np.ndarray, S: np.ndarray, T: np.ndarray, geom: ContactGeometry
 ) -> np.ndarray:
-    """:func:`cone_rows` written into ``out`` (11, 6), without allocating.
+    """:func:`cone_rows` written into ``out`` (11, 6), without allocating: out = S T.
 
     ``S`` (11, 6) is a copy of the template whose CoP entries (column F_z, rows 5-8) are set
-    here; ``rx`` is a (3, 3) buffer with a zero diagonal for the cross-product matrix of r.
+    here; ``T`` is a (6, 6) buffer whose upper-right block is zero, filled here with the
+    blocks [[R^T, 0], [-R^T [r]x, R^T]] so that S [F; N] is one product (S T) w.
     """
     S[5, 2] = -geom.x_max
     S[6, 2] = geom.x_min
     S[7, 2] = -geom.y_max
     S[8, 2] = geom.y_min
-    r = geom.offset
-    rx[0, 1], rx[0, 2] = -r[2], r[1]
-    rx[1, 0], rx[1, 2] = r[2], -r[0]
-    rx[2, 0], rx[2, 1] = -r[1], r[0]
     RT = geom.rot.T
-    SN = S[:, 3:] @ RT
-    np.subtract(S[:, :3] @ RT, SN @ rx, out=out[:, :3])
-    out[:, 3:] = SN
-    return out
+    T[:3, :3] = RT
+    T[3:, 3:] = RT
+    r0, r1, r2 = geom.offset.tolist()
+    if r0 or r1 or r2:
+        # -R^T [r]x, row by row: -(u x ...) with [r]x y = r x y
+        T[3:, :3] = [
+            (u2 * r1 - u1 * r2, u0 * r2 - u2 * r0, u1 * r0 - u0 * r1) for u0, u1, u2 in RT.tolist()
+        ]
+    else:
+        T[3:, :3] = 0.0
+    return np.matmul(S, T, out=out)
 
 
 @dataclass
@@ -220,14 +224,14 @@ class IdQp:
         self._loaded_prev: list[bool | None] = [None, None]
         self._S_cone = np.empty((N_CONE_ROWS, 6))
         self._S_cone_src: np.ndarray | None = None
-        self._rx = np.zeros((3, 3))
+        self._T_cone = np.zeros((6, 6))
 
     def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
         """:func:`cone_rows` written into ``out`` (11, 6) with this object's buffers."""
         if self._S_cone_src is not self._cone_S:  # new parameters: new template
             self._S_cone[:] = self._cone_S
             self._S_cone_src = self._cone_S
-        write_cone_rows(out, self._S_cone, self._rx, geom)
+        write_cone_rows(out, self._S_cone, self._T_cone, geom)
 
     def build(self, inp: IdQpInput):
         """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.

@@ -68,6 +68,23 @@ def yaw_rotation(yaw: float) -> np.ndarray:
     return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion ``q`` (4,) in Pinocchio's order x y z w; the same
+    arithmetic as ``pinocchio.Quaternion(q).matrix()`` without its conversion overhead."""
+    x, y, z, w = q.tolist()
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    return np.array(
+        (
+            (1.0 - (tyy + tzz), txy - twz, txz + twy),
+            (txy + twz, 1.0 - (txx + tzz), tyz - twx),
+            (txz - twy, tyz + twx, 1.0 - (txx + tyy)),
+        )
+    )
+
+
 def rotation_yaw(R: np.ndarray) -> float:
     """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground."""
     return math.atan2(R[1, 0], R[0, 0])
@@ -263,9 +280,11 @@ class WholeBodyIk:
         v, info = _dposv(H, g)
         if info != 0:  # not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(H, g, rcond=None)[0]
-        # max(v - ub) and max(lb - v) = -min(v - lb)
-        dv = np.subtract(v, bounds, out=self._tmp_v)
-        violation = max(float(np.maximum.reduce(dv[0])), -float(np.minimum.reduce(dv[1])))
+        # largest of v - ub and lb - v, one reduction
+        dv = self._tmp_v
+        np.subtract(v, ub, out=dv[0])
+        np.subtract(lb, v, out=dv[1])
+        violation = float(dv.max())
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
             vb = solve_box_qp(H.copy(), -g, lb.copy(), ub.copy())

@@ -34,6 +34,7 @@ import pinocchio as pin
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
+from control.ik import quat_matrix
 from control.pd import DelayedDrive
 from control.wrench import mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
@@ -205,9 +206,22 @@ class Simulation:
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
         self._R_off_T = self._R_off.T.copy()
         self._R_site = np.empty(9)
-        self._q_rel = pin.neutral(self.pin_model)  # base at the identity
+        # per tick, the IMU's kinematics on the model reduced to the joints between the base
+        # and the IMU (the others locked; same joint and frame placements, less work)
+        pm = self.pin_model
+        chain = [j for j in pm.supports[pm.frames[self._imu_frame].parentJoint] if j > 1]
+        locked = [j for j in range(2, pm.njoints) if j not in chain]
+        self._imu_model = pin.buildReducedModel(pm, locked, pin.neutral(pm))
+        self._imu_rdata = self._imu_model.createData()
+        self._imu_rframe = self._imu_model.getFrameId(robot.imu_link)
+        kept = [self._imu_model.joints[self._imu_model.getJointId(pm.names[j])] for j in chain]
+        self._imu_q_src = np.array([pm.joints[j].idx_q for j in chain], dtype=np.int64)
+        self._imu_v_src = np.array([pm.joints[j].idx_v for j in chain], dtype=np.int64)
+        self._imu_q_dst = np.array([jm.idx_q for jm in kept], dtype=np.int64)
+        self._imu_v_dst = np.array([jm.idx_v for jm in kept], dtype=np.int64)
+        self._q_rel = pin.neutral(self._imu_model)  # base at the identity
         self._q_rel[:7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
-        self._v_rel = np.zeros(self.pin_model.nv)
+        self._v_rel = np.zeros(self._imu_model.nv)
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self._plan_duration = float(plan.duration)
@@ -267,14 +281,14 @@ class Simulation:
         q[jm.pin_qadr] = qpos[jm.mj_qadr]
         v[jm.pin_dadr] = qvel[jm.mj_dadr]
         # IMU frame relative to the base from the encoders (base at identity, at rest)
-        model, idata = self.pin_model, self._imu_data
+        model, idata, frame = self._imu_model, self._imu_rdata, self._imu_rframe
         q_rel, v_rel = self._q_rel, self._v_rel  # base parts stay identity / zero
-        q_rel[7:] = q[7:]
-        v_rel[6:] = v[6:]
+        q_rel[self._imu_q_dst] = q[self._imu_q_src]
+        v_rel[self._imu_v_dst] = v[self._imu_v_src]
         pin.forwardKinematics(model, idata, q_rel, v_rel)
-        pin.updateFramePlacement(model, idata, self._imu_frame)
-        R_bI = idata.oMf[self._imu_frame].rotation
-        w_rel = pin.getFrameVelocity(model, idata, self._imu_frame, pin.WORLD).angular
+        pin.updateFramePlacement(model, idata, frame)
+        R_bI = idata.oMf[frame].rotation
+        w_rel = pin.getFrameVelocity(model, idata, frame, pin.WORLD).angular
         # IMU readings, site axes -> Pinocchio IMU frame axes
         R_site = self._R_site
         sd = d.sensordata
@@ -421,7 +435,7 @@ class Simulation:
             r_zz = 1.0 - 2.0 * (x * x + y * y)
             tilt = 0.0
             if r_zz < math.cos(math.radians(f.max_tilt_deg)) + 1e-6:
-                R = pin.Quaternion(q[3:7]).matrix()
+                R = quat_matrix(q[3:7])
                 tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
             if tilt > f.max_tilt_deg:
                 reason = f"base tilted {tilt:.1f} deg beyond {f.max_tilt_deg} deg"
