@@ -239,17 +239,25 @@ class WholeBodyController:
         return np.array([np.interp(pitch, ph, x), 0.0, np.interp(pitch, ph, z)])
 
     def _geometry(
-        self, i: int, cop_sole: np.ndarray, pitch: float, R: np.ndarray | None = None
+        self,
+        i: int,
+        cop_sole: np.ndarray,
+        pitch: float,
+        R: np.ndarray | None = None,
+        R_rows: list | None = None,
     ) -> ContactGeometry:
         """Contact region of foot i: the flat rectangle, or the contact line when rolling.
 
-        ``R`` (3, 3): the measured sole rotation (default: from ``self.data``).
+        ``R`` (3, 3): the measured sole rotation (default: from ``self.data``), ``R_rows``
+        the same as nested lists (``R.tolist()``, if the caller has it).
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
         if R is None:
             R = self.data.oMf[self.foot_ids[i]].rotation
-        rot = yaw_rotation(rotation_yaw(R))
+        if R_rows is None:
+            R_rows = R.tolist()
+        rot = yaw_rotation(rotation_yaw(R_rows))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
         r_c = None
@@ -261,7 +269,7 @@ class WholeBodyController:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
         if r_c is not None:
             tol = p.line_tolerance_m
-            return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
+            return ContactGeometry(rot, np.array(mat_vec(R_rows, r_c)), -tol, tol, -hw, hw)
         return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
 
     def _ik_sample(self, sample):
@@ -421,14 +429,15 @@ class WholeBodyController:
                 ]
             a_i = np.array(a_i)
             R_meas = R_feet[i]
+            R_rows = R_meas.tolist()
             if p.kp_contact_rot > 0.0:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
                 a_i[3:] += p.kp_contact_rot * pin.log3(rot @ R_meas.T)
             a_des.append(a_i)
             cop = cop_in_sole(zmp, pos, rot)
             c0, c1, c2 = cop.tolist()
-            u0, u1, u2 = mat_t_vec(R_meas, (sx, sy, sz))
-            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_meas, n_bal))
+            u0, u1, u2 = mat_t_vec(R_rows, (sx, sy, sz))
+            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_rows, n_bal))
             early = (
                 not contact
                 and contact_meas is not None
@@ -440,7 +449,7 @@ class WholeBodyController:
                 w_des[-1] = np.zeros(6)
                 a_des[-1] = -kd_c * np.array(v_meas)
             loaded.append(bool(contact) or early)
-            geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
+            geoms.append(self._geometry(i, cop, pitch, R_meas, R_rows) if loaded[-1] else None)
         inp = IdQpInput(
             M,
             h,

@@ -85,9 +85,10 @@ def quat_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
-def rotation_yaw(R: np.ndarray) -> float:
-    """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground."""
-    return math.atan2(R[1, 0], R[0, 0])
+def rotation_yaw(R) -> float:
+    """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground (``R`` an
+    array or its nested rows)."""
+    return math.atan2(R[1][0], R[0][0])
 
 
 def mean_foot_yaw(rot_r: np.ndarray, rot_l: np.ndarray) -> float:

@@ -20,10 +20,12 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 _GRAVITY_Z = float(GRAVITY[2])
 
 
-def mat_vec(R: np.ndarray, x) -> tuple[float, float, float]:
-    """R x for a (3, 3) ``R`` and a (3,) ``x`` (array or floats), as Python floats: a
-    numpy matmul costs several microseconds of call overhead on (3,) vectors."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+def mat_vec(R, x) -> tuple[float, float, float]:
+    """R x for a (3, 3) ``R`` (array or nested rows) and a (3,) ``x`` (array or floats), as
+    Python floats: a numpy matmul costs several microseconds of call overhead on (3,)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (
+        R.tolist() if isinstance(R, np.ndarray) else R
+    )
     x0, x1, x2 = x.tolist() if isinstance(x, np.ndarray) else x
     return (
         r00 * x0 + r01 * x1 + r02 * x2,
@@ -32,9 +34,9 @@ def mat_vec(R: np.ndarray, x) -> tuple[float, float, float]:
     )
 
 
-def mat_t_vec(R: np.ndarray, x) -> tuple[float, float, float]:
-    """R^T x for a (3, 3) ``R`` and a (3,) ``x`` (array or floats), as Python floats."""
-    return mat_vec(R.T, x)
+def mat_t_vec(R, x) -> tuple[float, float, float]:
+    """R^T x for a (3, 3) ``R`` (array or nested rows) and a (3,) ``x``, as Python floats."""
+    return mat_vec(R.T if isinstance(R, np.ndarray) else tuple(zip(*R, strict=True)), x)
 
 
 def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
