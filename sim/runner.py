@@ -107,8 +107,11 @@ class SoleWrenches:
         self.ground_z = ground_z
 
     def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
-        """(right, left) contact after ``mj_step`` (computes ``cfrc_ext``)."""
-        mujoco.mj_rnePostConstraint(self.model, data)
+        """(right, left) contact after ``mj_step`` (computes ``cfrc_ext`` unless MuJoCo did:
+        ``mj_step`` runs ``mj_rnePostConstraint`` for the model's acceleration and force
+        sensors and sets ``flg_rnepost``; recomputing then gives the same numbers)."""
+        if not data.flg_rnepost:
+            mujoco.mj_rnePostConstraint(self.model, data)
         cfrc, scom = data.cfrc_ext, data.subtree_com
         (br, bl), (rr, rl) = self.bodies, self.roots
         out = []
