@@ -29,6 +29,8 @@ from scipy.linalg.lapack import dposv
 
 from control.qp_backends import solve_box_qp
 
+_ZERO_AM = [0.0, 0.0, 0.0]
+
 
 def _dposv(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, int]:
     """Solve H x = g for symmetric positive definite H (LAPACK dposv, without the checks of
@@ -158,7 +160,6 @@ class WholeBodyIk:
         if self.locked.size:
             self.v_max[self.locked] = 0.0
         self._J = np.zeros((21, nv))
-        self._b = np.zeros(21)
         w = np.empty(21)
         w[0:3] = p.w_com
         w[3:15] = p.w_foot
@@ -179,8 +180,9 @@ class WholeBodyIk:
         self._w_post_k = p.w_posture * p.k_posture
         self._neg_v_max = -self.v_max
         self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
-        self._q_lim = np.stack((self.q_upper, self.q_lower))
-        self._tmp = np.empty((2, nv - 6))
+        self._q_targets = np.stack((self.q_posture[7:], self.q_upper, self.q_lower))
+        self._target_gains = np.array([[self._w_post_k], [p.limit_gain], [p.limit_gain]])
+        self._tmp = np.empty((3, nv - 6))
         self._tmp_v = np.empty((2, nv))
 
     def fresh(self) -> WholeBodyIk:
@@ -217,14 +219,14 @@ class WholeBodyIk:
     def solve_velocity(self, sample) -> np.ndarray:
         """(nv,) generalized velocity of the weighted least-squares problem at the current q."""
         model, data, p, q = self.model, self.data, self.params, self.q
-        J, b = self._J, self._b  # stacked sqrt-weighted task rows, filled in place
+        J = self._J  # stacked task rows, filled in place; right-hand sides b as floats
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         # CoM (rows 0:3); the right-hand sides are built from Python floats (a numpy call on
         # a (3,) vector costs more than its arithmetic)
         J[0:3] = pin.jacobianCenterOfMass(model, data, False)
         k = p.k_com
-        b[0:3] = [
+        b = [
             v + k * (r - c)
             for v, r, c in zip(
                 sample.com_vel.tolist(), sample.com.tolist(), data.com[0].tolist(), strict=True
@@ -251,12 +253,13 @@ class WholeBodyIk:
             + sample.foot_l_vel.tolist()
             + sample.foot_l_angvel.tolist()
         )
-        b[3:15] = [v + k * x for v, x in zip(vf, e, strict=True)]
+        b += [v + k * x for v, x in zip(vf, e, strict=True)]
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
         k = p.k_base
-        b[15:18] = [k * x for x in pin.log3(R_base_ref @ oMf[self.base_id].rotation.T).tolist()]
+        b += [k * x for x in pin.log3(R_base_ref @ oMf[self.base_id].rotation.T).tolist()]
+        b += _ZERO_AM  # rows 18:21: zero centroidal angular momentum
         # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
         if self._am:
             J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
@@ -267,16 +270,18 @@ class WholeBodyIk:
         np.matmul(Jw.T, Jw, out=H)
         H += self._h_const
         np.matmul(Jw.T, bw, out=g)
-        # posture
-        g[6:] += self._w_post_k * (self.q_posture[7:] - q[7:])
-        # bounds: velocity limits and the position limits reached within limit_gain of a period
-        bounds, tmp = self._bounds, self._tmp
+        # posture (row 0) and the position limits reached within limit_gain of a period (rows
+        # 1, 2: upper, lower), one pass over the joints
+        tmp = self._tmp
+        np.subtract(self._q_targets, q[7:], out=tmp)
+        tmp *= self._target_gains
+        tmp[1:] /= self.dt
+        g[6:] += tmp[0]
+        # bounds: velocity limits and those position limits
+        bounds = self._bounds
         ub, lb = bounds[0], bounds[1]
-        np.subtract(self._q_lim, q[7:], out=tmp)  # rows: upper, lower limit
-        tmp *= p.limit_gain
-        tmp /= self.dt
-        np.minimum(self.v_max[6:], tmp[0], out=ub[6:])
-        np.maximum(self._neg_v_max[6:], tmp[1], out=lb[6:])
+        np.minimum(self.v_max[6:], tmp[1], out=ub[6:])
+        np.maximum(self._neg_v_max[6:], tmp[2], out=lb[6:])
         np.minimum(lb, ub, out=lb)
         v, info = _dposv(H, g)
         if info != 0:  # not positive definite (cannot happen with w_damp > 0)
