@@ -181,7 +181,9 @@ class WholeBodyIk:
         self._neg_v_max = -self.v_max
         self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
         self._q_targets = np.stack((self.q_posture[7:], self.q_upper, self.q_lower))
-        self._target_gains = np.array([[self._w_post_k], [p.limit_gain], [p.limit_gain]])
+        self._target_gains = np.empty((3, nv - 6))  # rows: posture, upper, lower limit
+        self._target_gains[0] = self._w_post_k
+        self._target_gains[1:] = p.limit_gain
         self._tmp = np.empty((3, nv - 6))
         self._tmp_v = np.empty((2, nv))
 

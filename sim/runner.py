@@ -227,7 +227,7 @@ class Simulation:
         self._v_rel = np.zeros(self._imu_model.nv)
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
-        self._plan_duration = float(plan.duration)
+        self._plan_duration = float(self.plan.duration)
         if self.jmap.nu != self.jmap.n_joints:
             raise HeeltoeError(f"robot {robot.name}: one actuator per joint expected")
         self._ctrl_index = self.jmap.ctrl_index
