@@ -222,7 +222,12 @@ class WholeBodyIk:
         """(nv,) generalized velocity of the weighted least-squares problem at the current q."""
         model, data, p, q = self.model, self.data, self.params, self.q
         J = self._J  # stacked task rows, filled in place; right-hand sides b as floats
-        pin.computeJointJacobians(model, data, q)
+        if self._am:
+            # centroidal map first: its forward pass serves the joint Jacobians below
+            J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
+            pin.computeJointJacobians(model, data)
+        else:
+            pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         # CoM (rows 0:3); the right-hand sides are built from Python floats (a numpy call on
         # a (3,) vector costs more than its arithmetic)
@@ -262,9 +267,6 @@ class WholeBodyIk:
         k = p.k_base
         b += [k * x for x in pin.log3(R_base_ref @ oMf[self.base_id].rotation.T).tolist()]
         b += _ZERO_AM  # rows 18:21: zero centroidal angular momentum
-        # centroidal angular momentum, angular rows of the centroidal map (rows 18:21, b = 0)
-        if self._am:
-            J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
         # sqrt weights per row; the columns of the locked joints are zero
         Jw, bw, H, g = self._Jw, self._bw, self._H, self._g
         np.multiply(J, self._W, out=Jw)

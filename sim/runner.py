@@ -289,8 +289,7 @@ class Simulation:
         q_rel[self._imu_q_dst] = q[self._imu_q_src]
         v_rel[self._imu_v_dst] = v[self._imu_v_src]
         pin.forwardKinematics(model, idata, q_rel, v_rel)
-        pin.updateFramePlacement(model, idata, frame)
-        R_bI = idata.oMf[frame].rotation
+        R_bI = pin.updateFramePlacement(model, idata, frame).rotation
         w_rel = pin.getFrameVelocity(model, idata, frame, pin.WORLD).angular
         # IMU readings, site axes -> Pinocchio IMU frame axes
         R_site = self._R_site
