@@ -20,12 +20,15 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 _GRAVITY_Z = float(GRAVITY[2])
 
 
-def mat_vec(R, x) -> tuple[float, float, float]:
-    """R x for a (3, 3) ``R`` (array or nested rows) and a (3,) ``x`` (array or floats), as
-    Python floats: a numpy matmul costs several microseconds of call overhead on (3,)."""
+def mat_vec(R, x, transpose: bool = False) -> tuple[float, float, float]:
+    """R x (R^T x with ``transpose``) for a (3, 3) ``R`` (array or nested rows) and a (3,)
+    ``x`` (array or floats), as Python floats: a numpy matmul costs several microseconds of
+    call overhead on (3,) vectors."""
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (
         R.tolist() if isinstance(R, np.ndarray) else R
     )
+    if transpose:
+        r01, r02, r10, r12, r20, r21 = r10, r20, r01, r21, r02, r12
     x0, x1, x2 = x.tolist() if isinstance(x, np.ndarray) else x
     return (
         r00 * x0 + r01 * x1 + r02 * x2,
@@ -36,7 +39,7 @@ def mat_vec(R, x) -> tuple[float, float, float]:
 
 def mat_t_vec(R, x) -> tuple[float, float, float]:
     """R^T x for a (3, 3) ``R`` (array or nested rows) and a (3,) ``x``, as Python floats."""
-    return mat_vec(R.T if isinstance(R, np.ndarray) else tuple(zip(*R, strict=True)), x)
+    return mat_vec(R, x, True)
 
 
 def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
