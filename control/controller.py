@@ -207,7 +207,7 @@ class WholeBodyController:
         if not np.array_equal(d0.M, d0.M.T):
             raise RuntimeError("pinocchio.computeAllTerms left M unsymmetric (Pinocchio < 4?)")
         self._offset = [np.zeros(3), np.zeros(3)]
-        self._prev_ref_vel: list[np.ndarray | None] = [None, None]
+        self._prev_ref_vel: list[list[float] | None] = [None, None]  # [v; w] per foot
         self._pitch_table = None
         if sole_profile is not None:
             ph = np.linspace(-sole_profile.max_pitch_heel, sole_profile.max_pitch_toe, 4001)
