@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import sub
 
 import numpy as np
 import pinocchio as pin
@@ -67,7 +68,7 @@ class IkParams:
 def yaw_rotation(yaw: float) -> np.ndarray:
     """(3, 3) rotation about world z by ``yaw`` (rad)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+    return np.array((c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)).reshape(3, 3)
 
 
 def quat_matrix(q: np.ndarray) -> np.ndarray:
@@ -90,6 +91,8 @@ def quat_matrix(q: np.ndarray) -> np.ndarray:
 def rotation_yaw(R) -> float:
     """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground (``R`` an
     array or its nested rows)."""
+    if isinstance(R, np.ndarray):
+        return math.atan2(R[1, 0], R[0, 0])
     return math.atan2(R[1][0], R[0][0])
 
 
@@ -185,7 +188,6 @@ class WholeBodyIk:
         self._target_gains[0] = self._w_post_k
         self._target_gains[1:] = p.limit_gain
         self._tmp = np.empty((3, nv - 6))
-        self._tmp_v = np.empty((2, nv))
 
     def fresh(self) -> WholeBodyIk:
         """A new IK with the same model, frames, posture, period, weights and locked joints,
@@ -290,11 +292,9 @@ class WholeBodyIk:
         v, info = _dposv(H, g)
         if info != 0:  # not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(H, g, rcond=None)[0]
-        # largest of v - ub and lb - v, one reduction
-        dv = self._tmp_v
-        np.subtract(v, ub, out=dv[0])
-        np.subtract(lb, v, out=dv[1])
-        violation = float(dv.max())
+        # largest of v - ub and lb - v (Python floats: cheaper than numpy reductions here)
+        vl = v.tolist()
+        violation = max(max(map(sub, vl, ub.tolist())), max(map(sub, lb.tolist(), vl)))
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
             vb = solve_box_qp(H.copy(), -g, lb.copy(), ub.copy())
