@@ -21,7 +21,7 @@ import pinocchio as pin
 from control.balance import BalanceParams, balance_moment
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import IkParams, WholeBodyIk, quat_matrix, rotation_yaw, yaw_rotation
-from control.pd import PdGains, pd_torque
+from control.pd import PdGains, pd_torque_from_errors
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
     GRAVITY,
@@ -208,6 +208,8 @@ class WholeBodyController:
             raise RuntimeError("pinocchio.computeAllTerms left M unsymmetric (Pinocchio < 4?)")
         self._offset = [np.zeros(3), np.zeros(3)]
         self._prev_ref_vel: list[list[float] | None] = [None, None]  # [v; w] per foot
+        #: (right, left) reference CoP (3,) of each foot in its reference sole frame, last step
+        self.cop_ref: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(3))
         self._pitch_table = None
         if sole_profile is not None:
             ph = np.linspace(-sole_profile.max_pitch_heel, sole_profile.max_pitch_toe, 4001)
@@ -331,7 +333,9 @@ class WholeBodyController:
         M = data.M.copy()
         h = data.nle.copy()
         qdd_des = a_ff.copy()
-        qdd_des[6:] += p.kp_acc * (q_des[7:] - q[7:]) + p.kd_acc * (v_des[6:] - v[6:])
+        e_q = q_des[7:] - q[7:]  # joint errors, shared with the PD drive
+        e_v = v_des[6:] - v[6:]
+        qdd_des[6:] += p.kp_acc * e_q + p.kd_acc * e_v
         base_rot = data.oMi[1].rotation
         # base orientation towards the IK's (upright) base, local frame
         R_ik = quat_matrix(q_des[3:7])
@@ -408,6 +412,7 @@ class WholeBodyController:
             ),
         )
         Js, Jdvs, a_des, w_des, loaded, geoms = [], [], [], [], [], []
+        cops = [None, None]
         kd_c = p.kd_contact
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
             fid = self.foot_ids[i]
@@ -434,7 +439,7 @@ class WholeBodyController:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
                 a_i[3:] += p.kp_contact_rot * pin.log3(rot @ R_meas.T)
             a_des.append(a_i)
-            cop = cop_in_sole(zmp, pos, rot)
+            cop = cops[i] = cop_in_sole(zmp, pos, rot)
             c0, c1, c2 = cop.tolist()
             u0, u1, u2 = mat_t_vec(R_rows, (sx, sy, sz))
             w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_rows, n_bal))
@@ -450,6 +455,7 @@ class WholeBodyController:
                 a_des[-1] = -kd_c * np.array(v_meas)
             loaded.append(bool(contact) or early)
             geoms.append(self._geometry(i, cop, pitch, R_meas, R_rows) if loaded[-1] else None)
+        self.cop_ref = (cops[0], cops[1])
         inp = IdQpInput(
             M,
             h,
@@ -475,7 +481,7 @@ class WholeBodyController:
                     kp[idx] = self._swing_gains.kp[idx]
                     kd[idx] = self._swing_gains.kd[idx]
             gains = PdGains(kp, kd)
-        tau = pd_torque(gains, self.tau_limit, tau_des, q_des[7:], v_des[6:], q[7:], v[6:])
+        tau = pd_torque_from_errors(gains, self.tau_limit, tau_des, e_q, e_v)
         t4 = time.perf_counter()
         nv = model.nv
         return ControlOutput(

@@ -31,7 +31,18 @@ def pd_torque(
     qd: np.ndarray,
 ) -> np.ndarray:
     """(n,) tau_des + Kp (q_des - q) + Kd (qd_des - qd), clipped to +-tau_limit (n,)."""
-    tau = tau_des + gains.kp * (q_des - q) + gains.kd * (qd_des - qd)
+    return pd_torque_from_errors(gains, tau_limit, tau_des, q_des - q, qd_des - qd)
+
+
+def pd_torque_from_errors(
+    gains: PdGains,
+    tau_limit: np.ndarray,
+    tau_des: np.ndarray,
+    e_q: np.ndarray,
+    e_qd: np.ndarray,
+) -> np.ndarray:
+    """:func:`pd_torque` from the errors e_q = q_des - q and e_qd = qd_des - qd (n,)."""
+    tau = tau_des + gains.kp * e_q + gains.kd * e_qd
     # = np.clip(tau, -tau_limit, tau_limit), without np.clip's Python-level overhead
     np.maximum(tau, -tau_limit, out=tau)
     return np.minimum(tau, tau_limit, out=tau)

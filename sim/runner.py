@@ -353,8 +353,7 @@ class Simulation:
         R_l = d.site_xmat[sl].reshape(3, 3)
         zr_f = _in_frame(R_r, cr.zmp, d.site_xpos[sr])
         zl_f = _in_frame(R_l, cl.zmp, d.site_xpos[sl])
-        zr_ref = _in_frame(s.foot_r_rot, s.zmp_r, s.foot_r_pos)
-        zl_ref = _in_frame(s.foot_l_rot, s.zmp_l, s.foot_l_pos)
+        zr_ref, zl_ref = ctrl.cop_ref  # = R_ref^T (zmp_ref - p_ref) of the sample s
         self.trace.add(
             self.k,
             t,
