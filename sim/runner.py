@@ -34,7 +34,7 @@ import pinocchio as pin
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
-from control.ik import quat_matrix
+from control.ik import matrix_quat, quat_matrix
 from control.pd import DelayedDrive
 from control.wrench import mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
@@ -297,10 +297,8 @@ class Simulation:
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
         R_I = R_site.reshape(3, 3) @ self._R_off_T
         w_I = mat_vec(self._R_off, sd[self._gyro_adr : self._gyro_adr + 3])
-        R_base = R_I @ R_bI.T
-        quat = pin.Quaternion(R_base)
-        quat.normalize()
-        q[3:7] = quat.coeffs()
+        R_base = (R_I @ R_bI.T).tolist()
+        q[3:7] = matrix_quat(R_base)
         # base angular rate, base frame
         w0, w1, w2 = mat_vec(R_bI, w_I)
         r0, r1, r2 = w_rel.tolist()
