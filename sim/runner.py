@@ -228,8 +228,6 @@ class Simulation:
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self._plan_duration = float(self.plan.duration)
-        if self.jmap.nu != self.jmap.n_joints:
-            raise HeeltoeError(f"robot {robot.name}: one actuator per joint expected")
         self._ctrl_index = self.jmap.ctrl_index
         self.k = 0
         self.fell = False
@@ -322,7 +320,8 @@ class Simulation:
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
         applied = self.drive.push(out.tau)
-        d.ctrl[self._ctrl_index] = applied  # = jmap.tau_to_ctrl (every actuator is a joint's)
+        # = jmap.tau_to_ctrl(applied): actuators that drive no joint are never written (0)
+        d.ctrl[self._ctrl_index] = applied
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
