@@ -63,8 +63,8 @@ class ControllerParams:
     k_dcm: float = 3.0
     kp_base: float = 100.0
     kd_base: float = 20.0
-    kp_acc: float = 100.0
-    kd_acc: float = 20.0
+    kp_acc: float = 200.0
+    kd_acc: float = 28.0
     kd_contact: float = 20.0
     kp_contact_rot: float = 0.0
     kp_com_z: float = 100.0
@@ -93,8 +93,9 @@ class ControllerParams:
     kp_other: float = 20.0
     kd_other: float = 0.5
     qp_backend: str = DEFAULT_BACKEND
-    #: joints the IK holds at the posture (name prefixes): Talos grippers and head
-    locked_prefixes: tuple[str, ...] = ("gripper_", "head_")
+    #: joints the IK holds at the posture (name prefixes): Talos grippers, head and the torso
+    #: pitch joint (free, it swung into its stop in the long steps and walks fell more often)
+    locked_prefixes: tuple[str, ...] = ("gripper_", "head_", "torso_2")
 
 
 @dataclass(frozen=True)

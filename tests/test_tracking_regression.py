@@ -24,7 +24,7 @@ print the measured values).
 Weight peak: in the heel-to-toe walks the summary's ``weight_peak`` comes from contact
 transients at touch-down (the landing heel touches before the plan's touch-down and bounces
 for a few ticks, so one foot is briefly unloaded: errors of 0.75-0.91 for single ticks before
-the dynamics filter, 0.13-0.18 with it). Such single-tick spikes say little, so there the
+the dynamics filter, 0.17-0.18 with it). Such single-tick spikes say little, so there the
 bound is replaced by what is meaningful: the peak weight error more than 50 ms away from every
 planned touch-down and lift-off, and the number of ticks at which the error exceeds 0.1 (how
 long the transients last). The flat walks have no such spikes and keep the bound on ``weight_peak``.
@@ -58,41 +58,41 @@ FLAT = ("talos_short", "talos_short_circular")
 HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
 SCENARIOS = FLAT + HEELTOE
 
-# Measured 2026-12-13, second session (daqp back end, default ControllerParams with the
-# dynamics filter of the plan's CoM; ZMP of a support foot measured in its measured sole frame
-# against the reference in the reference sole frame), value -> bound
+# Measured 2026-12-13, second session (daqp back end, default ControllerParams: dynamics
+# filter of the plan's CoM, torso pitch held by the IK; ZMP of a support foot measured in its
+# measured sole frame against the reference in the reference sole frame), value -> bound
 # (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
-# talos_short          1.473 / 1.677 / 1.236           9.036             0.00815      0.0856
-# talos_short_circular 1.555 / 1.725 / 1.365           9.896             0.00783      0.0872
-# talos_short_heeltoe  3.108 / 3.853 / 2.314           30.32             0.01095      (0.130)
-# ..._heeltoe_circular 2.913 / 3.054 / 2.790           31.25             0.01383      (0.184)
+# talos_short          1.408 / 1.623 / 1.154           8.302             0.00757      0.0878
+# talos_short_circular 1.507 / 1.684 / 1.307           9.047             0.00709      0.0818
+# talos_short_heeltoe  3.708 / 4.560 / 2.812           30.33             0.01120      (0.170)
+# ..._heeltoe_circular 2.832 / 3.075 / 2.614           32.82             0.01393      (0.178)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
-# changes 0.0085 / 0.0085; ticks with |weight error| > 0.1: 18 / 36.
+# changes 0.0090 / 0.0088; ticks with |weight error| > 0.1: 13 / 37.
 # (Before the dynamics filter, first session: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 /
 # 62.8 mm, weight peak 0.755 / 0.911.)
 ZMP_RMS_MM = {  # (all, right, left)
-    "talos_short": (3.47, 3.68, 3.24),
-    "talos_short_circular": (3.56, 3.73, 3.36),
-    "talos_short_heeltoe": (5.11, 5.85, 4.31),
-    "talos_short_heeltoe_circular": (4.91, 5.05, 4.79),
+    "talos_short": (3.41, 3.62, 3.15),
+    "talos_short_circular": (3.51, 3.68, 3.31),
+    "talos_short_heeltoe": (5.71, 6.56, 4.81),
+    "talos_short_heeltoe_circular": (4.83, 5.07, 4.61),
 }
 ZMP_PEAK_MM = {
-    "talos_short": 11.75,
-    "talos_short_circular": 12.86,
-    "talos_short_heeltoe": 39.41,
-    "talos_short_heeltoe_circular": 40.62,
+    "talos_short": 10.79,
+    "talos_short_circular": 11.76,
+    "talos_short_heeltoe": 39.43,
+    "talos_short_heeltoe_circular": 42.67,
 }
 WEIGHT_RMS = {
-    "talos_short": 0.0182,
-    "talos_short_circular": 0.0178,
-    "talos_short_heeltoe": 0.0210,
-    "talos_short_heeltoe_circular": 0.0238,
+    "talos_short": 0.0176,
+    "talos_short_circular": 0.0171,
+    "talos_short_heeltoe": 0.0212,
+    "talos_short_heeltoe_circular": 0.0239,
 }
-WEIGHT_PEAK = {"talos_short": 0.1113, "talos_short_circular": 0.1134}
+WEIGHT_PEAK = {"talos_short": 0.1141, "talos_short_circular": 0.1063}
 #: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
-WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0185, "talos_short_heeltoe_circular": 0.0185}
-WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 24, "talos_short_heeltoe_circular": 47}
+WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0190, "talos_short_heeltoe_circular": 0.0188}
+WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 17, "talos_short_heeltoe_circular": 49}
 #: window around each planned touch-down / lift-off excluded from WEIGHT_PEAK_AWAY (s)
 CONTACT_EVENT_WINDOW_S = 0.05
 WEIGHT_SPIKE = 0.1
