@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import models
-from control.controller import ControllerParams
+from control.controller import ControllerParams, locked_joints
 from control.dynamics_filter import DynamicsFilterParams, filter_plan, replay
 from control.ik import WholeBodyIk
 from planner.plan import plan as make_plan
@@ -38,7 +38,7 @@ def main() -> None:
     q0 = models.reference_configuration(robot, model)
     feet = tuple(f.sole_frame for f in robot.feet)
     cp = ControllerParams()
-    locked = tuple(n for n in model.names[2:] if n.startswith(cp.locked_prefixes))
+    locked = locked_joints(model, cp)
 
     def make_ik() -> WholeBodyIk:
         return WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, cp.ik, locked)

@@ -122,6 +122,11 @@ class ControlOutput:
     stage_times_s: tuple[float, float, float, float]  # ik, dynamics terms, qp, pd
 
 
+def locked_joints(model: pin.Model, params: ControllerParams) -> tuple[str, ...]:
+    """Names of the joints the IK holds at the posture (``params.locked_prefixes``)."""
+    return tuple(n for n in model.names[2:] if n.startswith(params.locked_prefixes))
+
+
 def joint_pd_gains(
     model: pin.Model, params: ControllerParams, ankle_joints: tuple[str, ...] = ()
 ) -> PdGains:
@@ -178,8 +183,9 @@ class WholeBodyController:
         self.params = p = params or ControllerParams()
         self.dt = dt
         self.data = model.createData()
-        locked = tuple(n for n in model.names[2:] if n.startswith(p.locked_prefixes))
-        self.ik = WholeBodyIk(model, foot_frames, base_frame, q_posture, dt, p.ik, locked)
+        self.ik = WholeBodyIk(
+            model, foot_frames, base_frame, q_posture, dt, p.ik, locked_joints(model, p)
+        )
         self.foot_ids = self.ik.foot_ids
         lim = np.asarray(tau_limit, dtype=float)
         qp_tau = None

@@ -42,11 +42,17 @@ def mat_t_vec(R, x) -> tuple[float, float, float]:
     return mat_vec(R, x, True)
 
 
+def in_frame(R, p: np.ndarray, origin: np.ndarray) -> tuple[float, float, float]:
+    """R^T (p - origin): the (3,) point ``p`` in the frame at ``origin`` (3,) with rotation
+    ``R`` (3, 3, array or nested rows), as Python floats."""
+    px, py, pz = p.tolist()
+    ox, oy, oz = origin.tolist()
+    return mat_t_vec(R, (px - ox, py - oy, pz - oz))
+
+
 def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
     """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)."""
-    zx, zy, zz = zmp_ref.tolist()
-    px, py, pz = pos_ref.tolist()
-    return np.array(mat_t_vec(rot_ref, (zx - px, zy - py, zz - pz)))
+    return np.array(in_frame(rot_ref, zmp_ref, pos_ref))
 
 
 def desired_wrench(
@@ -78,11 +84,6 @@ def desired_wrench(
             (rx * fy - ry * fx) + weight * nz,
         )
     )
-
-
-def total_contact_force(mass: float, com_acc_ref: np.ndarray) -> np.ndarray:
-    """(3,) total contact force m (c''_ref - g) that the planned CoM acceleration needs (N)."""
-    return mass * (com_acc_ref - GRAVITY)
 
 
 def dcm_zmp_shift(

@@ -100,11 +100,20 @@ class JointMap:
         self._qbuf = np.zeros(4)
         self._vbuf = np.zeros(3)
 
-    def mj_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """MuJoCo (qpos (nq_mj,), qvel (nv_mj,)) -> Pinocchio (q (nq,), v (nv,))."""
+    def encoders_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint part of :meth:`mj_to_pin`: q (nq,) with the base position and the joint
+        angles, v (nv,) with the joint rates. The base orientation ``q[3:7]`` and the base
+        velocity ``v[0:6]`` are left UNSET (the caller fills them, e.g. from an IMU)."""
         q = np.empty(self.nq_pin)
         v = np.empty(self.nv_pin)
         q[0:3] = qpos[0:3]
+        q[self.pin_qadr] = qpos[self.mj_qadr]
+        v[self.pin_dadr] = qvel[self.mj_dadr]
+        return q, v
+
+    def mj_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo (qpos (nq_mj,), qvel (nv_mj,)) -> Pinocchio (q (nq,), v (nv,))."""
+        q, v = self.encoders_to_pin(qpos, qvel)
         quat = qpos[3:7]
         q[3:6] = quat[1:4]
         q[6] = quat[0]
@@ -112,8 +121,6 @@ class JointMap:
         mujoco.mju_rotVecQuat(self._vbuf, qvel[0:3], self._qbuf)
         v[0:3] = self._vbuf
         v[3:6] = qvel[3:6]
-        q[self.pin_qadr] = qpos[self.mj_qadr]
-        v[self.pin_dadr] = qvel[self.mj_dadr]
         return q, v
 
     def pin_to_mj(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,8 +153,13 @@ class JointMap:
         if tau.shape != (self.n_joints,):
             raise HeeltoeError(f"tau has shape {tau.shape}; expected ({self.n_joints},)")
         ctrl = np.zeros(self.nu)
-        ctrl[self.ctrl_index] = tau
+        self.write_ctrl(ctrl, tau)
         return ctrl
+
+    def write_ctrl(self, ctrl: np.ndarray, tau: np.ndarray) -> None:
+        """Write (n_joints,) joint torques into MuJoCo ``ctrl`` (nu,) in place, unchecked (the
+        per-tick form of :meth:`tau_to_ctrl`; actuators that drive no joint are not touched)."""
+        ctrl[self.ctrl_index] = tau
 
     def ctrl_to_tau(self, ctrl: np.ndarray) -> np.ndarray:
         """MuJoCo ctrl (nu,) -> (n_joints,) torques in Pinocchio's actuated order."""

@@ -1,13 +1,12 @@
 """The 1 kHz run loop: plan -> sample -> controller -> delayed torque -> mj_step -> measure.
 
-Every tick k (t = k dt):
+Before the run, the plan's CoM gets the whole-body correction of
+:mod:`control.dynamics_filter` (``RunOptions.dynamics_filter``; ``self.plan`` is the corrected
+plan, ZMPs, weights and feet as planned). Then every tick k (t = k dt):
 
 1. read the state as a robot would: joint encoders (MuJoCo joint qpos/qvel), base orientation
    from the IMU quaternion sensor and base angular rate from the IMU gyro; base POSITION and
    LINEAR VELOCITY come from the simulator state (a real robot would need an estimator);
-0. before the run, the plan's CoM gets the whole-body correction of
-   :mod:`control.dynamics_filter` (``RunOptions.dynamics_filter``; ``self.plan`` is the
-   corrected plan, ZMPs, weights and feet as planned);
 2. sample the plan at t, run the controller (IK -> wrench -> ID QP -> PD);
 3. apply the torque computed at the PREVIOUS tick (one-period delay, :class:`DelayedDrive`)
    and step MuJoCo;
@@ -36,7 +35,7 @@ from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
 from control.ik import matrix_quat, quat_matrix
 from control.pd import DelayedDrive
-from control.wrench import mat_t_vec, mat_vec
+from control.wrench import in_frame, mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
 from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
 from sim.convert import JointMap
@@ -73,13 +72,6 @@ class RunOptions:
 
 _NAN3 = np.full(3, np.nan)
 _ORIGIN = (0.0, 0.0, 0.0)
-
-
-def _in_frame(R: np.ndarray, p: np.ndarray, origin: np.ndarray) -> tuple[float, float, float]:
-    """R^T (p - origin) of (3,) points in a frame of rotation R (3, 3), as Python floats."""
-    px, py, pz = p.tolist()
-    ox, oy, oz = origin.tolist()
-    return mat_t_vec(R, (px - ox, py - oy, pz - oz))
 
 
 def foot_pitch(R: np.ndarray) -> float:
@@ -228,7 +220,6 @@ class Simulation:
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self._plan_duration = float(self.plan.duration)
-        self._ctrl_index = self.jmap.ctrl_index
         self.k = 0
         self.fell = False
         self.fall_time_s: float | None = None
@@ -263,7 +254,7 @@ class Simulation:
         for _ in range(int(round(self.options.pre_roll_s / self.dt))):
             q, v, gyro = self.measure_state()
             out = self.controller.step(s0, q, v, gyro, contact)
-            d.ctrl[:] = self.jmap.tau_to_ctrl(self.drive.push(out.tau))
+            self.jmap.write_ctrl(d.ctrl, self.drive.push(out.tau))
             mujoco.mj_step(self.mj_model, d)
             m = self.soles.measure(d)
             contact = (m[0].in_contact, m[1].in_contact)
@@ -273,14 +264,10 @@ class Simulation:
     # ------------------------------------------------------------------ state
     def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q (nq,), v (nv,), gyro (3,)) in Pinocchio conventions from the sensors."""
-        d, jm = self.mj_data, self.jmap
-        qpos, qvel = d.qpos, d.qvel
+        d = self.mj_data
+        qvel = d.qvel
         # encoders (joints), simulator (base position); base orientation and rates below
-        q = np.empty(jm.nq_pin)
-        v = np.empty(jm.nv_pin)
-        q[0:3] = qpos[0:3]
-        q[jm.pin_qadr] = qpos[jm.mj_qadr]
-        v[jm.pin_dadr] = qvel[jm.mj_dadr]
+        q, v = self.jmap.encoders_to_pin(d.qpos, qvel)
         # IMU frame relative to the base from the encoders (base at identity, at rest)
         model, idata, frame = self._imu_model, self._imu_rdata, self._imu_rframe
         q_rel, v_rel = self._q_rel, self._v_rel  # base parts stay identity / zero
@@ -320,8 +307,7 @@ class Simulation:
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
         applied = self.drive.push(out.tau)
-        # = jmap.tau_to_ctrl(applied): actuators that drive no joint are never written (0)
-        d.ctrl[self._ctrl_index] = applied
+        self.jmap.write_ctrl(d.ctrl, applied)
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
@@ -348,8 +334,8 @@ class Simulation:
         sr, sl = self._site_ids
         R_r = d.site_xmat[sr].reshape(3, 3)
         R_l = d.site_xmat[sl].reshape(3, 3)
-        zr_f = _in_frame(R_r, cr.zmp, d.site_xpos[sr])
-        zl_f = _in_frame(R_l, cl.zmp, d.site_xpos[sl])
+        zr_f = in_frame(R_r, cr.zmp, d.site_xpos[sr])
+        zl_f = in_frame(R_l, cl.zmp, d.site_xpos[sl])
         zr_ref, zl_ref = ctrl.cop_ref  # = R_ref^T (zmp_ref - p_ref) of the sample s
         self.trace.add(
             self.k,

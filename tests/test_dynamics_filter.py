@@ -13,7 +13,7 @@ from scipy.linalg import solve_banded
 from scipy.ndimage import uniform_filter1d
 
 import models
-from control.controller import ControllerParams
+from control.controller import ControllerParams, locked_joints
 from control.dynamics_filter import (
     DynamicsFilterParams,
     filter_plan,
@@ -134,7 +134,7 @@ def test_filter_brings_the_whole_body_zmp_to_the_plan(talos):
     q0 = models.reference_configuration(robot, model)
     feet = tuple(f.sole_frame for f in robot.feet)
     cp = ControllerParams()
-    locked = tuple(n for n in model.names[2:] if n.startswith(cp.locked_prefixes))
+    locked = locked_joints(model, cp)
 
     def make_ik():
         return WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, cp.ik, locked)
