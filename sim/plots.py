@@ -46,6 +46,16 @@ def _scenario(log: RunLog) -> Any:
     return parse_scenario(log.scenario_text, log.scenario_path or str(log.path))
 
 
+def _ref_vs_meas(ax, t, ref, meas, color, ylabel: str, lw: tuple[float, float] = (1.0, 1.3)):
+    """One panel of a reference (dashed black) against its measurement (``color``), with
+    grid and legend; ``lw``: line widths (reference, measured)."""
+    ax.plot(t, ref, "--", color="k", lw=lw[0], label="reference")
+    ax.plot(t, meas, color=color, lw=lw[1], label="measured")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+
+
 def _title(log: RunLog) -> str:
     s = log.summary
     ended = s.get("ended", "?")
@@ -110,12 +120,9 @@ def fig9(log: RunLog) -> Figure:
         col = COLORS[foot]
         for i0, i1 in _runs(ts[f"contact_{s}_meas"]):
             ax.axvspan(t[i0], t[i1], color=col, alpha=0.13, lw=0)
-        ax.plot(t, np.degrees(ts[f"pitch_{s}_ref"]), "--", color="k", lw=0.9, label="reference")
-        ax.plot(t, np.degrees(ts[f"pitch_{s}_meas"]), color=col, lw=1.5, label="measured")
+        ref, meas = np.degrees(ts[f"pitch_{s}_ref"]), np.degrees(ts[f"pitch_{s}_meas"])
+        _ref_vs_meas(ax, t, ref, meas, col, f"{foot} foot pitch (deg)", lw=(0.9, 1.5))
         ax.axhline(0.0, color="k", lw=0.4)
-        ax.set_ylabel(f"{foot} foot pitch (deg)")
-        ax.grid(True, lw=0.3)
-        ax.legend(loc="upper right", fontsize=8)
         ax.text(0.005, 0.95, "shaded: measured in contact", transform=ax.transAxes, va="top",
                 fontsize=8)  # fmt: skip
     axes[0].set_title(f"{_title(log)}: foot pitch", fontsize=10)
@@ -130,12 +137,8 @@ def fig11(log: RunLog) -> Figure:
     t = ts["t"]
     fig = _new_figure((13.0, 8.0))
     ax = fig.add_subplot(3, 1, 1)
-    ax.plot(t, ts["w_r_ref"], "--", color="k", lw=1.0, label="reference")
-    ax.plot(t, ts["w_r_meas"], color=COLORS["right"], lw=1.3, label="measured")
-    ax.set_ylabel("weight ratio, right foot")
+    _ref_vs_meas(ax, t, ts["w_r_ref"], ts["w_r_meas"], COLORS["right"], "weight ratio, right foot")
     ax.set_ylim(-0.05, 1.05)
-    ax.grid(True, lw=0.3)
-    ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"{_title(log)}: weight ratio and support-foot ZMP", fontsize=10)
     axes = [ax]
     for row, (foot, s) in enumerate(SIDES):
@@ -144,11 +147,7 @@ def fig11(log: RunLog) -> Figure:
         sup = support_mask(ts, s)
         ref = np.where(sup, ts[f"zmp_{s}_ref_foot"][:, 0], np.nan) * 1e3
         meas = np.where(sup, ts[f"zmp_{s}_meas_foot"][:, 0], np.nan) * 1e3
-        axz.plot(t, ref, "--", color="k", lw=1.0, label="reference")
-        axz.plot(t, meas, color=COLORS[foot], lw=1.3, label="measured")
-        axz.set_ylabel(f"{foot} ZMP x, foot frame (mm)")
-        axz.grid(True, lw=0.3)
-        axz.legend(loc="upper right", fontsize=8)
+        _ref_vs_meas(axz, t, ref, meas, COLORS[foot], f"{foot} ZMP x, foot frame (mm)")
         axz.text(0.005, 0.95, f"while supporting (reference weight >= {SUPPORT_WEIGHT})",
                  transform=axz.transAxes, va="top", fontsize=8)  # fmt: skip
     axes[-1].set_xlabel("t (s)")
