@@ -88,6 +88,20 @@ def _grid(tr, n=20001):
     return np.linspace(0.0, tr.duration, n)
 
 
+def _assert_loaded_zmp_in_x_range(tr: cz.ComZmpTrajectory, t: np.ndarray):
+    """The eq. (20) x range holds for each loaded foot's ZMP at times ``t`` (no tolerance);
+    returns, per foot, (loc, f) of :func:`_local` at the ticks the foot carries weight."""
+    s = tr.evaluate(t)
+    out = []
+    for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
+        loaded = w > 0.0
+        loc, f = _local(tr, foot, t[loaded], zmp[loaded])
+        assert np.all(loc[:, 0] >= tr.bounds.zmp_x_lower[f])
+        assert np.all(loc[:, 0] <= tr.bounds.zmp_x_upper[f])
+        out.append((loc, f))
+    return out
+
+
 def test_converged(traj) -> None:
     assert traj.converged
     assert 1 <= traj.iterations < PARAMS.max_iterations
@@ -149,16 +163,10 @@ def test_trajectory_is_continuous_and_follows_the_transition(traj) -> None:
 
 
 def test_loaded_zmp_within_bounds(traj) -> None:
-    t = _grid(traj)
-    s = traj.evaluate(t)
     b = traj.bounds
     half = SOLE.width / 2 - PARAMS.zmp_margin_y
     worst = 0.0
-    for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
-        loaded = w > 0.0
-        loc, f = _local(traj, foot, t[loaded], zmp[loaded])
-        # eq. (20) range, no tolerance
-        assert np.all(loc[:, 0] >= b.zmp_x_lower[f]) and np.all(loc[:, 0] <= b.zmp_x_upper[f])
+    for loc, f in _assert_loaded_zmp_in_x_range(traj, _grid(traj)):
         # the optimisation bounds (eq. (20) minus margins), up to the penalty tolerance
         over = np.maximum.reduce(
             [
@@ -328,13 +336,7 @@ def test_fifty_step_walk_structured_solve() -> None:
     sf = tr.evaluate(tr.duration)
     np.testing.assert_allclose(sf.com[:2], [fs[-1].x, 0.0], atol=1e-3)
     np.testing.assert_allclose(sf.com_vel, 0.0, atol=1e-3)
-    t = _grid(tr, 50001)
-    s = tr.evaluate(t)
-    for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
-        loaded = w > 0.0
-        loc, f = _local(tr, foot, t[loaded], zmp[loaded])
-        assert np.all(loc[:, 0] >= tr.bounds.zmp_x_lower[f])
-        assert np.all(loc[:, 0] <= tr.bounds.zmp_x_upper[f])
+    _assert_loaded_zmp_in_x_range(tr, _grid(tr, 50001))
 
 
 def _random_walk(seed: int):
@@ -379,13 +381,7 @@ def test_random_walks(seed: int) -> None:
         sf.com[:2], [(fs[-1].x + fs[-2].x) / 2, (fs[-1].y + fs[-2].y) / 2], atol=1e-3
     )
     np.testing.assert_allclose(sf.com_vel, 0.0, atol=1e-3)
-    t = _grid(tr, 5001)
-    s = tr.evaluate(t)
-    for foot, zmp, w in (("right", s.zmp_r, s.w_r), ("left", s.zmp_l, s.w_l)):
-        loaded = w > 0.0
-        loc, f = _local(tr, foot, t[loaded], zmp[loaded])
-        assert np.all(loc[:, 0] >= tr.bounds.zmp_x_lower[f])
-        assert np.all(loc[:, 0] <= tr.bounds.zmp_x_upper[f])
+    for loc, _f in _assert_loaded_zmp_in_x_range(tr, _grid(tr, 5001)):
         assert np.all(np.abs(loc[:, 1]) <= SOLE.width / 2 - PARAMS.zmp_margin_y + PENALTY_TOL)
     if len(ph) < 30:
         d = solve_com_zmp(fs, ph, SOLE, PARAMS, h, "dense")
