@@ -10,7 +10,7 @@ import sys
 from planner.errors import HeeltoeError
 
 #: Sub-commands in the order ``heeltoe --help`` lists them.
-COMMANDS = ("plan", "model", "run", "replay", "plot", "info")
+COMMANDS = ("plan", "model", "run", "torques", "replay", "plot", "info")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -23,12 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Plan the scenario, simulate it headless at 1 ms with the whole-body "
         "controller and print the run summary (JSON). Exit status 1 if the robot falls.",
     )
-    p.add_argument(
-        "scenario",
-        nargs="?",
-        default=str(DEFAULT_SCENARIO),
-        help=f"scenario TOML (default: {DEFAULT_SCENARIO.name})",
-    )
+    add_scenario_arguments(p)
     p.add_argument("--summary", metavar="OUT.json", help="also write the summary to this file")
     p.add_argument(
         "--qp",
@@ -46,17 +41,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="rate of /tf, /sim/state and /scene/markers in the log (>= 100 Hz, default 100; "
         "the /ts time series are always logged every 1 ms tick)",
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run_command)
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """The optional SCENARIO (default: the Talos walk that must succeed) and
+    ``--dynamics-filter PASSES`` (checked by :func:`dynamics_filter_params`)."""
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        default=str(DEFAULT_SCENARIO),
+        help=f"scenario TOML (default: {DEFAULT_SCENARIO.name})",
+    )
     p.add_argument(
         "--dynamics-filter",
         metavar="PASSES",
         type=int,
         default=None,
-        help="passes of the whole-body correction of the plan's CoM before the run "
-        "(control.dynamics_filter; default: DynamicsFilterParams.iterations; 0: the CoM as "
-        "planned)",
+        help="passes of the whole-body correction of the plan's CoM (control.dynamics_filter; "
+        "default: DynamicsFilterParams.iterations; 0: the CoM as planned)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(func=run_command)
 
 
 def longest_step(footsteps: Any) -> float:
@@ -85,6 +90,20 @@ def scenario_robot(sc: Any) -> Any:
         ) from None
 
 
+def dynamics_filter_params(passes: int | None) -> Any:
+    """``DynamicsFilterParams`` with ``passes`` iterations (None: the default); a negative
+    count is a one-line HeeltoeError naming ``--dynamics-filter``."""
+    from dataclasses import replace
+
+    from control.dynamics_filter import DynamicsFilterParams
+    from planner.errors import HeeltoeError
+
+    if passes is not None and passes < 0:
+        raise HeeltoeError(f"--dynamics-filter: {passes} not allowed; allowed: >= 0")
+    dyn = DynamicsFilterParams()
+    return dyn if passes is None else replace(dyn, iterations=passes)
+
+
 def run_scenario(
     path: str,
     qp: str | None = None,
@@ -101,16 +120,13 @@ def run_scenario(
     from dataclasses import replace
 
     from control.controller import ControllerParams
-    from control.dynamics_filter import DynamicsFilterParams
     from control.qp_backends import DEFAULT_BACKEND, make_backend
-    from planner.errors import HeeltoeError
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
 
-    if filter_passes is not None and filter_passes < 0:  # before planning
-        raise HeeltoeError(f"--dynamics-filter: {filter_passes} not allowed; allowed: >= 0")
+    dyn = dynamics_filter_params(filter_passes)  # before planning
     if log and not log_rate_hz >= MIN_RATE_HZ:  # before planning: nothing is written
         raise LogError(
             f"--log-rate: {log_rate_hz:g} Hz not allowed; allowed: >= {MIN_RATE_HZ:g} Hz"
@@ -120,9 +136,6 @@ def run_scenario(
     backend = qp or DEFAULT_BACKEND
     make_backend(backend)  # unknown name: one-line error before planning
     pl = make_plan(sc)
-    dyn = DynamicsFilterParams()
-    if filter_passes is not None:
-        dyn = replace(dyn, iterations=filter_passes)
     options = RunOptions(
         controller=replace(ControllerParams(), qp_backend=backend), dynamics_filter=dyn
     )

@@ -1,0 +1,128 @@
+"""``heeltoe torques [SCENARIO]``: the joint torques the plan needs, against the motor limits.
+
+Plans the scenario, applies the dynamics filter exactly as ``heeltoe run`` does, replays the
+plan through the loop's IK (kinematics only) and computes with RNEA the joint torques that
+walking it exactly would take in single support (:mod:`control.torque_demand`). Prints, per
+leg joint and role (stance / swing), the 95th and 99th percentile and the maximum of
+|tau| / limit over single support, the upper-body joints that need the most, and the plan's
+own peak CoM speed over one step period. No MuJoCo step is taken: the numbers belong to the
+plan and the IK, not to the controller. Exit status 0, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.commands.run import add_scenario_arguments
+
+#: percentiles of |tau| / limit reported per joint
+PERCENTILES = (95.0, 99.0)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "torques",
+        help="joint torques the plan needs in single support, against the motor limits",
+        description="Replay the (dynamics-filtered) plan through the controller's IK and print "
+        "the joint torques exact tracking would take in single support (RNEA), as fractions of "
+        "the motors' effort limits: is the plan feasible for the robot?",
+    )
+    add_scenario_arguments(p)
+    p.add_argument("--json", metavar="OUT.json", help="also write the figures to this file")
+    p.set_defaults(func=run)
+
+
+def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]:
+    """Figures of ``heeltoe torques`` for scenario ``path`` (see the module docstring)."""
+    from control.dynamics_filter import replay
+    from control.torque_demand import single_support_torques
+    from planner.plan import plan as make_plan
+    from planner.scenario import load_scenario
+    from sim.commands.run import dynamics_filter_params, scenario_robot
+    from sim.runner import RunOptions, Simulation
+    from sim.summary import KMH_PER_MPS, peak_window_speed
+
+    dyn = dynamics_filter_params(filter_passes)
+    sc = load_scenario(path)
+    robot = scenario_robot(sc)
+    pl = make_plan(sc)
+    # the loop's IK and the filtered plan, built exactly as for heeltoe run
+    sim = Simulation(pl, robot, sc.sole, RunOptions(dynamics_filter=dyn))
+    res = replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
+    feet = tuple(f.sole_frame for f in robot.feet)
+
+    def contacts(t: float) -> tuple[bool, bool]:
+        s = sim.plan.sample(t)
+        return s.contact_r, s.contact_l
+
+    demand = single_support_torques(sim.pin_model, res, contacts, feet)
+    period = sc.timing.ssp + sc.timing.dsp
+    joints: list[dict[str, Any]] = []
+
+    def add(name: str, role: str, limit: float, r: np.ndarray) -> None:
+        stats = {f"p{p:g}": float(np.percentile(r, p)) for p in PERCENTILES}
+        joints.append(
+            {"joint": name, "role": role, "limit_nm": float(limit), **stats, "max": float(r.max())}
+        )
+
+    names, limits = demand.joint_names, demand.limits
+    if demand.t.size:
+        for role in ("stance", "swing"):
+            r = demand.leg_ratio(role)
+            for i in range(r.shape[1]):
+                pair = f"{names[demand.legs[0][i]]} / {names[demand.legs[1][i]]}"
+                add(pair, role, limits[demand.legs[0][i]], r[:, i])
+        in_legs = set(np.concatenate(demand.legs).tolist())
+        ratio = demand.ratio
+        for j in range(len(names)):
+            if j not in in_legs:
+                add(names[j], "upper body", limits[j], ratio[:, j])
+    return {
+        "scenario": sc.path,
+        "robot": robot.name,
+        "dynamics_filter_mm": [round(1e3 * e, 2) for e in sim.dynamics_filter_rms_m],
+        "plan_peak_speed_kmh": KMH_PER_MPS * peak_window_speed(res.t, res.com[:, 0], period),
+        "single_support_ticks": int(demand.t.size),
+        "joints": joints,
+    }
+
+
+def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
+    """Text table of :func:`torque_report`: leg joints by role, the upper-body joints with
+    the highest 95th percentile, and the joints over their limit for more than 5 % of single
+    support."""
+    pk = [f"p{p:g}" for p in PERCENTILES]
+    head = f"{'joint':44s} {'role':10s} {'limit N m':>9s} " + " ".join(f"{k:>6s}" for k in pk)
+    lines = [
+        f"scenario {rep['scenario']} ({rep['robot']}): plan peak CoM speed "
+        f"{rep['plan_peak_speed_kmh']:.2f} km/h over one step period; dynamics filter residual "
+        f"(mm) {rep['dynamics_filter_mm']}",
+        f"|tau| / limit over {rep['single_support_ticks']} single-support ticks (RNEA on the "
+        "IK's replay of the plan):",
+        head + f" {'max':>6s}",
+    ]
+    legs = [j for j in rep["joints"] if j["role"] != "upper body"]
+    upper = sorted(
+        (j for j in rep["joints"] if j["role"] == "upper body"), key=lambda j: -j[pk[0]]
+    )[:upper_body_rows]
+    for j in legs + upper:
+        vals = " ".join(f"{j[k]:6.2f}" for k in (*pk, "max"))
+        lines.append(f"{j['joint']:44s} {j['role']:10s} {j['limit_nm']:9.1f} {vals}")
+    over = [f"{j['joint']} ({j['role']}, {j[pk[0]]:.2f})" for j in rep["joints"] if j[pk[0]] > 1]
+    lines.append(
+        "over the limit for more than 5 % of single support: " + (", ".join(over) or "none")
+    )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    rep = torque_report(args.scenario, args.dynamics_filter)
+    print(format_report(rep))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rep, indent=2) + "\n", encoding="utf-8")
+    return 0
