@@ -333,12 +333,24 @@ class WholeBodyController:
         # correction of the IK needs the frames): forward kinematics with zero acceleration
         # (drift terms), joint Jacobians, M (whole, symmetric), h, CoM and its velocity
         pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
+        # sole-frame Jacobians and drift accelerations; getFrameJacobian also sets the feet's
+        # data.oMf (the only frames used: no updateFramePlacements)
+        fr, fl = self.foot_ids
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        Js = (
+            pin.getFrameJacobian(model, data, fr, lwa),
+            pin.getFrameJacobian(model, data, fl, lwa),
+        )
+        Jdvs = (
+            pin.getFrameClassicalAcceleration(model, data, fr, lwa).vector,
+            pin.getFrameClassicalAcceleration(model, data, fl, lwa).vector,
+        )
         t_ik = time.perf_counter()
         q_des, v_des, a_ff = self.ik.step(self._ik_sample(sample))
         t1 = time.perf_counter()
-        M = data.M.copy()
-        h = data.nle.copy()
+        # views on self.data, valid until the next computeAllTerms (this tick's QP input)
+        M = data.M
+        h = data.nle
         qdd_des = a_ff.copy()
         e_q = q_des[7:] - q[7:]  # joint errors, shared with the PD drive
         e_v = v_des[6:] - v[6:]
@@ -349,11 +361,12 @@ class WholeBodyController:
         e0, e1, e2 = pin.log3(base_rot.T @ R_ik).tolist()
         d0, d1, d2 = v_des[3:6].tolist()
         m0, m1, m2 = v[3:6].tolist()
+        a0, a1, a2 = a_ff[3:6].tolist()
         kp_b, kd_b = p.kp_base, p.kd_base
-        qdd_des[3:6] += (
-            kp_b * e0 + kd_b * (d0 - m0),
-            kp_b * e1 + kd_b * (d1 - m1),
-            kp_b * e2 + kd_b * (d2 - m2),
+        qdd_des[3:6] = (
+            a0 + (kp_b * e0 + kd_b * (d0 - m0)),
+            a1 + (kp_b * e1 + kd_b * (d1 - m1)),
+            a2 + (kp_b * e2 + kd_b * (d2 - m2)),
         )
         n_bal = balance_moment(p.balance, base_rot, gyro, rot_ref=R_ik)
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
@@ -365,7 +378,6 @@ class WholeBodyController:
         omega = math.sqrt(_G / max(s_com[2] - s_zmp[2], 0.1))
         # the plan relative to where the support feet really are: its CoM and ZMP move with
         # the weighted displacement of the loaded soles from their planned positions
-        fr, fl = self.foot_ids
         oMf = data.oMf
         M_feet = (oMf[fr], oMf[fl])
         R_feet = (M_feet[0].rotation, M_feet[1].rotation)
@@ -418,16 +430,11 @@ class WholeBodyController:
                 sample.pitch_l,
             ),
         )
-        Js, Jdvs, a_des, w_des, loaded, geoms = [], [], [], [], [], []
+        a_des, w_des, loaded, geoms = [], [], [], []
         cops = [None, None]
         kd_c = p.kd_contact
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
-            fid = self.foot_ids[i]
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            Js.append(J)
-            Jdvs.append(
-                pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-            )
+            J = Js[i]
             v_ref = vel.tolist() + angvel.tolist()
             prev = self._prev_ref_vel[i]
             self._prev_ref_vel[i] = v_ref
@@ -467,8 +474,8 @@ class WholeBodyController:
             M,
             h,
             qdd_des,
-            tuple(Js),
-            tuple(Jdvs),
+            Js,
+            Jdvs,
             tuple(a_des),
             tuple(w_des),
             tuple(loaded),

@@ -24,20 +24,25 @@ import math
 from dataclasses import dataclass
 from operator import sub
 
+import mujoco
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv
 
 from control.qp_backends import solve_box_qp
 
 _ZERO_AM = [0.0, 0.0, 0.0]
 
 
-def _dposv(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, int]:
-    """Solve H x = g for symmetric positive definite H (LAPACK dposv, without the checks of
-    numpy.linalg.solve, several times faster on 38 x 38)."""
-    _, x, info = dposv(H, g, lower=False, overwrite_a=False, overwrite_b=False)
-    return x, info
+def cholesky_solve(L: np.ndarray, g: np.ndarray) -> np.ndarray | None:
+    """Solve H x = g for symmetric positive definite H (n, n), given in ``L`` (C order),
+    which is overwritten by its Cholesky factor (MuJoCo's ``mju_cholFactor`` /
+    ``mju_cholSolve``: on 38 x 38 about half the time of LAPACK ``dposv`` through scipy,
+    most of which is call overhead). Returns x (n,), or None if H is not positive definite."""
+    if mujoco.mju_cholFactor(L, 0.0) < L.shape[0]:
+        return None
+    x = np.empty(L.shape[0])
+    mujoco.mju_cholSolve(x, L, g)
+    return x
 
 
 @dataclass(frozen=True)
@@ -192,6 +197,7 @@ class WholeBodyIk:
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
             self.v_max[self.locked] = 0.0
+        self._mass = float(pin.computeTotalMass(model))
         self._J = np.zeros((21, nv))
         w = np.empty(21)
         w[0:3] = p.w_com
@@ -255,15 +261,20 @@ class WholeBodyIk:
         model, data, p, q = self.model, self.data, self.params, self.q
         J = self._J  # stacked task rows, filled in place; right-hand sides b as floats
         if self._am:
-            # centroidal map first: its forward pass serves the joint Jacobians below
-            J[18:21] = pin.computeCentroidalMap(model, data, q)[3:]
+            # centroidal map first: its forward pass serves the joint Jacobians below, its
+            # linear rows are the CoM Jacobian times the mass (and it leaves the CoM in
+            # data.com[0])
+            Ag = pin.computeCentroidalMap(model, data, q)
+            J[18:21] = Ag[3:]
+            np.divide(Ag[:3], self._mass, out=J[0:3])
             pin.computeJointJacobians(model, data)
         else:
             pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+            J[0:3] = pin.jacobianCenterOfMass(model, data, False)
         # CoM (rows 0:3); the right-hand sides are built from Python floats (a numpy call on
-        # a (3,) vector costs more than its arithmetic)
-        J[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        # a (3,) vector costs more than its arithmetic). The frame placements data.oMf of the
+        # feet and the base are those that getFrameJacobian sets below (no
+        # updateFramePlacements: the other frames are not used)
         k = p.k_com
         b = [
             v + k * (r - c)
@@ -304,7 +315,7 @@ class WholeBodyIk:
         np.multiply(J, self._W, out=Jw)
         np.multiply(b, self._sqrt_w, out=bw)
         np.matmul(Jw.T, Jw, out=H)
-        H += self._h_const
+        H += self._h_const  # H is factored in place below (rebuilt if the box QP needs it)
         np.matmul(Jw.T, bw, out=g)
         # posture (row 0) and the position limits reached within limit_gain of a period (rows
         # 1, 2: upper, lower), one pass over the joints
@@ -319,20 +330,27 @@ class WholeBodyIk:
         np.minimum(self.v_max[6:], tmp[1], out=ub[6:])
         np.maximum(self._neg_v_max[6:], tmp[2], out=lb[6:])
         np.minimum(lb, ub, out=lb)
-        v, info = _dposv(H, g)
-        if info != 0:  # not positive definite (cannot happen with w_damp > 0)
-            v = np.linalg.lstsq(H, g, rcond=None)[0]
+        v = cholesky_solve(H, g)
+        if v is None:  # not positive definite (cannot happen with w_damp > 0)
+            v = np.linalg.lstsq(self._hessian(), g, rcond=None)[0]
         # largest of v - ub and lb - v (Python floats: cheaper than numpy reductions here)
         vl = v.tolist()
         violation = max(max(map(sub, vl, ub.tolist())), max(map(sub, lb.tolist(), vl)))
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
-            vb = solve_box_qp(H.copy(), -g, lb.copy(), ub.copy())
+            vb = solve_box_qp(self._hessian(), -g, lb.copy(), ub.copy())
             if vb is not None:
                 return vb
         if violation > 0.0:
             np.clip(v, lb, ub, out=v)
         return v
+
+    def _hessian(self) -> np.ndarray:
+        """(nv, nv) the Hessian of the last :meth:`solve_velocity` (a new array; the work
+        buffer holds its Cholesky factor)."""
+        H = self._Jw.T @ self._Jw
+        H += self._h_const
+        return H
 
     def step(self, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired state at the sample's time, then advance the configuration one period.
