@@ -217,10 +217,11 @@ class IdQp:
         self._neg_wf = -self._wf
         self._q = np.zeros(n)
         self._C = np.zeros((m, n))
-        self._lo = np.full(m, -np.inf)
-        self._hi = np.full(m, np.inf)
-        self._lb = np.full(n, -np.inf)
-        self._ub = np.full(n, np.inf)
+        # bounds stacked as [lb; lo] and [ub; hi] (the layout daqp takes), used through views
+        self._lower = np.full(n + m, -np.inf)
+        self._upper = np.full(n + m, np.inf)
+        self._lb, self._lo = self._lower[:n], self._lower[n:]
+        self._ub, self._hi = self._upper[:n], self._upper[n:]
         self._loaded_prev: list[bool | None] = [None, None]
         self._S_cone = np.empty((N_CONE_ROWS, 6))
         self._S_cone_src: np.ndarray | None = None
@@ -301,7 +302,11 @@ class IdQp:
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution."""
-        res = self.backend.solve(*self.build(inp))
+        P, q, C, lo, hi, lb, ub = self.build(inp)
+        if hasattr(self.backend, "solve_stacked"):
+            res = self.backend.solve_stacked(P, q, C, self._lower, self._upper)
+        else:
+            res = self.backend.solve(P, q, C, lo, hi, lb, ub)
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x

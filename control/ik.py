@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from operator import sub
 
 import mujoco
 import numpy as np
@@ -224,6 +223,12 @@ class WholeBodyIk:
         self._target_gains[0] = self._w_post_k
         self._target_gains[1:] = p.limit_gain
         self._tmp = np.empty((3, nv - 6))
+        # joint parts (views) of the work arrays above, taken once
+        self._v_max_j, self._neg_v_max_j = self.v_max[6:], self._neg_v_max[6:]
+        self._ub_j, self._lb_j = self._bounds[0, 6:], self._bounds[1, 6:]
+        self._g_j = self._g[6:]
+        self._tmp_limits = self._tmp[1:]
+        self._excess = np.empty((2, nv))
 
     def fresh(self) -> WholeBodyIk:
         """A new IK with the same model, frames, posture, period, weights and locked joints,
@@ -322,27 +327,30 @@ class WholeBodyIk:
         tmp = self._tmp
         np.subtract(self._q_targets, q[7:], out=tmp)
         tmp *= self._target_gains
-        tmp[1:] /= self.dt
-        g[6:] += tmp[0]
+        self._tmp_limits /= self.dt
+        self._g_j += tmp[0]
         # bounds: velocity limits and those position limits
         bounds = self._bounds
         ub, lb = bounds[0], bounds[1]
-        np.minimum(self.v_max[6:], tmp[1], out=ub[6:])
-        np.maximum(self._neg_v_max[6:], tmp[2], out=lb[6:])
+        np.minimum(self._v_max_j, tmp[1], out=self._ub_j)
+        np.maximum(self._neg_v_max_j, tmp[2], out=self._lb_j)
         np.minimum(lb, ub, out=lb)
         v = cholesky_solve(H, g)
         if v is None:  # not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(self._hessian(), g, rcond=None)[0]
-        # largest of v - ub and lb - v (Python floats: cheaper than numpy reductions here)
-        vl = v.tolist()
-        violation = max(max(map(sub, vl, ub.tolist())), max(map(sub, lb.tolist(), vl)))
+        # largest of v - ub and lb - v: one reduction over both rows
+        excess = self._excess
+        np.subtract(v, ub, out=excess[0])
+        np.subtract(lb, v, out=excess[1])
+        violation = excess.max()
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped
             self.limit_hits += 1
             vb = solve_box_qp(self._hessian(), -g, lb.copy(), ub.copy())
             if vb is not None:
                 return vb
-        if violation > 0.0:
-            np.clip(v, lb, ub, out=v)
+        if violation > 0.0:  # = np.clip(v, lb, ub) (lb <= ub), without its overhead
+            np.maximum(v, lb, out=v)
+            np.minimum(v, ub, out=v)
         return v
 
     def _hessian(self) -> np.ndarray:

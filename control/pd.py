@@ -40,11 +40,13 @@ def pd_torque_from_errors(
     tau_des: np.ndarray,
     e_q: np.ndarray,
     e_qd: np.ndarray,
+    neg_tau_limit: np.ndarray | None = None,
 ) -> np.ndarray:
-    """:func:`pd_torque` from the errors e_q = q_des - q and e_qd = qd_des - qd (n,)."""
+    """:func:`pd_torque` from the errors e_q = q_des - q and e_qd = qd_des - qd (n,);
+    ``neg_tau_limit``: ``-tau_limit`` if the caller keeps it (saves an array per call)."""
     tau = tau_des + gains.kp * e_q + gains.kd * e_qd
     # = np.clip(tau, -tau_limit, tau_limit), without np.clip's Python-level overhead
-    np.maximum(tau, -tau_limit, out=tau)
+    np.maximum(tau, -tau_limit if neg_tau_limit is None else neg_tau_limit, out=tau)
     return np.minimum(tau, tau_limit, out=tau)
 
 

@@ -85,6 +85,15 @@ class DaqpBackend:
         ):
             shapes = f"P {P.shape}, q ({n},), C {C.shape}, lo/hi ({lo.size}, {hi.size})"
             return QpResult(None, "error", 0.0, f"daqp: inconsistent shapes: {shapes}")
+        self._buffers(n, m)
+        bu, bl = self._bu, self._bl
+        np.minimum(ub, _INF, out=bu[:n])
+        np.maximum(lb, -_INF, out=bl[:n])
+        np.minimum(hi, _INF, out=bu[n:])
+        np.maximum(lo, -_INF, out=bl[n:])
+        return self._solve_clipped(P, q, C)
+
+    def _buffers(self, n: int, m: int) -> None:
         if self._nm != (n, m):
             self._nm = (n, m)
             self._bu = np.empty(n + m)
@@ -92,11 +101,21 @@ class DaqpBackend:
             self._sense = np.zeros(n + m, dtype=np.intc)  # = ctypes c_int
             self._eq = np.empty(n + m, dtype=bool)
             self._five = np.full(n + m, 5, dtype=np.intc)
+
+    def solve_stacked(self, P, q, C, lower, upper) -> QpResult:
+        """:meth:`solve` with the bounds stacked: ``lower`` = [lb; lo], ``upper`` = [ub; hi]
+        ((n + m,) each; what daqp takes, so two copies fewer per call)."""
+        n, m = q.size, C.shape[0]
+        if P.shape != (n, n) or C.shape != (m, n) or lower.size != n + m or upper.size != n + m:
+            return QpResult(None, "error", 0.0, "daqp: inconsistent shapes of stacked bounds")
+        self._buffers(n, m)
+        np.minimum(upper, _INF, out=self._bu)
+        np.maximum(lower, -_INF, out=self._bl)
+        return self._solve_clipped(P, q, C)
+
+    def _solve_clipped(self, P, q, C) -> QpResult:
+        """Solve with the bounds already in ``self._bl``/``self._bu`` (clipped to +-1e20)."""
         bu, bl, sense, eq = self._bu, self._bl, self._sense, self._eq
-        np.minimum(ub, _INF, out=bu[:n])
-        np.maximum(lb, -_INF, out=bl[:n])
-        np.minimum(hi, _INF, out=bu[n:])
-        np.maximum(lo, -_INF, out=bl[n:])
         # equality (lo >= hi, lb >= ub; clipping keeps the order): 5 = active + immutable
         np.greater_equal(bl, bu, out=eq)
         np.multiply(eq, self._five, out=sense)

@@ -200,6 +200,7 @@ class Simulation:
         R_site = d0.site_xmat[imu_site].reshape(3, 3)
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
         self._R_off_T = self._R_off.T.copy()
+        self._R_off_rows = self._R_off.tolist()
         self._R_site = np.empty(9)
         # per tick, the IMU's kinematics on the model reduced to the joints between the base
         # and the IMU (the others locked; same joint and frame placements, less work)
@@ -281,7 +282,7 @@ class Simulation:
         sd = d.sensordata
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
         R_I = R_site.reshape(3, 3) @ self._R_off_T
-        w_I = mat_vec(self._R_off, sd[self._gyro_adr : self._gyro_adr + 3])
+        w_I = mat_vec(self._R_off_rows, sd[self._gyro_adr : self._gyro_adr + 3])
         R_base = (R_I @ R_bI.T).tolist()
         q[3:7] = matrix_quat(R_base)
         # base angular rate, base frame
