@@ -37,22 +37,28 @@ def balance_moment(
     gyro: np.ndarray,
     omega_ref: np.ndarray | None = None,
     rot_ref: np.ndarray | None = None,
+    rot_err: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """(3,) balance moment (N m, world axes).
 
     Args:
-        base_rot: (3, 3) base orientation (from the IMU), body to world.
+        base_rot: (3, 3) base orientation (from the IMU), body to world (an array, or its
+            nested rows).
         gyro: (3,) base angular rate in the base BODY frame (rad/s), as the gyro reads it.
         omega_ref: (3,) reference angular rate, world axes (default zero).
         rot_ref: (3, 3) reference base orientation (default: no orientation feedback).
+        rot_err: e_R = log(R_base R_ref^T) (world axes) if the caller has it (instead of
+            ``rot_ref``).
     """
     ox, oy, oz = mat_vec(base_rot, gyro)
     if omega_ref is not None:
         rx, ry, rz = omega_ref.tolist()
         ox, oy, oz = ox - rx, oy - ry, oz - rz
     n0, n1, n2 = -params.k_roll * ox, -params.k_pitch * oy, -params.k_yaw * oz
-    if rot_ref is not None and (params.kr_roll or params.kr_pitch or params.kr_yaw):
-        e0, e1, e2 = pin.log3(base_rot @ rot_ref.T).tolist()
+    if rot_err is None and rot_ref is not None:
+        rot_err = pin.log3(np.asarray(base_rot) @ rot_ref.T).tolist()
+    if rot_err is not None and (params.kr_roll or params.kr_pitch or params.kr_yaw):
+        e0, e1, e2 = rot_err
         n0 -= params.kr_roll * e0
         n1 -= params.kr_pitch * e1
         n2 -= params.kr_yaw * e2

@@ -357,6 +357,7 @@ class WholeBodyController:
         e_v = v_des[6:] - v[6:]
         qdd_des[6:] += p.kp_acc * e_q + p.kd_acc * e_v
         base_rot = data.oMi[1].rotation
+        base_rows = base_rot.tolist()
         # base orientation towards the IK's (upright) base, local frame
         R_ik = quat_matrix(q_des[3:7])
         e0, e1, e2 = pin.log3(base_rot.T @ R_ik).tolist()
@@ -369,7 +370,9 @@ class WholeBodyController:
             a1 + (kp_b * e1 + kd_b * (d1 - m1)),
             a2 + (kp_b * e2 + kd_b * (d2 - m2)),
         )
-        n_bal = balance_moment(p.balance, base_rot, gyro, rot_ref=R_ik)
+        # log(R_base R_ik^T) = -R_base log(R_base^T R_ik): the same error in world axes
+        r0, r1, r2 = mat_vec(base_rows, (e0, e1, e2))
+        n_bal = balance_moment(p.balance, base_rows, gyro, rot_err=(-r0, -r1, -r2))
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = data.com[0].copy()
         com_vel = data.vcom[0].copy()

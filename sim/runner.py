@@ -199,17 +199,27 @@ class Simulation:
         R_frame = self._imu_data.oMf[self._imu_frame].rotation
         R_site = d0.site_xmat[imu_site].reshape(3, 3)
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
-        self._R_off_T = self._R_off.T.copy()
-        self._R_off_rows = self._R_off.tolist()
         self._R_site = np.empty(9)
         # per tick, the IMU's kinematics on the model reduced to the joints between the base
-        # and the IMU (the others locked; same joint and frame placements, less work)
+        # and the IMU (the others locked; same joint and frame placements, less work), with
+        # a frame "imu_site" on the IMU link in the axes of the MuJoCo IMU site (so that the
+        # sensor readings need no further rotation)
         pm = self.pin_model
         chain = [j for j in pm.supports[pm.frames[self._imu_frame].parentJoint] if j > 1]
         locked = [j for j in range(2, pm.njoints) if j not in chain]
         self._imu_model = pin.buildReducedModel(pm, locked, pin.neutral(pm))
+        imu_rframe = self._imu_model.getFrameId(robot.imu_link)
+        f_imu = self._imu_model.frames[imu_rframe]
+        self._imu_rframe = self._imu_model.addFrame(
+            pin.Frame(
+                "imu_site",
+                f_imu.parentJoint,
+                imu_rframe,
+                f_imu.placement * pin.SE3(self._R_off, np.zeros(3)),
+                pin.FrameType.OP_FRAME,
+            )
+        )
         self._imu_rdata = self._imu_model.createData()
-        self._imu_rframe = self._imu_model.getFrameId(robot.imu_link)
         kept = [self._imu_model.joints[self._imu_model.getJointId(pm.names[j])] for j in chain]
         self._imu_q_src = np.array([pm.joints[j].idx_q for j in chain], dtype=np.int64)
         self._imu_v_src = np.array([pm.joints[j].idx_v for j in chain], dtype=np.int64)
@@ -275,18 +285,17 @@ class Simulation:
         q_rel[self._imu_q_dst] = q[self._imu_q_src]
         v_rel[self._imu_v_dst] = v[self._imu_v_src]
         pin.forwardKinematics(model, idata, q_rel, v_rel)
-        R_bI = pin.updateFramePlacement(model, idata, frame).rotation
+        # R_bS: IMU site axes in the base frame; w_rel: IMU rate relative to the base
+        R_bS = pin.updateFramePlacement(model, idata, frame).rotation
         w_rel = pin.getFrameVelocity(model, idata, frame, pin.WORLD).angular
-        # IMU readings, site axes -> Pinocchio IMU frame axes
+        # IMU readings (site axes): base orientation R_site R_bS^T, rate R_bS w_site - w_rel
         R_site = self._R_site
         sd = d.sensordata
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
-        R_I = R_site.reshape(3, 3) @ self._R_off_T
-        w_I = mat_vec(self._R_off_rows, sd[self._gyro_adr : self._gyro_adr + 3])
-        R_base = (R_I @ R_bI.T).tolist()
+        R_base = (R_site.reshape(3, 3) @ R_bS.T).tolist()
         q[3:7] = matrix_quat(R_base)
         # base angular rate, base frame
-        w0, w1, w2 = mat_vec(R_bI, w_I)
+        w0, w1, w2 = mat_vec(R_bS, sd[self._gyro_adr : self._gyro_adr + 3])
         r0, r1, r2 = w_rel.tolist()
         gyro = np.array((w0 - r0, w1 - r1, w2 - r2))
         v[3:6] = gyro
