@@ -94,34 +94,36 @@ def cone_rows(
     origin: F = R^T f, N = R^T (n - r x f), r = offset.
     """
     S = (_cone_template(params) if template is None else template).copy()
-    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, np.zeros((6, 6)), geom)
+    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, geom)
 
 
-def write_cone_rows(
-    out: np.ndarray, S: np.ndarray, T: np.ndarray, geom: ContactGeometry
-) -> np.ndarray:
-    """:func:`cone_rows` written into ``out`` (11, 6), without allocating: out = S T.
+def write_cone_rows(out: np.ndarray, S: np.ndarray, geom: ContactGeometry) -> np.ndarray:
+    """:func:`cone_rows` written into ``out`` without allocating: out = S T.
 
-    ``S`` (11, 6) is a copy of the template whose CoP entries (column F_z, rows 5-8) are set
-    here; ``T`` is a (6, 6) buffer whose upper-right block is zero, filled here with the
-    blocks [[R^T, 0], [-R^T [r]x, R^T]] so that S [F; N] is one product (S T) w.
+    ``out``: (11, 6), or the same memory viewed as (11, 2, 3) (the caller may keep that
+    view). ``S`` (11, 6): a C-contiguous copy of the template whose CoP entries (column F_z,
+    rows 5-8) are set here. With T = [[R^T, 0], [-R^T [r]x, R^T]], S T is the two 3-column
+    blocks of S times R^T (one stacked product), plus S_N (-R^T [r]x) in the force columns
+    when the contact origin is offset from the sole origin.
     """
     S[5, 2] = -geom.x_max
     S[6, 2] = geom.x_min
     S[7, 2] = -geom.y_max
     S[8, 2] = geom.y_min
     RT = geom.rot.T
-    T[:3, :3] = RT
-    T[3:, 3:] = RT
+    o3 = out if out.ndim == 3 else out.reshape(N_CONE_ROWS, 2, 3)
+    np.matmul(S.reshape(N_CONE_ROWS, 2, 3), RT, out=o3)
     r0, r1, r2 = geom.offset.tolist()
     if r0 or r1 or r2:
         # -R^T [r]x, row by row: -(u x ...) with [r]x y = r x y
-        T[3:, :3] = [
-            (u2 * r1 - u1 * r2, u0 * r2 - u2 * r0, u1 * r0 - u0 * r1) for u0, u1, u2 in RT.tolist()
-        ]
-    else:
-        T[3:, :3] = 0.0
-    return np.matmul(S, T, out=out)
+        B = np.array(
+            [
+                (u2 * r1 - u1 * r2, u0 * r2 - u2 * r0, u1 * r0 - u0 * r1)
+                for u0, u1, u2 in RT.tolist()
+            ]
+        )
+        o3[:, 0, :] += S[:, 3:] @ B
+    return out
 
 
 @dataclass
@@ -225,14 +227,34 @@ class IdQp:
         self._loaded_prev: list[bool | None] = [None, None]
         self._S_cone = np.empty((N_CONE_ROWS, 6))
         self._S_cone_src: np.ndarray | None = None
-        self._T_cone = np.zeros((6, 6))
+        # per foot, the views that build() writes (taken once): C[:6] wrench columns,
+        # contact-acceleration rows of C, lo and hi, wrench part of q, cone block of C
+        # viewed as (11, 2, 3) (see write_cone_rows)
+        self._foot_views = []
+        for i in range(2):
+            c0, a0, r0 = nv + 6 * i, 6 + 6 * i, 18 + N_CONE_ROWS * i
+            cone = self._C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6].reshape(N_CONE_ROWS, 2, 3)
+            if not np.shares_memory(cone, self._C):  # reshape of this view never copies
+                raise RuntimeError("ID QP: cone block view is a copy")
+            self._foot_views.append(
+                (
+                    self._C[:6, c0 : c0 + 6],
+                    self._C[a0 : a0 + 6, :nv],
+                    self._lo[a0 : a0 + 6],
+                    self._hi[a0 : a0 + 6],
+                    self._q[c0 : c0 + 6],
+                    cone,
+                )
+            )
+        self._base_views = (self._q[:nv], self._C[:6, :nv], self._lo[:6], self._hi[:6])
 
     def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
-        """:func:`cone_rows` written into ``out`` (11, 6) with this object's buffers."""
+        """:func:`cone_rows` written into ``out`` (11, 6) or its (11, 2, 3) view with this
+        object's buffers."""
         if self._S_cone_src is not self._cone_S:  # new parameters: new template
             self._S_cone[:] = self._cone_S
             self._S_cone_src = self._cone_S
-        write_cone_rows(out, self._S_cone, self._T_cone, geom)
+        write_cone_rows(out, self._S_cone, geom)
 
     def build(self, inp: IdQpInput):
         """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.
@@ -243,11 +265,12 @@ class IdQp:
             self._alloc()
         P, Pd, q, C = self._P, self._Pd, self._q, self._C
         lo, hi, lb, ub = self._lo, self._hi, self._lb, self._ub
-        np.multiply(self._neg_wq, inp.qdd_des, out=q[:nv])
+        q_qdd, C_base, lo_base, hi_base = self._base_views
+        np.multiply(self._neg_wq, inp.qdd_des, out=q_qdd)
         # floating-base rows: M_b qdd - sum J_b^T w = -h_b
-        C[:6, :nv] = inp.M[:6]
-        np.negative(inp.h[:6], out=lo[:6])
-        hi[:6] = lo[:6]
+        C_base[:] = inp.M[:6]
+        np.negative(inp.h[:6], out=lo_base)
+        hi_base[:] = lo_base
         n_cone0 = 18
         tau_rows = 18 + 2 * N_CONE_ROWS
         for i in range(2):
@@ -270,7 +293,7 @@ class IdQp:
                         C[tau_rows:, c0 : c0 + 6] = 0.0
                     self._loaded_prev[i] = False
                 else:
-                    q[c0 : c0 + 6] = 0.0
+                    self._foot_views[i][4][:] = 0.0  # the wrench part of q
                 continue
             if self._loaded_prev[i] is not True:
                 lb[c0 : c0 + 6] = -np.inf
@@ -279,15 +302,16 @@ class IdQp:
                 hi[r0 : r0 + N_CONE_ROWS] = 0.0
                 self._loaded_prev[i] = True
             J = inp.J[i]
-            np.negative(J[:, :6].T, out=C[:6, c0 : c0 + 6])
+            C_w, C_acc, lo_acc, hi_acc, q_w, cone = self._foot_views[i]
+            np.negative(J[:, :6].T, out=C_w)
             # contact acceleration: J qdd + J' v = a_des
-            C[a0 : a0 + 6, :nv] = J
-            np.subtract(inp.a_des[i], inp.Jdv[i], out=lo[a0 : a0 + 6])
-            hi[a0 : a0 + 6] = lo[a0 : a0 + 6]
+            C_acc[:] = J
+            np.subtract(inp.a_des[i], inp.Jdv[i], out=lo_acc)
+            hi_acc[:] = lo_acc
             # wrench task
-            np.multiply(self._neg_wf, inp.w_des[i], out=q[c0 : c0 + 6])
+            np.multiply(self._neg_wf, inp.w_des[i], out=q_w)
             # cone: S T w <= 0, first row -Fz <= -f_min
-            self._cone_into(C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6], inp.geom[i])
+            self._cone_into(cone, inp.geom[i])
             hi[r0] = -p.f_min
         if self.n_tau:
             # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit

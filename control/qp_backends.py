@@ -166,6 +166,7 @@ class OsqpBackend:
             adaptive_rho=True,
         )
         self._solver = None
+        self._raw = None
         self._shape: tuple[int, int] | None = None
         self._P_mask: np.ndarray | None = None
         self._C_mask: np.ndarray | None = None
@@ -201,7 +202,13 @@ class OsqpBackend:
         self._A_C_pos = np.flatnonzero(in_C)
         self._A_C_flat = np.ravel_multi_index((self._A_idx[0][in_C], self._A_idx[1][in_C]), (m, n))
         self._Px = np.empty(self._P_flat.size)
+        self._Px_last = P0.data.copy()  # the P values the solver holds
         self._Ax = A0.data.copy()
+        # the C solver object of osqp's Python interface (its update/solve wrappers copy
+        # and validate in Python: tens of us per tick); None: use the public interface
+        raw = getattr(s, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "solve", "solution", "info")
+        self._raw = raw if raw is not None and all(hasattr(raw, a) for a in needed) else None
         self._l = np.empty(m + n)
         self._u = np.empty(m + n)
 
@@ -222,17 +229,34 @@ class OsqpBackend:
                 Px, Ax = self._Px, self._Ax
                 np.take(P.reshape(-1), self._P_flat, out=Px)
                 Ax[self._A_C_pos] = np.take(C.reshape(-1), self._A_C_flat)
-                self._solver.update(q=q, l=l, u=u, Px=Px, Ax=Ax)
-            res = self._solver.solve(raise_error=False)
+                raw = self._raw
+                if raw is None:
+                    self._solver.update(q=q, l=l, u=u, Px=Px, Ax=Ax)
+                else:
+                    # the C solver's own updates (what OSQP.update calls, without its
+                    # Python-side copies; l, u are clipped above): P only when it changed
+                    # (it does when a foot's contact changes), A every tick
+                    raw.update_data_vec(q=q, l=l, u=u)
+                    if np.array_equal(Px, self._Px_last):
+                        raw.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+                    else:
+                        raw.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
+                        self._Px_last[:] = Px
+            if self._raw is None:
+                res = self._solver.solve(raise_error=False)
+                x, status_name = res.x, res.info.status
+            else:
+                self._raw.solve()
+                x, status_name = self._raw.solution.x, self._raw.info.status
         except Exception as exc:
             self._solver = None
             return QpResult(None, "error", time.perf_counter() - t0, f"osqp: {exc}")
         dt = time.perf_counter() - t0
-        status = str(res.info.status).lower()
-        ok = res.x is not None and np.all(np.isfinite(res.x))
+        status = str(status_name).lower()
+        ok = x is not None and np.all(np.isfinite(x))
         if ok and "solved" in status:
-            return QpResult(np.asarray(res.x).copy(), "solved", dt, status)
-        return QpResult(None, "infeasible", dt, f"osqp status {res.info.status}")
+            return QpResult(np.array(x, dtype=float), "solved", dt, status)
+        return QpResult(None, "infeasible", dt, f"osqp status {status_name}")
 
 
 class QpsolversBackend:
