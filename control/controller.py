@@ -397,7 +397,7 @@ class WholeBodyController:
             )
         else:
             delta = (0.0, 0.0)
-        com_ref = np.array((s_com[0] + delta[0], s_com[1] + delta[1], s_com[2]))
+        com_ref = (s_com[0] + delta[0], s_com[1] + delta[1], s_com[2])
         if p.k_dcm > 0.0:
             shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, com_ref, sample.com_vel)
             sx, sy, sz = shift.tolist()

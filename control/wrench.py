@@ -20,6 +20,12 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 _GRAVITY_Z = float(GRAVITY[2])
 
 
+def floats(x) -> list[float] | tuple[float, ...]:
+    """The entries of a (3,) vector as Python floats: ``x.tolist()`` for an array, ``x``
+    itself for a sequence of floats (callers that have floats pass them)."""
+    return x.tolist() if isinstance(x, np.ndarray) else x
+
+
 def mat_vec(R, x, transpose: bool = False) -> tuple[float, float, float]:
     """R x (R^T x with ``transpose``) for a (3, 3) ``R`` (array or nested rows) and a (3,)
     ``x`` (array or floats), as Python floats: a numpy matmul costs several microseconds of
@@ -29,7 +35,7 @@ def mat_vec(R, x, transpose: bool = False) -> tuple[float, float, float]:
     )
     if transpose:
         r01, r02, r10, r12, r20, r21 = r10, r20, r01, r21, r02, r12
-    x0, x1, x2 = x.tolist() if isinstance(x, np.ndarray) else x
+    x0, x1, x2 = floats(x)
     return (
         r00 * x0 + r01 * x1 + r02 * x2,
         r10 * x0 + r11 * x1 + r12 * x2,
@@ -71,9 +77,9 @@ def desired_wrench(
         rot_meas: (3, 3) measured sole-frame rotation (the CoP is carried with the foot).
         balance_moment: (3,) balance moment (N m, world), shared by weight.
     """
-    fx, fy, fz = (weight * c for c in total_force.tolist())
+    fx, fy, fz = (weight * c for c in floats(total_force))
     rx, ry, rz = mat_vec(rot_meas, cop_sole)
-    nx, ny, nz = balance_moment.tolist()
+    nx, ny, nz = floats(balance_moment)
     return np.array(
         (
             fx,
@@ -91,7 +97,7 @@ def dcm_zmp_shift(
     omega: float,
     com: np.ndarray,
     com_vel: np.ndarray,
-    com_ref: np.ndarray,
+    com_ref: np.ndarray | tuple[float, float, float],
     com_vel_ref: np.ndarray,
 ) -> np.ndarray:
     """(3,) horizontal shift of the desired ZMP from divergent-component-of-motion feedback.
@@ -101,10 +107,10 @@ def dcm_zmp_shift(
     This feedback is OUR addition to the paper's balance law (which only feeds back the base
     angular rate): without it nothing brings the measured CoM back to the plan.
     """
-    cx, cy, _ = com.tolist()
-    rx, ry, _ = com_ref.tolist()
-    vx, vy, _ = com_vel.tolist()
-    ux, uy, _ = com_vel_ref.tolist()
+    cx, cy, _ = floats(com)
+    rx, ry, _ = floats(com_ref)
+    vx, vy, _ = floats(com_vel)
+    ux, uy, _ = floats(com_vel_ref)
     gain = 1.0 + k_dcm / omega
     return np.array(
         (gain * (cx - rx + (vx - ux) / omega), gain * (cy - ry + (vy - uy) / omega), 0.0)
@@ -114,7 +120,7 @@ def dcm_zmp_shift(
 def plan_force(
     mass: float,
     com: np.ndarray,
-    com_ref: np.ndarray,
+    com_ref: np.ndarray | tuple[float, float, float],
     com_acc_ref: np.ndarray,
     zmp_z: float,
     shift: np.ndarray,
@@ -130,10 +136,10 @@ def plan_force(
     carries the whole-body correction of :mod:`control.dynamics_filter` it keeps the
     horizontal force that the corrected CoM motion needs instead of pointing it at the CoM.
     """
-    cx, cy, cz = com.tolist()
-    rx, ry, _ = com_ref.tolist()
-    ax, ay, _ = com_acc_ref.tolist()
-    sx, sy, _ = shift.tolist()
+    cx, cy, cz = floats(com)
+    rx, ry, _ = floats(com_ref)
+    ax, ay, _ = floats(com_acc_ref)
+    sx, sy, _ = floats(shift)
     fz = mass * (com_acc_z - _GRAVITY_Z)
     s = fz / (cz - zmp_z)
     return np.array((mass * ax + s * (cx - rx - sx), mass * ay + s * (cy - ry - sy), fz))

@@ -231,6 +231,7 @@ class Simulation:
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self._plan_duration = float(self.plan.duration)
+        self._cos_max_tilt = math.cos(math.radians(opt.fall.max_tilt_deg))
         self.k = 0
         self.fell = False
         self.fall_time_s: float | None = None
@@ -342,10 +343,11 @@ class Simulation:
         # reference sole frame (the paper's Fig. 11: ZMP in the support foot's local frame)
         d = self.mj_data
         sr, sl = self._site_ids
-        R_r = d.site_xmat[sr].reshape(3, 3)
-        R_l = d.site_xmat[sl].reshape(3, 3)
-        zr_f = in_frame(R_r, cr.zmp, d.site_xpos[sr])
-        zl_f = in_frame(R_l, cl.zmp, d.site_xpos[sl])
+        xmat, xpos = d.site_xmat, d.site_xpos
+        R_r = xmat[sr].reshape(3, 3)
+        R_l = xmat[sl].reshape(3, 3)
+        zr_f = in_frame(R_r, cr.zmp, xpos[sr])
+        zl_f = in_frame(R_l, cl.zmp, xpos[sl])
         zr_ref, zl_ref = ctrl.cop_ref  # = R_ref^T (zmp_ref - p_ref) of the sample s
         self.trace.add(
             self.k,
@@ -428,7 +430,7 @@ class Simulation:
             x, y = float(q[3]), float(q[4])
             r_zz = 1.0 - 2.0 * (x * x + y * y)
             tilt = 0.0
-            if r_zz < math.cos(math.radians(f.max_tilt_deg)) + 1e-6:
+            if r_zz < self._cos_max_tilt + 1e-6:
                 R = quat_matrix(q[3:7])
                 tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
             if tilt > f.max_tilt_deg:
