@@ -187,6 +187,9 @@ class WholeBodyController:
             model, foot_frames, base_frame, q_posture, dt, p.ik, locked_joints(model, p)
         )
         self.foot_ids = self.ik.foot_ids
+        base = model.frames[self.ik.base_id]
+        at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
+        self._base_fid = self.ik.base_id if at_root else None
         lim = np.asarray(tau_limit, dtype=float)
         qp_tau = None
         if p.qp_torque_fraction > 0:
@@ -356,7 +359,10 @@ class WholeBodyController:
         e_q = q_des[7:] - q[7:]  # joint errors, shared with the PD drive
         e_v = v_des[6:] - v[6:]
         qdd_des[6:] += p.kp_acc * e_q + p.kd_acc * e_v
-        base_rot = data.oMi[1].rotation
+        if self._base_fid is None:
+            base_rot = data.oMi[1].rotation
+        else:  # the base frame sits at the root joint: the same matrix, cheaper to read
+            base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
         base_rows = base_rot.tolist()
         # base orientation towards the IK's (upright) base, local frame
         R_ik = quat_matrix(q_des[3:7])
@@ -382,8 +388,10 @@ class WholeBodyController:
         omega = math.sqrt(_G / max(s_com[2] - s_zmp[2], 0.1))
         # the plan relative to where the support feet really are: its CoM and ZMP move with
         # the weighted displacement of the loaded soles from their planned positions
-        oMf = data.oMf
-        M_feet = (oMf[fr], oMf[fl])
+        M_feet = (
+            pin.updateFramePlacement(model, data, fr),
+            pin.updateFramePlacement(model, data, fl),
+        )
         R_feet = (M_feet[0].rotation, M_feet[1].rotation)
         w_r, w_l = sample.w_r, sample.w_l
         if p.feet_relative:

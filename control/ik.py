@@ -277,9 +277,10 @@ class WholeBodyIk:
             pin.computeJointJacobians(model, data, q)
             J[0:3] = pin.jacobianCenterOfMass(model, data, False)
         # CoM (rows 0:3); the right-hand sides are built from Python floats (a numpy call on
-        # a (3,) vector costs more than its arithmetic). The frame placements data.oMf of the
-        # feet and the base are those that getFrameJacobian sets below (no
-        # updateFramePlacements: the other frames are not used)
+        # a (3,) vector costs more than its arithmetic). Frame placements: getFrameJacobian
+        # and updateFramePlacement compute one frame each (no updateFramePlacements: the
+        # other frames are not used); updateFramePlacement returns the SE3 by value, cheaper
+        # to read than an element of data.oMf
         k = p.k_com
         b = [
             v + k * (r - c)
@@ -291,8 +292,8 @@ class WholeBodyIk:
         fr, fl = self.foot_ids
         J[3:9] = pin.getFrameJacobian(model, data, fr, pin.LOCAL_WORLD_ALIGNED)
         J[9:15] = pin.getFrameJacobian(model, data, fl, pin.LOCAL_WORLD_ALIGNED)
-        oMf = data.oMf
-        Mr, Ml = oMf[fr], oMf[fl]
+        Mr = pin.updateFramePlacement(model, data, fr)
+        Ml = pin.updateFramePlacement(model, data, fl)
         k = p.k_foot
         e = [
             r - m for r, m in zip(sample.foot_r_pos.tolist(), Mr.translation.tolist(), strict=True)
@@ -313,7 +314,8 @@ class WholeBodyIk:
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
         k = p.k_base
-        b += [k * x for x in pin.log3(R_base_ref @ oMf[self.base_id].rotation.T).tolist()]
+        R_b = pin.updateFramePlacement(model, data, self.base_id).rotation
+        b += [k * x for x in pin.log3(R_base_ref @ R_b.T).tolist()]
         b += _ZERO_AM  # rows 18:21: zero centroidal angular momentum
         # sqrt weights per row; the columns of the locked joints are zero
         Jw, bw, H, g = self._Jw, self._bw, self._H, self._g
