@@ -97,6 +97,7 @@ class SoleWrenches:
             raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
         self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
         self.ground_z = ground_z
+        self._data: mujoco.MjData | None = None
 
     def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
         """(right, left) contact after ``mj_step`` (computes ``cfrc_ext`` unless MuJoCo did:
@@ -104,7 +105,9 @@ class SoleWrenches:
         sensors and sets ``flg_rnepost``; recomputing then gives the same numbers)."""
         if not data.flg_rnepost:
             mujoco.mj_rnePostConstraint(self.model, data)
-        cfrc, scom = data.cfrc_ext, data.subtree_com
+        if data is not self._data:  # the arrays of this MjData (views, taken once)
+            self._data, self._arrays = data, (data.cfrc_ext, data.subtree_com)
+        cfrc, scom = self._arrays
         (br, bl), (rr, rl) = self.bodies, self.roots
         out = []
         # [torque about subtree_com[root]; force], as Python floats
@@ -231,6 +234,12 @@ class Simulation:
         self._sole_geoms = frozenset(int(g) for g in self.contact._geom_side)
         self._site_ids = tuple(mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet)
         self._plan_duration = float(self.plan.duration)
+        # views on the MjData arrays read or written every tick (MuJoCo's attribute access
+        # builds a new view each time)
+        d = self.mj_data
+        self._state_arrays = (d.qpos, d.qvel, d.sensordata)
+        self._ctrl = d.ctrl
+        self._site_arrays = (d.site_xmat, d.site_xpos)
         self._cos_max_tilt = math.cos(math.radians(opt.fall.max_tilt_deg))
         self.k = 0
         self.fell = False
@@ -276,10 +285,9 @@ class Simulation:
     # ------------------------------------------------------------------ state
     def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q (nq,), v (nv,), gyro (3,)) in Pinocchio conventions from the sensors."""
-        d = self.mj_data
-        qvel = d.qvel
+        qpos, qvel, sd = self._state_arrays
         # encoders (joints), simulator (base position); base orientation and rates below
-        q, v = self.jmap.encoders_to_pin(d.qpos, qvel)
+        q, v = self.jmap.encoders_to_pin(qpos, qvel)
         # IMU frame relative to the base from the encoders (base at identity, at rest)
         model, idata, frame = self._imu_model, self._imu_rdata, self._imu_rframe
         q_rel, v_rel = self._q_rel, self._v_rel  # base parts stay identity / zero
@@ -291,7 +299,6 @@ class Simulation:
         w_rel = pin.getFrameVelocity(model, idata, frame, pin.WORLD).angular
         # IMU readings (site axes): base orientation R_site R_bS^T, rate R_bS w_site - w_rel
         R_site = self._R_site
-        sd = d.sensordata
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
         R_base = (R_site.reshape(3, 3) @ R_bS.T).tolist()
         q[3:7] = matrix_quat(R_base)
@@ -318,7 +325,7 @@ class Simulation:
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
         applied = self.drive.push(out.tau)
-        self.jmap.write_ctrl(d.ctrl, applied)
+        self.jmap.write_ctrl(self._ctrl, applied)
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
@@ -341,9 +348,8 @@ class Simulation:
         cr, cl = meas
         # measured ZMP in the MEASURED sole frame (MuJoCo sole sites), reference ZMP in the
         # reference sole frame (the paper's Fig. 11: ZMP in the support foot's local frame)
-        d = self.mj_data
         sr, sl = self._site_ids
-        xmat, xpos = d.site_xmat, d.site_xpos
+        xmat, xpos = self._site_arrays
         R_r = xmat[sr].reshape(3, 3)
         R_l = xmat[sl].reshape(3, 3)
         zr_f = in_frame(R_r, cr.zmp, xpos[sr])
