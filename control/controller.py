@@ -20,7 +20,15 @@ import pinocchio as pin
 
 from control.balance import BalanceParams, balance_moment
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
-from control.ik import IkParams, WholeBodyIk, quat_matrix, rotation_yaw, yaw_rotation
+from control.ik import (
+    IkParams,
+    WholeBodyIk,
+    log3_mul_t,
+    quat_rows,
+    rotation_yaw,
+    transpose_rows,
+    yaw_rotation,
+)
 from control.pd import PdGains, pd_torque_from_errors
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
@@ -365,8 +373,8 @@ class WholeBodyController:
             base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
         base_rows = base_rot.tolist()
         # base orientation towards the IK's (upright) base, local frame
-        R_ik = quat_matrix(q_des[3:7])
-        e0, e1, e2 = pin.log3(base_rot.T @ R_ik).tolist()
+        # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
+        e0, e1, e2 = log3_mul_t(transpose_rows(base_rows), transpose_rows(quat_rows(q_des[3:7])))
         d0, d1, d2 = v_des[3:6].tolist()
         m0, m1, m2 = v[3:6].tolist()
         a0, a1, a2 = a_ff[3:6].tolist()
@@ -458,14 +466,19 @@ class WholeBodyController:
                     (r - r0) / self.dt + kd_c * (r - m)
                     for r, r0, m in zip(v_ref, prev, v_meas, strict=True)
                 ]
-            a_i = np.array(a_i)
             R_meas = R_feet[i]
             R_rows = R_meas.tolist()
+            rot_rows = rot.tolist()
             if p.kp_contact_rot > 0.0:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
-                a_i[3:] += p.kp_contact_rot * pin.log3(rot @ R_meas.T)
+                kr = p.kp_contact_rot
+                l0, l1, l2 = log3_mul_t(rot_rows, R_rows)
+                a_i[3] += kr * l0
+                a_i[4] += kr * l1
+                a_i[5] += kr * l2
+            a_i = np.array(a_i)
             a_des.append(a_i)
-            cop = cops[i] = cop_in_sole(zmp, pos, rot)
+            cop = cops[i] = cop_in_sole(zmp, pos, rot_rows)
             c0, c1, c2 = cop.tolist()
             u0, u1, u2 = mat_t_vec(R_rows, (sx, sy, sz))
             w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_rows, n_bal))

@@ -75,21 +75,65 @@ def yaw_rotation(yaw: float) -> np.ndarray:
     return np.array((c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)).reshape(3, 3)
 
 
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion ``q`` (4,) in Pinocchio's order x y z w; the same
-    arithmetic as ``pinocchio.Quaternion(q).matrix()`` without its conversion overhead."""
+def quat_rows(q: np.ndarray) -> tuple[tuple[float, float, float], ...]:
+    """Rows of the rotation of a unit quaternion ``q`` (4,) in Pinocchio's order x y z w, as
+    Python floats; the same arithmetic as ``pinocchio.Quaternion(q).matrix()``."""
     x, y, z, w = q.tolist()
     tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
     twx, twy, twz = tx * w, ty * w, tz * w
     txx, txy, txz = tx * x, ty * x, tz * x
     tyy, tyz, tzz = ty * y, tz * y, tz * z
-    return np.array(
-        (
-            (1.0 - (tyy + tzz), txy - twz, txz + twy),
-            (txy + twz, 1.0 - (txx + tzz), tyz - twx),
-            (txz - twy, tyz + twx, 1.0 - (txx + tyy)),
-        )
+    return (
+        (1.0 - (tyy + tzz), txy - twz, txz + twy),
+        (txy + twz, 1.0 - (txx + tzz), tyz - twx),
+        (txz - twy, tyz + twx, 1.0 - (txx + tyy)),
     )
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion ``q`` (4,) (order x y z w): :func:`quat_rows`
+    as an array, without ``pinocchio.Quaternion``'s conversion overhead."""
+    return np.array(quat_rows(q))
+
+
+#: below this angle (rad) log3 uses theta / sin(theta) ~ 1 + theta^2 / 6 (Pinocchio's
+#: threshold, the cube root of the machine epsilon)
+_LOG3_TAYLOR = float(np.finfo(float).eps) ** (1.0 / 3.0)
+
+
+def log3_mul_t(A, B) -> tuple[float, float, float]:
+    """``pinocchio.log3(A @ B.T)`` for rotations ``A``, ``B`` given as nested rows (3 x 3
+    Python floats), as Python floats: Pinocchio's algorithm (theta from the trace, axis from
+    the skew part), without the array conversions and products that cost several
+    microseconds on 3 x 3 matrices. Near theta = pi it calls ``pinocchio.log3``."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
+    # R = A B^T: R_ij = A_i . B_j; the trace and the skew part only
+    tr = (
+        (a00 * b00 + a01 * b01 + a02 * b02)
+        + (a10 * b10 + a11 * b11 + a12 * b12)
+        + (a20 * b20 + a21 * b21 + a22 * b22)
+    )
+    s0 = (a20 * b10 + a21 * b11 + a22 * b12) - (a10 * b20 + a11 * b21 + a12 * b22)
+    s1 = (a00 * b20 + a01 * b21 + a02 * b22) - (a20 * b00 + a21 * b01 + a22 * b02)
+    s2 = (a10 * b00 + a11 * b01 + a12 * b02) - (a00 * b10 + a01 * b11 + a02 * b12)
+    c = 0.5 * (tr - 1.0)
+    if c >= 1.0:
+        theta = 0.0
+    elif c <= -1.0:
+        theta = math.pi
+    else:
+        theta = math.acos(c)
+    if theta >= math.pi - 1e-2:  # axis from the symmetric part: Pinocchio's own branch
+        return tuple(pin.log3(np.array(A) @ np.array(B).T).tolist())
+    t = 0.5 * (theta / math.sin(theta) if theta > _LOG3_TAYLOR else 1.0 + theta * theta / 6.0)
+    return t * s0, t * s1, t * s2
+
+
+def transpose_rows(R) -> tuple[tuple[float, float, float], ...]:
+    """Rows of R^T for a rotation ``R`` given as nested rows."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    return (r00, r10, r20), (r01, r11, r21), (r02, r12, r22)
 
 
 def matrix_quat(R) -> tuple[float, float, float, float]:
@@ -298,11 +342,11 @@ class WholeBodyIk:
         e = [
             r - m for r, m in zip(sample.foot_r_pos.tolist(), Mr.translation.tolist(), strict=True)
         ]
-        e += pin.log3(sample.foot_r_rot @ Mr.rotation.T).tolist()
+        e += log3_mul_t(sample.foot_r_rot.tolist(), Mr.rotation.tolist())
         e += [
             r - m for r, m in zip(sample.foot_l_pos.tolist(), Ml.translation.tolist(), strict=True)
         ]
-        e += pin.log3(sample.foot_l_rot @ Ml.rotation.T).tolist()
+        e += log3_mul_t(sample.foot_l_rot.tolist(), Ml.rotation.tolist())
         vf = (
             sample.foot_r_vel.tolist()
             + sample.foot_r_angvel.tolist()
@@ -312,10 +356,12 @@ class WholeBodyIk:
         b += [v + k * x for v, x in zip(vf, e, strict=True)]
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
-        R_base_ref = yaw_rotation(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
+        yaw = mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot)
+        cy, sy = math.cos(yaw), math.sin(yaw)  # rows of yaw_rotation(yaw)
+        R_base_ref = ((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0))
         k = p.k_base
-        R_b = pin.updateFramePlacement(model, data, self.base_id).rotation
-        b += [k * x for x in pin.log3(R_base_ref @ R_b.T).tolist()]
+        R_b = pin.updateFramePlacement(model, data, self.base_id).rotation.tolist()
+        b += [k * x for x in log3_mul_t(R_base_ref, R_b)]
         b += _ZERO_AM  # rows 18:21: zero centroidal angular momentum
         # sqrt weights per row; the columns of the locked joints are zero
         Jw, bw, H, g = self._Jw, self._bw, self._H, self._g

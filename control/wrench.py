@@ -57,7 +57,8 @@ def in_frame(R, p: np.ndarray, origin: np.ndarray) -> tuple[float, float, float]
 
 
 def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
-    """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)."""
+    """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)
+    (``rot_ref`` (3, 3) an array or its nested rows)."""
     return np.array(in_frame(rot_ref, zmp_ref, pos_ref))
 
 
