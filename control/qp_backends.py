@@ -59,16 +59,25 @@ class DaqpBackend:
     """DAQP through its native dense call (no warm start needed: dual active set is fast).
 
     (``daqp.Model`` with per-tick ``update`` was tried: about 3 us faster per solve, but its
-    solutions differ from ``daqp.solve`` by up to 0.3 N at the same settings.)"""
+    solutions differ from ``daqp.solve`` by up to 0.3 N at the same settings.)
+
+    ``eq_reduction``: DAQP's setting (-1 off, 0 automatic, 1 forced elimination of the
+    equality rows before the active-set iterations). Off by default: on the ID QP
+    (diagonal Hessian, 18 equality rows) the automatic mode tests every tick whether to
+    eliminate (about 40 % of daqp's setup time) and then solves the same way as off, the
+    same solutions to the last digit; forced elimination is slower still."""
 
     name = "daqp"
 
-    def __init__(self, primal_tol: float = 1e-6, iter_limit: int = 1000) -> None:
+    def __init__(
+        self, primal_tol: float = 1e-6, iter_limit: int = 1000, eq_reduction: int = -1
+    ) -> None:
         import daqp
 
         self._daqp = daqp
         self.primal_tol = primal_tol
         self.iter_limit = iter_limit
+        self.eq_reduction = eq_reduction
         self._nm: tuple[int, int] | None = None
 
     def solve(self, P, q, C, lo, hi, lb, ub) -> QpResult:
@@ -132,6 +141,7 @@ class DaqpBackend:
                 sense,
                 primal_tol=self.primal_tol,
                 iter_limit=self.iter_limit,
+                eq_reduction=self.eq_reduction,
             )
         except Exception as exc:  # back-end failure becomes a status, not a crash
             return QpResult(None, "error", time.perf_counter() - t0, f"daqp: {exc}")

@@ -19,7 +19,7 @@ import pytest
 import models
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import rotation_yaw, yaw_rotation
-from control.qp_backends import QpBackendError, make_backend
+from control.qp_backends import DaqpBackend, QpBackendError, make_backend
 from sim.contact import cop_on_plane
 
 X_MIN, X_MAX, HALF_W = -0.04, 0.04, 0.065
@@ -143,6 +143,27 @@ def test_backends_agree(talos):
     for name, x in sols.items():
         np.testing.assert_allclose(x[: model.nv], ref[: model.nv], atol=2e-3, err_msg=name)
         np.testing.assert_allclose(x[model.nv :], ref[model.nv :], atol=0.05, err_msg=name)
+
+
+@pytest.mark.parametrize("rolling", [False, True])
+def test_daqp_equality_reduction_settings_agree(talos, rolling):
+    """DaqpBackend's default (DAQP's equality reduction off) solves the ID QP to the same
+    solution as DAQP's automatic and forced reduction, one and two feet loaded."""
+    model, q0, feet, legs = talos
+    for loaded in ((True, True), (True, False)):
+        sols = []
+        for eq_reduction in (-1, 0, 1):
+            qp = IdQp(model.nv, DaqpBackend(eq_reduction=eq_reduction), IdQpParams(), legs)
+            _, _, _, inp = make_input(model, q0, feet, seed=5, rolling_right=rolling)
+            if not loaded[1]:
+                inp.loaded = loaded
+                inp.geom = (inp.geom[0], None)
+            x, res = qp.solve(inp)
+            assert res.status == "solved", (eq_reduction, res.message)
+            sols.append(x)
+        scale = np.abs(sols[1]).max()
+        np.testing.assert_allclose(sols[0], sols[1], rtol=0.0, atol=1e-9 * scale)
+        np.testing.assert_allclose(sols[0], sols[2], rtol=0.0, atol=1e-9 * scale)
 
 
 def test_unloaded_foot_has_zero_wrench(talos):
