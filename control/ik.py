@@ -263,15 +263,15 @@ class WholeBodyIk:
         self._neg_v_max = -self.v_max
         self._bounds = np.stack((self.v_max, self._neg_v_max))  # rows: ub, lb
         self._q_targets = np.stack((self.q_posture[7:], self.q_upper, self.q_lower))
-        self._target_gains = np.empty((3, nv - 6))  # rows: posture, upper, lower limit
+        # rows: posture, upper, lower limit (the limits' fraction per period as a rate)
+        self._target_gains = np.empty((3, nv - 6))
         self._target_gains[0] = self._w_post_k
-        self._target_gains[1:] = p.limit_gain
+        self._target_gains[1:] = p.limit_gain / self.dt
         self._tmp = np.empty((3, nv - 6))
         # joint parts (views) of the work arrays above, taken once
         self._v_max_j, self._neg_v_max_j = self.v_max[6:], self._neg_v_max[6:]
         self._ub_j, self._lb_j = self._bounds[0, 6:], self._bounds[1, 6:]
         self._g_j = self._g[6:]
-        self._tmp_limits = self._tmp[1:]
         self._excess = np.empty((2, nv))
 
     def fresh(self) -> WholeBodyIk:
@@ -375,7 +375,6 @@ class WholeBodyIk:
         tmp = self._tmp
         np.subtract(self._q_targets, q[7:], out=tmp)
         tmp *= self._target_gains
-        self._tmp_limits /= self.dt
         self._g_j += tmp[0]
         # bounds: velocity limits and those position limits
         bounds = self._bounds
