@@ -264,20 +264,15 @@ class WholeBodyController:
         i: int,
         cop_sole: np.ndarray,
         pitch: float,
-        R: np.ndarray | None = None,
-        R_rows: list | None = None,
+        R: np.ndarray,
+        R_rows: list,
     ) -> ContactGeometry:
         """Contact region of foot i: the flat rectangle, or the contact line when rolling.
 
-        ``R`` (3, 3): the measured sole rotation (default: from ``self.data``), ``R_rows``
-        the same as nested lists (``R.tolist()``, if the caller has it).
+        ``R`` (3, 3): the measured sole rotation, ``R_rows`` the same as nested lists.
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
-        if R is None:
-            R = self.data.oMf[self.foot_ids[i]].rotation
-        if R_rows is None:
-            R_rows = R.tolist()
         rot = yaw_rotation(rotation_yaw(R_rows))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin

@@ -90,12 +90,6 @@ def quat_rows(q: np.ndarray) -> tuple[tuple[float, float, float], ...]:
     )
 
 
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion ``q`` (4,) (order x y z w): :func:`quat_rows`
-    as an array, without ``pinocchio.Quaternion``'s conversion overhead."""
-    return np.array(quat_rows(q))
-
-
 #: below this angle (rad) log3 uses theta / sin(theta) ~ 1 + theta^2 / 6 (Pinocchio's
 #: threshold, the cube root of the machine epsilon)
 _LOG3_TAYLOR = float(np.finfo(float).eps) ** (1.0 / 3.0)

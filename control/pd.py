@@ -21,19 +21,6 @@ class PdGains:
     kd: np.ndarray
 
 
-def pd_torque(
-    gains: PdGains,
-    tau_limit: np.ndarray,
-    tau_des: np.ndarray,
-    q_des: np.ndarray,
-    qd_des: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-) -> np.ndarray:
-    """(n,) tau_des + Kp (q_des - q) + Kd (qd_des - qd), clipped to +-tau_limit (n,)."""
-    return pd_torque_from_errors(gains, tau_limit, tau_des, q_des - q, qd_des - qd)
-
-
 def pd_torque_from_errors(
     gains: PdGains,
     tau_limit: np.ndarray,
@@ -42,8 +29,9 @@ def pd_torque_from_errors(
     e_qd: np.ndarray,
     neg_tau_limit: np.ndarray | None = None,
 ) -> np.ndarray:
-    """:func:`pd_torque` from the errors e_q = q_des - q and e_qd = qd_des - qd (n,);
-    ``neg_tau_limit``: ``-tau_limit`` if the caller keeps it (saves an array per call)."""
+    """(n,) tau_des + Kp e_q + Kd e_qd, clipped to +-tau_limit (n,), from the errors
+    e_q = q_des - q and e_qd = qd_des - qd (n,); ``neg_tau_limit``: ``-tau_limit`` if the
+    caller keeps it (saves an array per call)."""
     tau = tau_des + gains.kp * e_q + gains.kd * e_qd
     # = np.clip(tau, -tau_limit, tau_limit), without np.clip's Python-level overhead
     np.maximum(tau, -tau_limit if neg_tau_limit is None else neg_tau_limit, out=tau)

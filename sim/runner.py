@@ -33,7 +33,7 @@ import pinocchio as pin
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
-from control.ik import matrix_quat, quat_matrix
+from control.ik import matrix_quat
 from control.pd import DelayedDrive
 from control.wrench import in_frame, mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
@@ -431,14 +431,13 @@ class Simulation:
         if q[2] < f.min_base_height_m:
             reason = f"base height {q[2]:.3f} m below {f.min_base_height_m} m"
         else:
-            # cheap test first: R_zz of the base quaternion against cos(max tilt) with a
-            # margin; the exact tilt only near or past the limit (same decisions)
+            # tilt of the base z axis from R_zz = 1 - 2 (x^2 + y^2), entry (2, 2) of the base
+            # rotation; the arccos only near or past the limit
             x, y = float(q[3]), float(q[4])
             r_zz = 1.0 - 2.0 * (x * x + y * y)
             tilt = 0.0
             if r_zz < self._cos_max_tilt + 1e-6:
-                R = quat_matrix(q[3:7])
-                tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+                tilt = np.degrees(np.arccos(np.clip(r_zz, -1.0, 1.0)))
             if tilt > f.max_tilt_deg:
                 reason = f"base tilted {tilt:.1f} deg beyond {f.max_tilt_deg} deg"
             elif (
