@@ -23,6 +23,7 @@ from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import (
     IkParams,
     WholeBodyIk,
+    frame_chain,
     log3_mul_t,
     quat_rows,
     rotation_yaw,
@@ -237,11 +238,11 @@ class WholeBodyController:
 
     def _leg_dofs(self) -> tuple[np.ndarray, np.ndarray]:
         """v indices (besides the base) of the joints that move each sole frame."""
-        out = []
-        for fid in self.foot_ids:
-            joint = self.model.frames[fid].parentJoint
-            chain = [j for j in self.model.supports[joint] if j > 1]
-            out.append(np.array([self.model.joints[j].idx_v for j in chain], dtype=int))
+        m = self.model
+        out = [
+            np.array([m.joints[j].idx_v for j in frame_chain(m, f)], dtype=int)
+            for f in self.foot_ids
+        ]
         return out[0], out[1]
 
     def reset(self, q_init: np.ndarray, sample, iterations: int = 300) -> np.ndarray:

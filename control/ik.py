@@ -69,10 +69,21 @@ class IkParams:
     velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
 
 
-def yaw_rotation(yaw: float) -> np.ndarray:
-    """(3, 3) rotation about world z by ``yaw`` (rad)."""
+def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
+    """Ids of the joints that move frame ``frame_id``, from the root outwards, without the
+    universe and the floating base (joints 0 and 1)."""
+    return [j for j in model.supports[model.frames[frame_id].parentJoint] if j > 1]
+
+
+def yaw_rows(yaw: float) -> tuple[tuple[float, float, float], ...]:
+    """Rows of the rotation about world z by ``yaw`` (rad), as Python floats."""
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array((c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)).reshape(3, 3)
+    return (c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """(3, 3) rotation about world z by ``yaw`` (rad): :func:`yaw_rows` as an array."""
+    return np.array(yaw_rows(yaw))
 
 
 def quat_rows(q: np.ndarray) -> tuple[tuple[float, float, float], ...]:
@@ -350,9 +361,7 @@ class WholeBodyIk:
         b += [v + k * x for v, x in zip(vf, e, strict=True)]
         # upright base, yaw halfway between the feet (rows 15:18)
         J[15:18] = pin.getFrameJacobian(model, data, self.base_id, pin.LOCAL_WORLD_ALIGNED)[3:]
-        yaw = mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot)
-        cy, sy = math.cos(yaw), math.sin(yaw)  # rows of yaw_rotation(yaw)
-        R_base_ref = ((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0))
+        R_base_ref = yaw_rows(mean_foot_yaw(sample.foot_r_rot, sample.foot_l_rot))
         k = p.k_base
         R_b = pin.updateFramePlacement(model, data, self.base_id).rotation.tolist()
         b += [k * x for x in log3_mul_t(R_base_ref, R_b)]

@@ -27,6 +27,7 @@ import pinocchio as pin
 from scipy.ndimage import uniform_filter1d
 
 from control.dynamics_filter import ReplayResult
+from control.ik import frame_chain
 
 
 @dataclass(frozen=True)
@@ -93,10 +94,10 @@ def single_support_torques(
     acc = uniform_filter1d(np.gradient(replay.v, dt, axis=0), width, axis=0, mode="nearest")
     data = model.createData()
     fids = tuple(model.getFrameId(f) for f in foot_frames)
-    legs = []
-    for fid in fids:
-        chain = [j for j in model.supports[model.frames[fid].parentJoint] if j > 1]
-        legs.append(np.array([model.joints[j].idx_v - 6 for j in chain], dtype=int))
+    legs = [
+        np.array([model.joints[j].idx_v - 6 for j in frame_chain(model, f)], dtype=int)
+        for f in fids
+    ]
     ts, st, taus, ws, origins = [], [], [], [], []
     for k in range(0, len(replay.t), stride):
         c = contacts(float(replay.t[k]))

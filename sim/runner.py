@@ -33,7 +33,7 @@ import pinocchio as pin
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
-from control.ik import matrix_quat
+from control.ik import frame_chain, matrix_quat
 from control.pd import DelayedDrive
 from control.wrench import in_frame, mat_t_vec, mat_vec
 from planner.errors import HeeltoeError
@@ -208,7 +208,7 @@ class Simulation:
         # a frame "imu_site" on the IMU link in the axes of the MuJoCo IMU site (so that the
         # sensor readings need no further rotation)
         pm = self.pin_model
-        chain = [j for j in pm.supports[pm.frames[self._imu_frame].parentJoint] if j > 1]
+        chain = frame_chain(pm, self._imu_frame)
         locked = [j for j in range(2, pm.njoints) if j not in chain]
         self._imu_model = pin.buildReducedModel(pm, locked, pin.neutral(pm))
         imu_rframe = self._imu_model.getFrameId(robot.imu_link)
