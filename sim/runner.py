@@ -282,6 +282,12 @@ class Simulation:
         self._contact_meas = contact
         d.time = 0.0
 
+    @property
+    def dynamics_filter_mm(self) -> list[float]:
+        """The dynamics filter's remaining ZMP error after each pass (mm, 2 decimals): the
+        summary field ``dynamics_filter_mm``."""
+        return [round(1e3 * e, 2) for e in self.dynamics_filter_rms_m]
+
     # ------------------------------------------------------------------ state
     def measure_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q (nq,), v (nv,), gyro (3,)) in Pinocchio conventions from the sensors."""

@@ -168,7 +168,7 @@ def run_scenario(
             logger = None
         raise
     summary["longest_step_m"] = longest_step(sc.footsteps)
-    summary["dynamics_filter_mm"] = [round(1e3 * e, 2) for e in sim.dynamics_filter_rms_m]
+    summary["dynamics_filter_mm"] = sim.dynamics_filter_mm
     order = (
         "scenario",
         "robot",

@@ -85,7 +85,7 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     return {
         "scenario": sc.path,
         "robot": robot.name,
-        "dynamics_filter_mm": [round(1e3 * e, 2) for e in sim.dynamics_filter_rms_m],
+        "dynamics_filter_mm": sim.dynamics_filter_mm,
         "plan_peak_speed_kmh": KMH_PER_MPS * peak_window_speed(res.t, res.com[:, 0], period),
         "single_support_ticks": int(demand.t.size),
         "joints": joints,
