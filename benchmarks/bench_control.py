@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 import models
-from control.controller import ControllerParams
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario
+from sim.controller_config import scenario_controller
 from sim.mjmodel import build_mujoco_model
 from sim.runner import RunOptions, Simulation
 
@@ -43,7 +43,7 @@ STAGES = ("sample", "ik", "dynamics", "qp", "pd", "state", "mj_step", "measure",
 
 def run_backend(sc, pl, robot, backend: str, seconds: float, skip_s: float) -> dict:
     """Stage times (s) of ``seconds`` of ticks after ``skip_s`` untimed, real-time factors."""
-    cp = replace(ControllerParams(), qp_backend=backend)
+    cp = replace(scenario_controller(sc), qp_backend=backend)
     sim = Simulation(pl, robot, sc.sole, RunOptions(controller=cp))
     n_skip = min(int(round(skip_s / sim.dt)), sim.n_ticks - 1)
     while sim.k < n_skip and not sim.fell:

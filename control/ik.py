@@ -10,7 +10,8 @@ configuration (open loop: it is never re-anchored on the measured robot):
           + w_am   |A_ang v|^2                                           (centroidal ang. mom.)
           + w_post |v_j - K_post (q_j,ref - q_j)|^2                      (posture, joints only)
           + w_damp |v|^2
-    s.t.    v_min <= v <= v_max   (joint velocity limits and position limits over one period)
+    s.t.    v_min <= v <= v_max   (joint velocity limits and position limits over one period,
+                                   optionally acceleration limits: |v - v_prev| <= a_max dt)
 
 ``A_ang`` are the angular rows of the centroidal momentum matrix (``computeCentroidalMap``):
 penalising them makes the arms swing against the legs without any scripted arm motion.
@@ -67,6 +68,9 @@ class IkParams:
     velocity_limit_scale: float = 1.0
     #: further scale of the velocity limit of joints whose name starts with a prefix
     velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
+    #: joint acceleration limits (rad/s^2) by joint-name prefix: the velocity may change by at
+    #: most this times the period per tick (none by default)
+    acc_limit_by_prefix: tuple[tuple[str, float], ...] = ()
 
 
 def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
@@ -235,6 +239,15 @@ class WholeBodyIk:
             for j in range(2, model.njoints):
                 if model.names[j].startswith(prefix):
                     self.v_max[model.joints[j].idx_v] *= scale
+        acc = np.full(nv - 6, np.inf)
+        for prefix, a_max in self.params.acc_limit_by_prefix:
+            for j in range(2, model.njoints):
+                if model.names[j].startswith(prefix):
+                    acc[model.joints[j].idx_v - 6] = a_max
+        # joints (indices into the joint part of v) with an acceleration limit, and theirs
+        self._acc_idx = np.flatnonzero(np.isfinite(acc))
+        self._dv_max = acc[self._acc_idx] * self.dt
+        self._two_acc = 2.0 * acc[self._acc_idx]
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -384,6 +397,20 @@ class WholeBodyIk:
         ub, lb = bounds[0], bounds[1]
         np.minimum(self._v_max_j, tmp[1], out=self._ub_j)
         np.maximum(self._neg_v_max_j, tmp[2], out=self._lb_j)
+        if self._acc_idx.size:
+            # acceleration limits: within a_max dt of the last velocity, and slow enough to
+            # stop at a position limit at a_max (replacing the position bounds above, which
+            # would demand a harder stop): braking by a dt per tick from v covers at most
+            # v^2 / (2a) + v dt / 2, so |v| <= sqrt((a dt / 2)^2 + 2 a d) - a dt / 2, d the
+            # distance to the limit
+            i = self._acc_idx
+            vi, qi = self.v[6:][i], q[7:][i]
+            h = 0.5 * self._dv_max
+            up = np.sqrt(h * h + self._two_acc * np.maximum(self.q_upper[i] - qi, 0.0)) - h
+            down = np.sqrt(h * h + self._two_acc * np.maximum(qi - self.q_lower[i], 0.0)) - h
+            vmax = self._v_max_j[i]
+            self._ub_j[i] = np.minimum(vmax, np.minimum(vi + self._dv_max, up))
+            self._lb_j[i] = np.maximum(-vmax, np.maximum(vi - self._dv_max, -down))
         np.minimum(lb, ub, out=lb)
         v = cholesky_solve(H, g)
         if v is None:  # not positive definite (cannot happen with w_damp > 0)

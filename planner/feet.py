@@ -12,9 +12,11 @@ frame, eq. (17); the ZMP of each foot is linear in time within a phase (eq. (10)
 too, and phi = phi(d), p'' = p''(d).
 
 Swing foot: the footbase follows the cycloid of eqs. (15)-(16) from the foothold it left to
-the one it lands on, rising to h_lift; the pitch is a polynomial in time of order 3 (angle and
-rate matched at both ends) or 5 (also zero pitch acceleration at both ends) between the end
-of the last support (angle phi(d), rate dphi/dd * d_dot) and the start of the next; then
+the one it lands on, rising to h_lift (with ``swing_ramp_fraction`` a < 1/2 its horizontal
+progress cruises at constant rate between raised-cosine ramps: :func:`swing_progress`); the
+pitch is a polynomial in time of order 3 (angle and rate matched at both ends) or 5 (also zero
+pitch acceleration at both ends) between the end of the last support (angle phi(d), rate
+dphi/dd * d_dot) and the start of the next; then
 d = phi^-1(phi) and p''(d). The contact point p~(d) is the sole's lowest point, so the swing
 sole's lowest point is exactly at the footbase height (never below the ground).
 
@@ -50,6 +52,8 @@ from planner.phases import Phase, phase_index
 from planner.sole import SoleProfile
 
 SWING_PITCH_ORDERS = (3, 5)
+#: ``swing_ramp_fraction`` of the paper's cycloid, eq. (15)
+CYCLOID_RAMP_FRACTION = 0.5
 
 
 def cycloid(s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -62,6 +66,38 @@ def cycloid(s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     a = 2.0 * math.pi * s
     sin_a, cos_a = np.sin(a), np.cos(a)
     return s - sin_a / (2.0 * math.pi), 0.5 * (1.0 - cos_a), 1.0 - cos_a, math.pi * sin_a
+
+
+def swing_progress(s: ArrayLike, ramp: float) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal progress c_h(s) of the swing footbase and dc_h/ds, s in [0, 1].
+
+    The rate dc_h/ds rises from 0 to v = 1 / (1 - a) along a raised cosine over s in [0, a],
+    stays at v, and falls back to 0 over [1 - a, 1]: c_h(0) = 0, c_h(1) = 1, at rest at both
+    ends. ``ramp`` = a = 1/2 is the cycloid of eq. (15), c_h = s - sin(2 pi s) / (2 pi), whose
+    peak rate is twice the mean; a smaller a lowers the peak rate to 1 / (1 - a) times the mean
+    (the swing leg's joint speed, which bounds fast walking) at the price of a higher peak
+    acceleration, pi / (2 a (1 - a)) against 2 pi.
+
+    Args:
+        s: normalised swing time (any shape).
+        ramp: a, 0 < a <= 1/2.
+    """
+    a = float(ramp)
+    if not 0.0 < a <= 0.5:
+        raise PlannerError(f"swing_ramp_fraction: {a!r}; allowed: 0 < a <= 0.5")
+    s = np.asarray(s, dtype=float)
+    v = 1.0 / (1.0 - a)
+    k = math.pi / a
+    up = np.minimum(s, a)  # time spent in the first ramp
+    down = np.clip(s - (1.0 - a), 0.0, a)  # ... and in the last
+    cruise = np.clip(s - a, 0.0, 1.0 - 2.0 * a)
+    c_h = 0.5 * v * (up - np.sin(k * up) / k) + v * cruise + 0.5 * v * (down + np.sin(k * down) / k)
+    rate = np.where(
+        s < a,
+        0.5 * v * (1.0 - np.cos(k * up)),
+        np.where(s > 1.0 - a, 0.5 * v * (1.0 + np.cos(k * down)), v),
+    )
+    return c_h, rate
 
 
 def swing_pitch_coefficients(
@@ -153,6 +189,8 @@ class FootTrajectories:
         swing_pitch_order: 3 or 5.
         support_blend_s: width (s) of the C1 blend of a support foot's d(t) at the knots
             inside a support interval (module docstring); 0 for eq. (17) exactly.
+        swing_ramp_fraction: a of :func:`swing_progress` for the footbase's horizontal
+            progress; 1/2 is the cycloid of eq. (15).
     """
 
     def __init__(
@@ -166,7 +204,10 @@ class FootTrajectories:
         h_lift: float,
         swing_pitch_order: int = 5,
         support_blend_s: float = 0.0,
+        swing_ramp_fraction: float = CYCLOID_RAMP_FRACTION,
     ) -> None:
+        swing_progress(0.0, swing_ramp_fraction)  # validates it
+        self.swing_ramp_fraction = float(swing_ramp_fraction)
         self.footsteps = tuple(footsteps)
         self.phases = tuple(phases)
         self.sole = sole
@@ -275,8 +316,11 @@ class FootTrajectories:
         phi = np.where(sw, phi_sw, self.sole.phi(d_sup))
         phi_dot = np.where(sw, rate_sw, self.sole.dphi_dd(d_sup) * dd_sup)
 
-        # footbase: foothold, or the cycloid of eqs. (15)-(16)
+        # footbase: foothold, or the cycloid of eqs. (15)-(16) (horizontal progress: eq. (15)
+        # or its cruising variant)
         c_h, c_v, dc_h, dc_v = cycloid(s)
+        if self.swing_ramp_fraction != CYCLOID_RAMP_FRACTION:
+            c_h, dc_h = swing_progress(s, self.swing_ramp_fraction)
         c_h, c_v = np.where(sw, c_h, 0.0), np.where(sw, c_v, 0.0)
         dc_h = np.where(sw, dc_h, 0.0) / tau[..., None]
         dc_v = np.where(sw, dc_v, 0.0) / tau[..., None]

@@ -399,6 +399,7 @@ def plan(scenario: Scenario, solver: str = "banded") -> Plan:
         sc.planner.h_lift,
         sc.planner.swing_pitch_order,
         sc.planner.support_blend_s,
+        sc.planner.swing_ramp_fraction,
     )
     t2 = time.perf_counter()
     return Plan(sc, traj, feet, t1 - t0, t2 - t1)

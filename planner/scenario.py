@@ -7,6 +7,7 @@ documented in README.md, section "Scenario files"; in short::
     description = "..."                 # optional
     [planner]  com_height, l_flat, k_heel_deg_per_m, k_toe_deg_per_m, h_lift,
                swing_pitch_order (3 | 5, default 5), support_blend_s (s, default 0.01),
+               swing_ramp_fraction (0 < a <= 0.5, default 0.5: the cycloid of eq. (15)),
                optional stage-1 cost weights
                (the fields of planner.com_zmp.ComZmpParams other than l_flat, k_*)
     [sole]     kind = "clothoid" | "circular", l_heel, l_toe, width,
@@ -16,6 +17,8 @@ documented in README.md, section "Scenario files"; in short::
       or
     [walk]     step_lengths, lateral_spacing, ssp, dsp, initial_dsp, final_dsp, first_foot
     [robot]    optional, carried through untouched (for the model and the simulation)
+    [controller] optional, carried through untouched (overrides of the controller's
+               parameters, checked by the simulation: sim.commands.run.scenario_controller)
 
 Every problem raises :class:`planner.errors.ScenarioError` whose one-line message names the
 file, the field and what is allowed. This module knows nothing of robots or MuJoCo.
@@ -33,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.errors import ScenarioError
+from planner.feet import CYCLOID_RAMP_FRACTION, SWING_PITCH_ORDERS
 from planner.footsteps import FOOTS, Footstep, straight_walk
 from planner.sole import SOLE_KINDS, SoleProfile, make_sole
 
@@ -44,8 +48,6 @@ PLANNER_REQUIRED: dict[str, str] = {
     "k_toe_deg_per_m": "deg/m",
     "h_lift": "m",
 }
-#: Allowed pitch interpolation orders of the swing foot (Section 3.3).
-SWING_PITCH_ORDERS = (3, 5)
 DEFAULT_SWING_PITCH_ORDER = 5
 #: Default C1 blend width (s) of the support foot's contact coordinate (planner.feet).
 DEFAULT_SUPPORT_BLEND_S = 0.01
@@ -64,7 +66,9 @@ _SOLE_UNITS = {"kappa_heel": "rad/m^2", "kappa_toe": "rad/m^2"}
 TIMING_KEYS = ("ssp", "dsp", "initial_dsp", "final_dsp")
 WALK_KEYS = ("step_lengths", "lateral_spacing", *TIMING_KEYS, "first_foot")
 FOOTSTEP_KEYS = ("foot", "x", "y", "yaw")
-TOP_LEVEL_KEYS = ("description", "planner", "sole", "footsteps", "timing", "walk", "robot")
+TOP_LEVEL_KEYS = (
+    "description", "planner", "sole", "footsteps", "timing", "walk", "robot", "controller",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,9 @@ class PlannerSettings:
         swing_pitch_order: order of the swing-foot pitch polynomial, 3 or 5 (Section 3.3).
         support_blend_s: width of the C1 blend of the support foot's d(t) at the knots
             inside a support (s); 0 follows eq. (17) exactly (``planner.feet``).
+        swing_ramp_fraction: fraction of the swing over which the footbase's horizontal rate
+            ramps up (and, at the end, down); 0.5 is the cycloid of eq. (15), smaller values
+            cruise in between (``planner.feet.swing_progress``).
         cost: overrides of ``planner.com_zmp.ComZmpParams`` fields (name, value), sorted.
     """
 
@@ -90,6 +97,7 @@ class PlannerSettings:
     h_lift: float
     swing_pitch_order: int = DEFAULT_SWING_PITCH_ORDER
     support_blend_s: float = DEFAULT_SUPPORT_BLEND_S
+    swing_ramp_fraction: float = CYCLOID_RAMP_FRACTION
     cost: tuple[tuple[str, float], ...] = ()
 
 
@@ -133,6 +141,7 @@ class Scenario:
         walk: the ``[walk]`` table if the footsteps came from it, else None.
         robot: the ``[robot]`` table as parsed (empty if absent), for later stages.
         description: the optional top-level ``description``.
+        controller: the ``[controller]`` table as parsed (empty if absent), for later stages.
     """
 
     path: str
@@ -144,6 +153,7 @@ class Scenario:
     walk: Walk | None = None
     robot: dict[str, Any] = field(default_factory=dict, hash=False)
     description: str = ""
+    controller: dict[str, Any] = field(default_factory=dict, hash=False)
 
     @property
     def name(self) -> str:
@@ -208,9 +218,14 @@ def parse_scenario(text: str, path: str = "<string>") -> Scenario:
     robot: dict[str, Any] = {}
     if "robot" in doc:
         robot = copy.deepcopy(v.table(doc, "robot"))
+    controller: dict[str, Any] = {}
+    if "controller" in doc:
+        controller = copy.deepcopy(v.table(doc, "controller"))
 
     v.reachable_pitch(planner, sole, footsteps)
-    return Scenario(path, text, planner, sole, footsteps, timing, walk, robot, description)
+    return Scenario(
+        path, text, planner, sole, footsteps, timing, walk, robot, description, controller
+    )
 
 
 def com_zmp_params(settings: PlannerSettings) -> Any:
@@ -307,7 +322,10 @@ class _Validator:
     # -- tables ---------------------------------------------------------------------------
     def planner(self, t: dict[str, Any]) -> PlannerSettings:
         costs = cost_keys()
-        allowed = (*PLANNER_REQUIRED, "swing_pitch_order", "support_blend_s", *costs)
+        allowed = (
+            *PLANNER_REQUIRED, "swing_pitch_order", "support_blend_s", "swing_ramp_fraction",
+            *costs,
+        )  # fmt: skip
         self.keys(t, "planner.", allowed, tuple(PLANNER_REQUIRED))
         vals = {}
         for key, unit in PLANNER_REQUIRED.items():
@@ -326,6 +344,15 @@ class _Validator:
             t.get("support_blend_s", DEFAULT_SUPPORT_BLEND_S), "planner.support_blend_s", "s",
             ge=0.0,
         )  # fmt: skip
+        ramp = self.number(
+            t.get("swing_ramp_fraction", CYCLOID_RAMP_FRACTION), "planner.swing_ramp_fraction",
+            "fraction of the swing", gt=0.0,
+        )  # fmt: skip
+        if ramp > CYCLOID_RAMP_FRACTION:
+            self.fail(
+                "planner.swing_ramp_fraction",
+                f"must be > 0 and <= 0.5 (0.5: the cycloid of eq. (15)), got {_show(ramp)}",
+            )
         cost: list[tuple[str, float]] = []
         for key in sorted(set(t) & set(costs)):
             default = costs[key]
@@ -341,7 +368,11 @@ class _Validator:
             else:
                 cost.append((key, self.number(t[key], fname, "see README", ge=0.0)))
         return PlannerSettings(
-            **vals, swing_pitch_order=int(order), support_blend_s=blend, cost=tuple(cost)
+            **vals,
+            swing_pitch_order=int(order),
+            support_blend_s=blend,
+            swing_ramp_fraction=ramp,
+            cost=tuple(cost),
         )
 
     def sole(self, t: dict[str, Any]) -> SoleProfile:

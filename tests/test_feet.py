@@ -16,7 +16,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from planner.feet import FootTrajectories, cycloid, swing_pitch_coefficients, yaw_pitch_quat
+from planner.errors import PlannerError
+from planner.feet import (
+    FootTrajectories,
+    cycloid,
+    swing_pitch_coefficients,
+    swing_progress,
+    yaw_pitch_quat,
+)
 from planner.footsteps import FOOTS, straight_walk
 from planner.phases import make_phases
 from planner.sole import make_sole
@@ -61,13 +68,17 @@ def synthetic_zmp(footsteps, phases, d_land, d_lift):
     return t, knots, vel
 
 
-def make_walk(sole, lengths=(0.3, 0.5, 0.7, 0.5, 0.0), heel=-0.3, toe=0.5, order=5, dsp=0.1):
+def make_walk(
+    sole, lengths=(0.3, 0.5, 0.7, 0.5, 0.0), heel=-0.3, toe=0.5, order=5, dsp=0.1, ramp=0.5
+):
     steps = straight_walk(list(lengths), 0.205, "right")
     phases = make_phases(steps, ssp=0.5, dsp=dsp, initial_dsp=0.8, final_dsp=0.8)
     d_land = (lambda j: float(sole.phi_inv_heel(heel))) if heel < 0 else (lambda j: 0.0)
     d_lift = (lambda j: float(sole.phi_inv_toe(toe))) if toe > 0 else (lambda j: 0.0)
     t, knots, vel = synthetic_zmp(steps, phases, d_land, d_lift)
-    feet = FootTrajectories(steps, phases, t, knots, vel, sole, H_LIFT, order)
+    feet = FootTrajectories(
+        steps, phases, t, knots, vel, sole, H_LIFT, order, swing_ramp_fraction=ramp
+    )
     return steps, phases, t, knots, vel, feet
 
 
@@ -127,10 +138,10 @@ def test_support_foot_rolls_on_its_zmp(sole):
     assert n_arc > 100  # the walk really rolls on the arcs
 
 
-@pytest.mark.parametrize("order", [3, 5])
+@pytest.mark.parametrize("order,ramp", [(3, 0.5), (5, 0.5), (5, 0.3)])
 @pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
-def test_velocities_match_finite_differences(sole, order):
-    *_, tk, knots, vel, feet = make_walk(sole, order=order)
+def test_velocities_match_finite_differences(sole, order, ramp):
+    *_, tk, knots, vel, feet = make_walk(sole, order=order, ramp=ramp)
     rng = np.random.default_rng(0)
     t = rng.uniform(0.0, feet.duration, 400)
     h = 1e-6
@@ -318,3 +329,57 @@ def test_support_blend_makes_velocities_continuous(sole):
     assert dev.max() > 1e-4  # the blend is active in this walk
     # and the sole still rolls on the ground at d: pitch from the profile
     np.testing.assert_allclose(feet.evaluate(tt).pitch[contact], sole.phi(d[contact]), atol=0)
+
+
+def test_swing_progress_at_one_half_is_the_cycloid_of_eq15():
+    s = np.linspace(0.0, 1.0, 1001)
+    c_h, rate = swing_progress(s, 0.5)
+    np.testing.assert_allclose(c_h, s - np.sin(2 * np.pi * s) / (2 * np.pi), atol=1e-15)
+    np.testing.assert_allclose(rate, 1.0 - np.cos(2 * np.pi * s), atol=1e-14)
+
+
+@pytest.mark.parametrize("a", [0.15, 0.33, 0.45])
+def test_swing_progress_cruises_between_raised_cosine_ramps(a):
+    s = np.linspace(0.0, 1.0, 200001)
+    c_h, rate = swing_progress(s, a)
+    # from rest at the foothold left to rest at the one landed on
+    assert c_h[0] == 0.0 and c_h[-1] == pytest.approx(1.0, abs=1e-14)
+    assert rate[0] == 0.0 and rate[-1] == pytest.approx(0.0, abs=1e-14)
+    # the rate is the derivative of the progress (central differences), and integrates to it
+    ds = s[1] - s[0]
+    np.testing.assert_allclose(np.gradient(c_h, ds)[1:-1], rate[1:-1], atol=1e-6)
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * ds)])
+    np.testing.assert_allclose(integral, c_h, atol=1e-9)
+    # peak rate 1 / (1 - a) held over the cruise [a, 1 - a]; peak acceleration pi / (2a(1-a))
+    cruise = (s >= a) & (s <= 1.0 - a)
+    np.testing.assert_allclose(rate[cruise], 1.0 / (1.0 - a), rtol=1e-12)
+    assert rate.max() == pytest.approx(1.0 / (1.0 - a), rel=1e-12)
+    acc = np.gradient(rate, ds)
+    assert np.abs(acc).max() == pytest.approx(np.pi / (2 * a * (1 - a)), rel=1e-4)
+
+
+@pytest.mark.parametrize("a", [0.0, -0.1, 0.51, float("nan")])
+def test_swing_progress_rejects_fractions_outside_0_to_half(a):
+    with pytest.raises(PlannerError, match="swing_ramp_fraction.*allowed: 0 < a <= 0.5"):
+        swing_progress(0.5, a)
+
+
+def test_cruising_swing_lowers_the_peak_footbase_speed():
+    """Mid-swing of a long step, the footbase moves at its cruise speed, 2 L / (1 - a) / T_ssp
+    (L the foothold distance covered, twice the step length here), instead of the cycloid's
+    peak 2 L / T_ssp; its height is the cycloid of eq. (16) either way."""
+    a = 0.3
+    steps, phases, *_, feet = make_walk(CLOTHOID, ramp=a)
+    *_, paper = make_walk(CLOTHOID)
+    for ph in phases:
+        if ph.swing_foot is None:
+            continue
+        i = FOOTS.index(ph.swing_foot)
+        f0, f1 = steps[ph.foothold(ph.swing_foot)], steps[ph.swing_to]
+        dist = math.hypot(f1.x - f0.x, f1.y - f0.y)
+        t = ph.t_start + np.array([0.4, 0.5, 0.6]) * ph.duration
+        fb = feet.evaluate(t).footbase[:, i]
+        fb_paper = paper.evaluate(t).footbase[:, i]
+        speed = np.linalg.norm(fb[2, :2] - fb[0, :2]) / (0.2 * ph.duration)
+        assert speed == pytest.approx(dist / ((1 - a) * ph.duration), rel=1e-9)
+        np.testing.assert_allclose(fb[:, 2], fb_paper[:, 2], atol=1e-15)

@@ -100,3 +100,48 @@ def test_log3_mul_t_matches_pinocchio(angle):
         # summation order than Pinocchio's product) by 1 / sin(theta)
         np.testing.assert_allclose(got, ref, rtol=0.0, atol=1e-13 / max(np.sin(angle), 1e-3))
         np.testing.assert_allclose(got, -w, rtol=0.0, atol=1e-9)
+
+
+def arm_accelerations(robot, model, q0, pl, params=None):
+    """Largest finite-difference acceleration (rad/s^2) of the arm joints over the IK's replay
+    of ``pl``, and the worst CoM and sole position errors (m) against the plan."""
+    from control.ik import IkParams
+
+    feet = tuple(f.sole_frame for f in robot.feet)
+    locked = tuple(n for n in model.names[2:] if n.startswith(LOCKED))
+    ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, params or IkParams(), locked)
+    ik.reset(q0)
+    ik.converge(pl.sample(0.0), 300)
+    arms = [model.joints[j].idx_v for j in range(2, model.njoints)
+            if model.names[j].startswith("arm_")]  # fmt: skip
+    data = model.createData()
+    fids = [model.getFrameId(f) for f in feet]
+    v_prev, acc, err = ik.v[arms].copy(), 0.0, 0.0
+    for k in range(1, int(pl.duration / 1e-3) + 1):
+        s = pl.sample(k * 1e-3)
+        q, v, _ = ik.step(s)
+        acc = max(acc, float(np.abs(v[arms] - v_prev).max()) / 1e-3)
+        v_prev = v[arms].copy()
+        pin.framesForwardKinematics(model, data, q)
+        err = max(err, float(np.abs(pin.centerOfMass(model, data, q, False) - s.com).max()))
+        for fid, pos in ((fids[0], s.foot_r_pos), (fids[1], s.foot_l_pos)):
+            err = max(err, float(np.abs(data.oMf[fid].translation - pos).max()))
+    return acc, err
+
+
+def test_ik_acceleration_limit_bounds_the_arms(talos):
+    """With ``acc_limit_by_prefix`` the arms' velocity changes by at most a_max dt per tick
+    (measured on the returned velocities), while the legs still track CoM and soles within
+    1 mm; without it the same plan moves them faster (the limit is really active)."""
+    from control.ik import IkParams
+
+    robot, model, q0 = talos
+    pl = make_plan(parse_scenario(HEELTOE, "heeltoe-test"))
+    a_max = 20.0
+    free, _ = arm_accelerations(robot, model, q0, pl)
+    limited, err = arm_accelerations(
+        robot, model, q0, pl, IkParams(acc_limit_by_prefix=(("arm_", a_max),))
+    )
+    assert free > 2.0 * a_max
+    assert limited <= a_max * (1.0 + 1e-9)
+    assert err < 1e-3, f"tracking error {err * 1e3:.2f} mm"

@@ -121,7 +121,7 @@ def _sub(old: str, new: str, text: str = FIG8) -> str:
 
 
 BAD = {
-    "unknown table": (FIG8 + "\n[controller]\nkp = 1\n", "controller"),
+    "unknown table": (FIG8 + "\n[simulation]\nkp = 1\n", "simulation"),
     "unknown planner key": (_sub("h_lift = 0.03", "h_lift = 0.03\nswing_height = 0.1"),
                             "planner.swing_height"),
     "missing com_height": (_sub("com_height = 0.98 ", "# "), "planner.com_height"),
@@ -137,6 +137,10 @@ BAD = {
     "bool number": (_sub("l_flat = 0.3", "l_flat = true"), "planner.l_flat"),
     "bad order": (_sub("swing_pitch_order = 5", "swing_pitch_order = 4"),
                   "planner.swing_pitch_order"),
+    "ramp above the cycloid": (_sub("swing_pitch_order = 5", "swing_pitch_order = 5\n"
+                                    "swing_ramp_fraction = 0.6"), "planner.swing_ramp_fraction"),
+    "zero ramp": (_sub("swing_pitch_order = 5", "swing_pitch_order = 5\nswing_ramp_fraction = 0"),
+                  "planner.swing_ramp_fraction"),
     "bad first foot": (_sub('first_foot = "right"', 'first_foot = "middle"'), "walk.first_foot"),
     "empty steps": (_sub("[0.3, 0.4, 0.5, 0.6, 0.7, 0.6, 0.5, 0.4, 0.3, 0.0]", "[]"),
                     "walk.step_lengths"),
@@ -203,8 +207,9 @@ def test_readme_documents_every_key_and_default():
     )
 
     readme = (SCENARIOS.parent / "README.md").read_text()
-    keys = [*PLANNER_REQUIRED, "swing_pitch_order", *SOLE_COMMON_REQUIRED, *SOLE_OPTIONAL,
-            *WALK_KEYS, *TIMING_KEYS, *FOOTSTEP_KEYS, "description", "kind"]  # fmt: skip
+    keys = [*PLANNER_REQUIRED, "swing_pitch_order", "swing_ramp_fraction", *SOLE_COMMON_REQUIRED,
+            *SOLE_OPTIONAL, *WALK_KEYS, *TIMING_KEYS, *FOOTSTEP_KEYS, "description",
+            "kind"]  # fmt: skip
     for kind_keys in SOLE_KIND_REQUIRED.values():
         keys += kind_keys
     for key in keys:

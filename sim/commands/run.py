@@ -119,10 +119,10 @@ def run_scenario(
     """
     from dataclasses import replace
 
-    from control.controller import ControllerParams
-    from control.qp_backends import DEFAULT_BACKEND, make_backend
+    from control.qp_backends import make_backend
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
+    from sim.controller_config import scenario_controller
     from sim.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
 
@@ -133,12 +133,13 @@ def run_scenario(
         )
     sc = load_scenario(path)
     robot = scenario_robot(sc)
-    backend = qp or DEFAULT_BACKEND
+    controller = scenario_controller(sc)  # the scenario's [controller] overrides
+    if qp:
+        controller = replace(controller, qp_backend=qp)
+    backend = controller.qp_backend
     make_backend(backend)  # unknown name: one-line error before planning
     pl = make_plan(sc)
-    options = RunOptions(
-        controller=replace(ControllerParams(), qp_backend=backend), dynamics_filter=dyn
-    )
+    options = RunOptions(controller=controller, dynamics_filter=dyn)
     sim = Simulation(pl, robot, sc.sole, options)
     logger = None
     if log:

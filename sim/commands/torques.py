@@ -44,6 +44,7 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.commands.run import dynamics_filter_params, scenario_robot
+    from sim.controller_config import scenario_controller
     from sim.runner import RunOptions, Simulation
     from sim.summary import KMH_PER_MPS, peak_window_speed
 
@@ -52,7 +53,8 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     robot = scenario_robot(sc)
     pl = make_plan(sc)
     # the loop's IK and the filtered plan, built exactly as for heeltoe run
-    sim = Simulation(pl, robot, sc.sole, RunOptions(dynamics_filter=dyn))
+    options = RunOptions(controller=scenario_controller(sc), dynamics_filter=dyn)
+    sim = Simulation(pl, robot, sc.sole, options)
     res = replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
     feet = tuple(f.sole_frame for f in robot.feet)
 

@@ -1,0 +1,91 @@
+"""The scenario's ``[controller]`` table: overrides of :class:`control.ControllerParams`.
+
+The planner carries the table untouched (``Scenario.controller``); this module checks it
+against the parameter dataclasses and applies it. Keys are the field names of
+``ControllerParams``; its nested parameter sets are sub-tables (``[controller.ik]``,
+``[controller.qp]``, ``[controller.balance]``). Values by field type:
+
+- numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
+  strings for str fields;
+- a list of strings for name-prefix tuples (``locked_prefixes = ["gripper_", "head_"]``);
+- a table of numbers by joint-name prefix for ``*_by_prefix`` fields
+  (``acc_limit_by_prefix = { arm_ = 50.0 }``).
+
+Every mistake is a one-line :class:`planner.errors.ScenarioError` naming the file, the key
+(``controller.ik.w_am``) and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from control.controller import ControllerParams
+from planner.errors import ScenarioError
+
+#: annotation of the prefix -> number fields (``IkParams.acc_limit_by_prefix``, ...)
+_PREFIX_MAP = "tuple[tuple[str, float], ...]"
+#: annotation of the name-prefix lists (``ControllerParams.locked_prefixes``, ...)
+_PREFIXES = "tuple[str, ...]"
+
+
+def scenario_controller(sc: Any, base: ControllerParams | None = None) -> ControllerParams:
+    """``base`` (default: the defaults) with the overrides of scenario ``sc``'s
+    ``[controller]`` table (see the module docstring)."""
+    return _apply(base or ControllerParams(), sc.controller, "controller", sc.path)
+
+
+def _apply(params: Any, table: dict[str, Any], name: str, path: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(params)}
+    changes: dict[str, Any] = {}
+    for key, value in table.items():
+        field_name = f"{name}.{key}"
+        if key not in fields:
+            allowed = ", ".join(sorted(fields))
+            raise ScenarioError(path, field_name, f"unknown key; allowed: {allowed}")
+        current = getattr(params, key)
+        kind = str(fields[key].type)
+        if dataclasses.is_dataclass(current):
+            if not isinstance(value, dict):
+                raise ScenarioError(path, field_name, f"must be a table [{field_name}]")
+            changes[key] = _apply(current, value, field_name, path)
+        else:
+            changes[key] = _value(value, kind, current, field_name, path)
+    return dataclasses.replace(params, **changes)
+
+
+def _number(value: Any, field_name: str, path: str) -> float:
+    """Gains, weights, limits and times of the controller: finite and >= 0."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not (math.isfinite(value) and value >= 0.0)
+    ):
+        raise ScenarioError(path, field_name, f"must be a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def _value(value: Any, kind: str, current: Any, field_name: str, path: str) -> Any:
+    if kind == _PREFIX_MAP:
+        if not isinstance(value, dict):
+            raise ScenarioError(
+                path, field_name, f"must be a table of numbers by joint-name prefix, "
+                f"e.g. {{ arm_ = 50.0 }}, got {value!r}",
+            )  # fmt: skip
+        return tuple((str(k), _number(v, f"{field_name}.{k}", path)) for k, v in value.items())
+    if kind == _PREFIXES:
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise ScenarioError(
+                path, field_name, f"must be a list of joint-name prefixes, got {value!r}"
+            )
+        return tuple(value)
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ScenarioError(path, field_name, f"must be true or false, got {value!r}")
+        return value
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            raise ScenarioError(path, field_name, f"must be a string, got {value!r}")
+        return value
+    return _number(value, field_name, path)

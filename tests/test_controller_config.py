@@ -1,0 +1,98 @@
+"""The scenario's ``[controller]`` table: overrides reach the controller, mistakes are one line."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+
+from control.controller import ControllerParams
+from planner.errors import ScenarioError
+from planner.scenario import parse_scenario
+from sim.cli import main as cli_main
+from sim.controller_config import scenario_controller
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ROOT / "scenarios" / "talos_short.toml"
+
+
+def with_controller(table: str) -> str:
+    return SHORT.read_text() + "\n" + table
+
+
+def test_overrides_nested_and_top_level_fields():
+    sc = parse_scenario(
+        with_controller(
+            "[controller]\nkp_arm = 100\nearly_touchdown = false\n"
+            'locked_prefixes = ["gripper_", "head_"]\n'
+            "[controller.ik]\nw_am = 0.01\nacc_limit_by_prefix = { arm_ = 50.0, torso_ = 80 }\n"
+        ),
+        "inline.toml",
+    )
+    cp = scenario_controller(sc)
+    default = ControllerParams()
+    assert cp.kp_arm == 100.0 and cp.early_touchdown is False
+    assert cp.locked_prefixes == ("gripper_", "head_")
+    assert cp.ik.w_am == 0.01
+    assert cp.ik.acc_limit_by_prefix == (("arm_", 50.0), ("torso_", 80.0))
+    # everything else keeps its default
+    changed = {"kp_arm", "early_touchdown", "locked_prefixes", "ik"}
+    for f in fields(ControllerParams):
+        if f.name not in changed:
+            assert getattr(cp, f.name) == getattr(default, f.name), f.name
+    assert cp.ik.w_com == default.ik.w_com and cp.qp == default.qp
+
+
+def test_no_table_gives_the_defaults():
+    assert scenario_controller(parse_scenario(SHORT.read_text())) == ControllerParams()
+
+
+@pytest.mark.parametrize(
+    ("table", "field_name", "allowed"),
+    [
+        ("[controller]\nkp_arms = 1\n", "controller.kp_arms", "kp_arm"),
+        ("[controller.ik]\nw_angular = 1\n", "controller.ik.w_angular", "w_am"),
+        ("[controller.ik]\nw_am = -0.1\n", "controller.ik.w_am", ">= 0"),
+        ('[controller.ik]\nw_am = "low"\n', "controller.ik.w_am", ">= 0"),
+        ("[controller.balance]\nk_yaw = true\n", "controller.balance.k_yaw", ">= 0"),
+        ("[controller]\nik = 3\n", "controller.ik", "table"),
+        ("[controller.ik]\nacc_limit_by_prefix = 50\n", "controller.ik.acc_limit_by_prefix",
+         "by joint-name prefix"),
+        ("[controller.ik]\nacc_limit_by_prefix = { arm_ = inf }\n",
+         "controller.ik.acc_limit_by_prefix.arm_", ">= 0"),
+        ("[controller]\nlocked_prefixes = \"head_\"\n", "controller.locked_prefixes",
+         "list of joint-name prefixes"),
+        ("[controller]\nearly_touchdown = 1\n", "controller.early_touchdown", "true or false"),
+        ("[controller]\nqp_backend = 3\n", "controller.qp_backend", "string"),
+    ],
+)  # fmt: skip
+def test_mistakes_name_the_file_the_key_and_what_is_allowed(table, field_name, allowed):
+    sc = parse_scenario(with_controller(table), "bad.toml")
+    with pytest.raises(ScenarioError) as e:
+        scenario_controller(sc)
+    msg = str(e.value)
+    assert msg.startswith(f"bad.toml: {field_name}: ") and allowed in msg and "\n" not in msg
+
+
+def test_controller_table_must_be_a_table():
+    with pytest.raises(ScenarioError, match="controller: must be a table"):
+        parse_scenario('controller = "fast"\n' + SHORT.read_text(), "bad.toml")
+
+
+def test_heeltoe_run_applies_the_table_before_planning(tmp_path, capsys):
+    """The scenario's back end reaches ``heeltoe run``: an unknown one is the one-line error of
+    ``--qp``, raised before anything is planned or written."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(with_controller('[controller]\nqp_backend = "nope"\n'))
+    out = tmp_path / "summary.json"
+    assert cli_main(["run", str(bad), "--summary", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "nope" in err and "allowed" in err and "\n" not in err
+    assert not out.exists()
+    # a wrong key is a one-line error naming the file and the key
+    bad.write_text(with_controller("[controller.ik]\nw_amm = 1\n"))
+    assert cli_main(["run", str(bad), "--summary", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{bad}: controller.ik.w_amm: unknown key; allowed:" in err[0]
+    assert not out.exists()
