@@ -69,8 +69,11 @@ class IkParams:
     #: further scale of the velocity limit of joints whose name starts with a prefix
     velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
     #: joint acceleration limits (rad/s^2) by joint-name prefix: the velocity may change by at
-    #: most this times the period per tick (none by default)
-    acc_limit_by_prefix: tuple[tuple[str, float], ...] = ()
+    #: most this times the period per tick. The arms' 50 rad/s^2 is about what Talos's
+    #: shoulder motors (22-45 N m) can give them; unlimited, the IK swung them (against the
+    #: yaw momentum, and into their velocity limits) with many times that torque, and the
+    #: saturated arms shook the trunk
+    acc_limit_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 50.0),)
 
 
 def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
@@ -398,19 +401,7 @@ class WholeBodyIk:
         np.minimum(self._v_max_j, tmp[1], out=self._ub_j)
         np.maximum(self._neg_v_max_j, tmp[2], out=self._lb_j)
         if self._acc_idx.size:
-            # acceleration limits: within a_max dt of the last velocity, and slow enough to
-            # stop at a position limit at a_max (replacing the position bounds above, which
-            # would demand a harder stop): braking by a dt per tick from v covers at most
-            # v^2 / (2a) + v dt / 2, so |v| <= sqrt((a dt / 2)^2 + 2 a d) - a dt / 2, d the
-            # distance to the limit
-            i = self._acc_idx
-            vi, qi = self.v[6:][i], q[7:][i]
-            h = 0.5 * self._dv_max
-            up = np.sqrt(h * h + self._two_acc * np.maximum(self.q_upper[i] - qi, 0.0)) - h
-            down = np.sqrt(h * h + self._two_acc * np.maximum(qi - self.q_lower[i], 0.0)) - h
-            vmax = self._v_max_j[i]
-            self._ub_j[i] = np.minimum(vmax, np.minimum(vi + self._dv_max, up))
-            self._lb_j[i] = np.maximum(-vmax, np.maximum(vi - self._dv_max, -down))
+            self._acceleration_bounds(q)
         np.minimum(lb, ub, out=lb)
         v = cholesky_solve(H, g)
         if v is None:  # not positive definite (cannot happen with w_damp > 0)
@@ -429,6 +420,24 @@ class WholeBodyIk:
             np.maximum(v, lb, out=v)
             np.minimum(v, ub, out=v)
         return v
+
+    def _acceleration_bounds(self, q: np.ndarray) -> None:
+        """Narrow the velocity bounds of the joints with an acceleration limit a: within a dt
+        of the last velocity, and slow enough to stop at a position limit at a (replacing the
+        position bounds, which would demand a harder stop). Braking by a dt per tick from v
+        covers at most v^2 / (2a) + v dt / 2, so |v| <= sqrt((a dt / 2)^2 + 2 a d) - a dt / 2
+        with d the distance to the limit, less a dt^2 (the most this continuous bound misjudges
+        the discrete braking); and never past the limit within one tick, v dt <= d."""
+        i, dv, dt = self._acc_idx, self._dv_max, self.dt
+        vi, qi = self.v[6:][i], q[7:][i]
+        h = 0.5 * dv
+        d_up = np.maximum(self.q_upper[i] - qi, 0.0)
+        d_down = np.maximum(qi - self.q_lower[i], 0.0)
+        up = np.sqrt(h * h + self._two_acc * np.maximum(d_up - dv * dt, 0.0)) - h
+        down = np.sqrt(h * h + self._two_acc * np.maximum(d_down - dv * dt, 0.0)) - h
+        vmax = self._v_max_j[i]
+        self._ub_j[i] = np.minimum(np.minimum(vmax, vi + dv), np.minimum(up, d_up / dt))
+        self._lb_j[i] = np.maximum(np.maximum(-vmax, vi - dv), -np.minimum(down, d_down / dt))
 
     def _hessian(self) -> np.ndarray:
         """(nv, nv) the Hessian of the last :meth:`solve_velocity` (a new array; the work

@@ -140,9 +140,11 @@ def test_backends_agree(talos):
         assert res.status == "solved", (name, res.message)
         sols[name] = x
     ref = sols["daqp"]
+    weight = pin.computeTotalMass(model) * 9.81
     for name, x in sols.items():
         np.testing.assert_allclose(x[: model.nv], ref[: model.nv], atol=2e-3, err_msg=name)
-        np.testing.assert_allclose(x[model.nv :], ref[model.nv :], atol=0.05, err_msg=name)
+        # wrenches within 1e-4 of the robot's weight (OSQP's eps 1e-5 is relative)
+        np.testing.assert_allclose(x[model.nv :], ref[model.nv :], atol=1e-4 * weight, err_msg=name)
 
 
 @pytest.mark.parametrize("rolling", [False, True])

@@ -132,13 +132,13 @@ def arm_accelerations(robot, model, q0, pl, params=None):
 def test_ik_acceleration_limit_bounds_the_arms(talos):
     """With ``acc_limit_by_prefix`` the arms' velocity changes by at most a_max dt per tick
     (measured on the returned velocities), while the legs still track CoM and soles within
-    1 mm; without it the same plan moves them faster (the limit is really active)."""
+    1 mm; without any limit the same plan moves them faster (the limit is really active)."""
     from control.ik import IkParams
 
     robot, model, q0 = talos
     pl = make_plan(parse_scenario(HEELTOE, "heeltoe-test"))
     a_max = 20.0
-    free, _ = arm_accelerations(robot, model, q0, pl)
+    free, _ = arm_accelerations(robot, model, q0, pl, IkParams(acc_limit_by_prefix=()))
     limited, err = arm_accelerations(
         robot, model, q0, pl, IkParams(acc_limit_by_prefix=(("arm_", a_max),))
     )

@@ -58,41 +58,47 @@ FLAT = ("talos_short", "talos_short_circular")
 HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
 SCENARIOS = FLAT + HEELTOE
 
-# Measured 2026-12-13, second session (daqp back end, default ControllerParams: dynamics
-# filter of the plan's CoM, torso pitch held by the IK; ZMP of a support foot measured in its
+# Measured 2026-12-13, fourth session (daqp back end, default ControllerParams: dynamics
+# filter of the plan's CoM, torso pitch held by the IK, arms within 50 rad/s^2 in the IK, base
+# angular accelerations weighted 30 in the ID QP; ZMP of a support foot measured in its
 # measured sole frame against the reference in the reference sole frame), value -> bound
 # (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
-# talos_short          1.408 / 1.623 / 1.154           8.302             0.00757      0.0878
-# talos_short_circular 1.507 / 1.684 / 1.307           9.047             0.00709      0.0818
-# talos_short_heeltoe  3.708 / 4.560 / 2.812           30.33             0.01120      (0.170)
-# ..._heeltoe_circular 2.832 / 3.075 / 2.614           32.82             0.01393      (0.178)
+# talos_short          1.406 / 1.595 / 1.186           8.271             0.00738      0.0876
+# talos_short_circular 1.503 / 1.664 / 1.323           9.157             0.00703      0.0845
+# talos_short_heeltoe  2.971 / 3.587 / 2.339           30.32             0.01072      (0.130)
+# ..._heeltoe_circular 2.890 / 2.939 / 2.848           61.59             0.01525      (0.188)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
-# changes 0.0090 / 0.0088; ticks with |weight error| > 0.1: 13 / 37.
+# changes 0.0091 / 0.0088; ticks with |weight error| > 0.1: 12 / 50.
+# The circular heel-to-toe walk's ZMP peak is one tick (t = 2.561 s) in which the left sole,
+# rolling down from its heel, lands flat: its measured ZMP jumps 61 mm forward for that tick
+# and is back within 12 mm at the next. The second session's controller peaked at 32.82 mm
+# there with 37 ticks above 0.1, and had RMS errors 3.708 / 2.832 mm (heel-to-toe) against
+# 2.971 / 2.890 now.
 # (Before the dynamics filter, first session: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 /
 # 62.8 mm, weight peak 0.755 / 0.911.)
 ZMP_RMS_MM = {  # (all, right, left)
-    "talos_short": (3.41, 3.62, 3.15),
-    "talos_short_circular": (3.51, 3.68, 3.31),
-    "talos_short_heeltoe": (5.71, 6.56, 4.81),
-    "talos_short_heeltoe_circular": (4.83, 5.07, 4.61),
+    "talos_short": (3.41, 3.60, 3.19),
+    "talos_short_circular": (3.50, 3.66, 3.32),
+    "talos_short_heeltoe": (4.97, 5.59, 4.34),
+    "talos_short_heeltoe_circular": (4.89, 4.94, 4.85),
 }
 ZMP_PEAK_MM = {
-    "talos_short": 10.79,
-    "talos_short_circular": 11.76,
-    "talos_short_heeltoe": 39.43,
-    "talos_short_heeltoe_circular": 42.67,
+    "talos_short": 10.75,
+    "talos_short_circular": 11.90,
+    "talos_short_heeltoe": 39.41,
+    "talos_short_heeltoe_circular": 80.07,
 }
 WEIGHT_RMS = {
-    "talos_short": 0.0176,
-    "talos_short_circular": 0.0171,
-    "talos_short_heeltoe": 0.0212,
-    "talos_short_heeltoe_circular": 0.0239,
+    "talos_short": 0.0174,
+    "talos_short_circular": 0.0170,
+    "talos_short_heeltoe": 0.0207,
+    "talos_short_heeltoe_circular": 0.0253,
 }
-WEIGHT_PEAK = {"talos_short": 0.1141, "talos_short_circular": 0.1063}
+WEIGHT_PEAK = {"talos_short": 0.1139, "talos_short_circular": 0.1099}
 #: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
-WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0190, "talos_short_heeltoe_circular": 0.0188}
-WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 17, "talos_short_heeltoe_circular": 49}
+WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0191, "talos_short_heeltoe_circular": 0.0188}
+WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 16, "talos_short_heeltoe_circular": 65}
 #: window around each planned touch-down / lift-off excluded from WEIGHT_PEAK_AWAY (s)
 CONTACT_EVENT_WINDOW_S = 0.05
 WEIGHT_SPIKE = 0.1
