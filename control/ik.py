@@ -247,10 +247,24 @@ class WholeBodyIk:
             for j in range(2, model.njoints):
                 if model.names[j].startswith(prefix):
                     acc[model.joints[j].idx_v - 6] = a_max
-        # joints (indices into the joint part of v) with an acceleration limit, and theirs
-        self._acc_idx = np.flatnonzero(np.isfinite(acc))
-        self._dv_max = acc[self._acc_idx] * self.dt
-        self._two_acc = 2.0 * acc[self._acc_idx]
+        # constants of _acceleration_bounds, per joint (rows: upper, lower side); joints
+        # without a limit get finite stand-ins (a = 1) and are masked out
+        limited = np.isfinite(acc)
+        self._acc_on = bool(limited.any())
+        self._acc_mask = np.tile(limited, (2, 1))
+        a_fin = np.where(limited, acc, 1.0)
+        self._acc_dv = np.where(limited, acc * self.dt, np.inf)  # (nj,) a dt, inf: no limit
+        self._acc_two_a = np.tile(2.0 * a_fin, (2, 1))
+        self._acc_h = np.tile(0.5 * a_fin * self.dt, (2, 1))
+        self._acc_h2 = self._acc_h**2
+        self._acc_margin = np.tile(a_fin * self.dt * self.dt, (2, 1))
+        self._acc_buf = np.empty((2, 2, nv - 6))  # work arrays (distance, bound)
+        self._acc_vbuf = np.empty(nv - 6)
+        self._acc_sign = np.array([[1.0], [-1.0]])
+        gain = self.params.limit_gain
+        if self._acc_on and not gain > 0.0:
+            raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
+        self._acc_d_scale = self._acc_sign * (self.dt / gain if gain > 0.0 else 0.0)
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -398,10 +412,10 @@ class WholeBodyIk:
         # bounds: velocity limits and those position limits
         bounds = self._bounds
         ub, lb = bounds[0], bounds[1]
+        if self._acc_on:
+            self._acceleration_bounds(tmp)
         np.minimum(self._v_max_j, tmp[1], out=self._ub_j)
         np.maximum(self._neg_v_max_j, tmp[2], out=self._lb_j)
-        if self._acc_idx.size:
-            self._acceleration_bounds(q)
         np.minimum(lb, ub, out=lb)
         v = cholesky_solve(H, g)
         if v is None:  # not positive definite (cannot happen with w_damp > 0)
@@ -421,23 +435,36 @@ class WholeBodyIk:
             np.minimum(v, ub, out=v)
         return v
 
-    def _acceleration_bounds(self, q: np.ndarray) -> None:
+    def _acceleration_bounds(self, tmp: np.ndarray) -> None:
         """Narrow the velocity bounds of the joints with an acceleration limit a: within a dt
         of the last velocity, and slow enough to stop at a position limit at a (replacing the
         position bounds, which would demand a harder stop). Braking by a dt per tick from v
         covers at most v^2 / (2a) + v dt / 2, so |v| <= sqrt((a dt / 2)^2 + 2 a d) - a dt / 2
         with d the distance to the limit, less a dt^2 (the most this continuous bound misjudges
-        the discrete braking); and never past the limit within one tick, v dt <= d."""
-        i, dv, dt = self._acc_idx, self._dv_max, self.dt
-        vi, qi = self.v[6:][i], q[7:][i]
-        h = 0.5 * dv
-        d_up = np.maximum(self.q_upper[i] - qi, 0.0)
-        d_down = np.maximum(qi - self.q_lower[i], 0.0)
-        up = np.sqrt(h * h + self._two_acc * np.maximum(d_up - dv * dt, 0.0)) - h
-        down = np.sqrt(h * h + self._two_acc * np.maximum(d_down - dv * dt, 0.0)) - h
-        vmax = self._v_max_j[i]
-        self._ub_j[i] = np.minimum(np.minimum(vmax, vi + dv), np.minimum(up, d_up / dt))
-        self._lb_j[i] = np.maximum(np.maximum(-vmax, vi - dv), -np.minimum(down, d_down / dt))
+        the discrete braking); and never past the limit within one tick, v dt <= d.
+
+        ``tmp[1:]`` are the position bounds of :meth:`solve_velocity`, limit_gain (q_limit - q)
+        / dt (upper, lower), from which d comes; the braking bounds replace them in place
+        (masked) and the rate bounds narrow them, before they meet the velocity limits."""
+        d, m = self._acc_buf
+        np.multiply(tmp[1:], self._acc_d_scale, out=d)  # distances to the upper / lower limit
+        np.maximum(d, 0.0, out=d)
+        np.subtract(d, self._acc_margin, out=m)
+        np.maximum(m, 0.0, out=m)
+        m *= self._acc_two_a
+        m += self._acc_h2
+        np.sqrt(m, out=m)
+        m -= self._acc_h
+        d *= 1.0 / self.dt
+        np.minimum(m, d, out=m)
+        m *= self._acc_sign
+        np.copyto(tmp[1:], m, where=self._acc_mask)
+        # within a dt of the last velocity (dv = inf for the joints without a limit)
+        vj, u = self.v[6:], self._acc_vbuf
+        np.add(vj, self._acc_dv, out=u)
+        np.minimum(tmp[1], u, out=tmp[1])
+        np.subtract(vj, self._acc_dv, out=u)
+        np.maximum(tmp[2], u, out=tmp[2])
 
     def _hessian(self) -> np.ndarray:
         """(nv, nv) the Hessian of the last :meth:`solve_velocity` (a new array; the work
