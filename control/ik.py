@@ -265,6 +265,13 @@ class WholeBodyIk:
         if self._acc_on and not gain > 0.0:
             raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
         self._acc_d_scale = self._acc_sign * (self.dt / gain if gain > 0.0 else 0.0)
+        # beyond this distance to a limit both the braking bound and the position bound exceed
+        # the velocity limit, which alone then bounds the joint (-inf: joints without a limit)
+        vm = self.v_max[6:]
+        h = 0.5 * a_fin * self.dt
+        far = np.maximum(((vm + h) ** 2 - h**2) / (2.0 * a_fin) + a_fin * self.dt**2,
+                         vm * self.dt / max(gain, 1e-12))  # fmt: skip
+        self._acc_d_far = np.tile(np.where(limited, far * (1.0 + 1e-9), -np.inf), (2, 1))
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -448,17 +455,18 @@ class WholeBodyIk:
         (masked) and the rate bounds narrow them, before they meet the velocity limits."""
         d, m = self._acc_buf
         np.multiply(tmp[1:], self._acc_d_scale, out=d)  # distances to the upper / lower limit
-        np.maximum(d, 0.0, out=d)
-        np.subtract(d, self._acc_margin, out=m)
-        np.maximum(m, 0.0, out=m)
-        m *= self._acc_two_a
-        m += self._acc_h2
-        np.sqrt(m, out=m)
-        m -= self._acc_h
-        d *= 1.0 / self.dt
-        np.minimum(m, d, out=m)
-        m *= self._acc_sign
-        np.copyto(tmp[1:], m, where=self._acc_mask)
+        if (d < self._acc_d_far).any():  # else the velocity limits alone bound these joints
+            np.maximum(d, 0.0, out=d)
+            np.subtract(d, self._acc_margin, out=m)
+            np.maximum(m, 0.0, out=m)
+            m *= self._acc_two_a
+            m += self._acc_h2
+            np.sqrt(m, out=m)
+            m -= self._acc_h
+            d *= 1.0 / self.dt
+            np.minimum(m, d, out=m)
+            m *= self._acc_sign
+            np.copyto(tmp[1:], m, where=self._acc_mask)
         # within a dt of the last velocity (dv = inf for the joints without a limit)
         vj, u = self.v[6:], self._acc_vbuf
         np.add(vj, self._acc_dv, out=u)
