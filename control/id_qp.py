@@ -36,10 +36,10 @@ class IdQpParams:
 
     w_qdd: float = 1.0  # (rad/s^2)^-2 on joint accelerations
     w_qdd_base: float = 1.0e-3  # on base linear accelerations
-    #: on base angular accelerations (orientation tracking); 30 holds the trunk against the
+    #: on base angular accelerations (orientation tracking); 100 holds the trunk against the
     #: fast swing legs (at 1 the base pitched back up to 10 deg at 4.8 km/h and the swing feet
-    #: landed up to 0.1 m long)
-    w_qdd_base_ang: float = 30.0
+    #: landed up to 0.1 m long; 10 and 30 walked 7 of 9 variants of that walk, 100 walks 8)
+    w_qdd_base_ang: float = 100.0
     w_force: float = 1.0e-3  # N^-2
     w_moment: float = 1.0e-1  # (N m)^-2
     mu: float = 0.6  # friction pyramid coefficient (inner pyramid of the true cone)

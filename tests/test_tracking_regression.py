@@ -60,42 +60,42 @@ SCENARIOS = FLAT + HEELTOE
 
 # Measured 2026-12-13, fourth session (daqp back end, default ControllerParams: dynamics
 # filter of the plan's CoM, torso pitch held by the IK, arms within 50 rad/s^2 in the IK, base
-# angular accelerations weighted 30 in the ID QP; ZMP of a support foot measured in its
+# angular accelerations weighted 100 in the ID QP; ZMP of a support foot measured in its
 # measured sole frame against the reference in the reference sole frame), value -> bound
 # (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
-# talos_short          1.406 / 1.595 / 1.186           8.271             0.00738      0.0876
-# talos_short_circular 1.503 / 1.664 / 1.323           9.157             0.00703      0.0845
-# talos_short_heeltoe  2.971 / 3.587 / 2.339           30.32             0.01072      (0.130)
-# ..._heeltoe_circular 2.890 / 2.939 / 2.848           61.59             0.01525      (0.188)
+# talos_short          1.408 / 1.594 / 1.192           8.253             0.00735      0.0842
+# talos_short_circular 1.504 / 1.662 / 1.327           9.156             0.00699      0.0845
+# talos_short_heeltoe  3.011 / 3.627 / 2.383           30.32             0.01095      (0.141)
+# ..._heeltoe_circular 2.856 / 2.929 / 2.795           62.41             0.01539      (0.189)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
 # changes 0.0091 / 0.0088; ticks with |weight error| > 0.1: 12 / 50.
 # The circular heel-to-toe walk's ZMP peak is one tick (t = 2.561 s) in which the left sole,
-# rolling down from its heel, lands flat: its measured ZMP jumps 61 mm forward for that tick
+# rolling down from its heel, lands flat: its measured ZMP jumps ~62 mm forward for that tick
 # and is back within 12 mm at the next. The second session's controller peaked at 32.82 mm
 # there with 37 ticks above 0.1, and had RMS errors 3.708 / 2.832 mm (heel-to-toe) against
-# 2.971 / 2.890 now.
+# 3.011 / 2.856 now.
 # (Before the dynamics filter, first session: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 /
 # 62.8 mm, weight peak 0.755 / 0.911.)
 ZMP_RMS_MM = {  # (all, right, left)
-    "talos_short": (3.41, 3.60, 3.19),
-    "talos_short_circular": (3.50, 3.66, 3.32),
-    "talos_short_heeltoe": (4.97, 5.59, 4.34),
-    "talos_short_heeltoe_circular": (4.89, 4.94, 4.85),
+    "talos_short": (3.41, 3.59, 3.19),
+    "talos_short_circular": (3.50, 3.66, 3.33),
+    "talos_short_heeltoe": (5.01, 5.63, 4.38),
+    "talos_short_heeltoe_circular": (4.86, 4.93, 4.80),
 }
 ZMP_PEAK_MM = {
-    "talos_short": 10.75,
+    "talos_short": 10.73,
     "talos_short_circular": 11.90,
-    "talos_short_heeltoe": 39.41,
-    "talos_short_heeltoe_circular": 80.07,
+    "talos_short_heeltoe": 39.42,
+    "talos_short_heeltoe_circular": 81.13,
 }
 WEIGHT_RMS = {
     "talos_short": 0.0174,
     "talos_short_circular": 0.0170,
-    "talos_short_heeltoe": 0.0207,
-    "talos_short_heeltoe_circular": 0.0253,
+    "talos_short_heeltoe": 0.0210,
+    "talos_short_heeltoe_circular": 0.0254,
 }
-WEIGHT_PEAK = {"talos_short": 0.1139, "talos_short_circular": 0.1099}
+WEIGHT_PEAK = {"talos_short": 0.1095, "talos_short_circular": 0.1099}
 #: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
 WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0191, "talos_short_heeltoe_circular": 0.0188}
 WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 16, "talos_short_heeltoe_circular": 65}
