@@ -242,36 +242,7 @@ class WholeBodyIk:
             for j in range(2, model.njoints):
                 if model.names[j].startswith(prefix):
                     self.v_max[model.joints[j].idx_v] *= scale
-        acc = np.full(nv - 6, np.inf)
-        for prefix, a_max in self.params.acc_limit_by_prefix:
-            for j in range(2, model.njoints):
-                if model.names[j].startswith(prefix):
-                    acc[model.joints[j].idx_v - 6] = a_max
-        # constants of _acceleration_bounds, per joint (rows: upper, lower side); joints
-        # without a limit get finite stand-ins (a = 1) and are masked out
-        limited = np.isfinite(acc)
-        self._acc_on = bool(limited.any())
-        self._acc_mask = np.tile(limited, (2, 1))
-        a_fin = np.where(limited, acc, 1.0)
-        self._acc_dv = np.where(limited, acc * self.dt, np.inf)  # (nj,) a dt, inf: no limit
-        self._acc_two_a = np.tile(2.0 * a_fin, (2, 1))
-        self._acc_h = np.tile(0.5 * a_fin * self.dt, (2, 1))
-        self._acc_h2 = self._acc_h**2
-        self._acc_margin = np.tile(a_fin * self.dt * self.dt, (2, 1))
-        self._acc_buf = np.empty((2, 2, nv - 6))  # work arrays (distance, bound)
-        self._acc_vbuf = np.empty(nv - 6)
-        self._acc_sign = np.array([[1.0], [-1.0]])
-        gain = self.params.limit_gain
-        if self._acc_on and not gain > 0.0:
-            raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
-        self._acc_d_scale = self._acc_sign * (self.dt / gain if gain > 0.0 else 0.0)
-        # beyond this distance to a limit both the braking bound and the position bound exceed
-        # the velocity limit, which alone then bounds the joint (-inf: joints without a limit)
-        vm = self.v_max[6:]
-        h = 0.5 * a_fin * self.dt
-        far = np.maximum(((vm + h) ** 2 - h**2) / (2.0 * a_fin) + a_fin * self.dt**2,
-                         vm * self.dt / max(gain, 1e-12))  # fmt: skip
-        self._acc_d_far = np.tile(np.where(limited, far * (1.0 + 1e-9), -np.inf), (2, 1))
+        self._init_acceleration_limits(model)
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -441,6 +412,41 @@ class WholeBodyIk:
             np.maximum(v, lb, out=v)
             np.minimum(v, ub, out=v)
         return v
+
+    def _init_acceleration_limits(self, model: pin.Model) -> None:
+        """Per-joint constants of :meth:`_acceleration_bounds` from
+        ``params.acc_limit_by_prefix`` (rows: upper, lower side)."""
+        nv = model.nv
+        acc = np.full(nv - 6, np.inf)
+        for prefix, a_max in self.params.acc_limit_by_prefix:
+            for j in range(2, model.njoints):
+                if model.names[j].startswith(prefix):
+                    acc[model.joints[j].idx_v - 6] = a_max
+        # constants of _acceleration_bounds, per joint (rows: upper, lower side); joints
+        # without a limit get finite stand-ins (a = 1) and are masked out
+        limited = np.isfinite(acc)
+        self._acc_on = bool(limited.any())
+        self._acc_mask = np.tile(limited, (2, 1))
+        a_fin = np.where(limited, acc, 1.0)
+        self._acc_dv = np.where(limited, acc * self.dt, np.inf)  # (nj,) a dt, inf: no limit
+        self._acc_two_a = np.tile(2.0 * a_fin, (2, 1))
+        self._acc_h = np.tile(0.5 * a_fin * self.dt, (2, 1))
+        self._acc_h2 = self._acc_h**2
+        self._acc_margin = np.tile(a_fin * self.dt * self.dt, (2, 1))
+        self._acc_buf = np.empty((2, 2, nv - 6))  # work arrays (distance, bound)
+        self._acc_vbuf = np.empty(nv - 6)
+        self._acc_sign = np.array([[1.0], [-1.0]])
+        gain = self.params.limit_gain
+        if self._acc_on and not gain > 0.0:
+            raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
+        self._acc_d_scale = self._acc_sign * (self.dt / gain if gain > 0.0 else 0.0)
+        # beyond this distance to a limit both the braking bound and the position bound exceed
+        # the velocity limit, which alone then bounds the joint (-inf: joints without a limit)
+        vm = self.v_max[6:]
+        h = 0.5 * a_fin * self.dt
+        far = np.maximum(((vm + h) ** 2 - h**2) / (2.0 * a_fin) + a_fin * self.dt**2,
+                         vm * self.dt / max(gain, 1e-12))  # fmt: skip
+        self._acc_d_far = np.tile(np.where(limited, far * (1.0 + 1e-9), -np.inf), (2, 1))
 
     def _acceleration_bounds(self, tmp: np.ndarray) -> None:
         """Narrow the velocity bounds of the joints with an acceleration limit a: within a dt
