@@ -422,30 +422,31 @@ class WholeBodyIk:
             for j in range(2, model.njoints):
                 if model.names[j].startswith(prefix):
                     acc[model.joints[j].idx_v - 6] = a_max
-        # constants of _acceleration_bounds, per joint (rows: upper, lower side); joints
-        # without a limit get finite stand-ins (a = 1) and are masked out
         limited = np.isfinite(acc)
         self._acc_on = bool(limited.any())
-        self._acc_mask = np.tile(limited, (2, 1))
+        if not self._acc_on:
+            return
+        gain = self.params.limit_gain
+        if not gain > 0.0:
+            raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
+        # joints without a limit get finite stand-ins (a = 1) and are masked out
+        dt = self.dt
         a_fin = np.where(limited, acc, 1.0)
-        self._acc_dv = np.where(limited, acc * self.dt, np.inf)  # (nj,) a dt, inf: no limit
+        h = 0.5 * a_fin * dt
+        self._acc_mask = np.tile(limited, (2, 1))
+        self._acc_dv = np.where(limited, acc * dt, np.inf)  # (nj,) a dt, inf: no limit
         self._acc_two_a = np.tile(2.0 * a_fin, (2, 1))
-        self._acc_h = np.tile(0.5 * a_fin * self.dt, (2, 1))
+        self._acc_h = np.tile(h, (2, 1))
         self._acc_h2 = self._acc_h**2
-        self._acc_margin = np.tile(a_fin * self.dt * self.dt, (2, 1))
+        self._acc_margin = np.tile(a_fin * dt * dt, (2, 1))
         self._acc_buf = np.empty((2, 2, nv - 6))  # work arrays (distance, bound)
         self._acc_vbuf = np.empty(nv - 6)
         self._acc_sign = np.array([[1.0], [-1.0]])
-        gain = self.params.limit_gain
-        if self._acc_on and not gain > 0.0:
-            raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")
-        self._acc_d_scale = self._acc_sign * (self.dt / gain if gain > 0.0 else 0.0)
+        self._acc_d_scale = self._acc_sign * (dt / gain)
         # beyond this distance to a limit both the braking bound and the position bound exceed
         # the velocity limit, which alone then bounds the joint (-inf: joints without a limit)
         vm = self.v_max[6:]
-        h = 0.5 * a_fin * self.dt
-        far = np.maximum(((vm + h) ** 2 - h**2) / (2.0 * a_fin) + a_fin * self.dt**2,
-                         vm * self.dt / max(gain, 1e-12))  # fmt: skip
+        far = np.maximum(((vm + h) ** 2 - h**2) / (2.0 * a_fin) + a_fin * dt**2, vm * dt / gain)
         self._acc_d_far = np.tile(np.where(limited, far * (1.0 + 1e-9), -np.inf), (2, 1))
 
     def _acceleration_bounds(self, tmp: np.ndarray) -> None:
