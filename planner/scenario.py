@@ -18,7 +18,7 @@ documented in README.md, section "Scenario files"; in short::
     [walk]     step_lengths, lateral_spacing, ssp, dsp, initial_dsp, final_dsp, first_foot
     [robot]    optional, carried through untouched (for the model and the simulation)
     [controller] optional, carried through untouched (overrides of the controller's
-               parameters, checked by the simulation: sim.commands.run.scenario_controller)
+               parameters, checked by the simulation: sim.controller_config.scenario_controller)
 
 Every problem raises :class:`planner.errors.ScenarioError` whose one-line message names the
 file, the field and what is allowed. This module knows nothing of robots or MuJoCo.
