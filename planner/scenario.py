@@ -215,12 +215,7 @@ def parse_scenario(text: str, path: str = "<string>") -> Scenario:
         footsteps = v.footsteps(doc["footsteps"])
         timing = v.timing(v.table(doc, "timing"), "timing")
 
-    robot: dict[str, Any] = {}
-    if "robot" in doc:
-        robot = copy.deepcopy(v.table(doc, "robot"))
-    controller: dict[str, Any] = {}
-    if "controller" in doc:
-        controller = copy.deepcopy(v.table(doc, "controller"))
+    robot, controller = v.passthrough(doc, "robot"), v.passthrough(doc, "controller")
 
     v.reachable_pitch(planner, sole, footsteps)
     return Scenario(
@@ -264,6 +259,11 @@ class _Validator:
 
     def fail(self, field_name: str, problem: str) -> None:
         raise ScenarioError(self.path, field_name, problem)
+
+    def passthrough(self, doc: Mapping[str, Any], name: str) -> dict[str, Any]:
+        """An optional table the planner carries untouched for later stages (a copy; empty if
+        absent)."""
+        return copy.deepcopy(self.table(doc, name)) if name in doc else {}
 
     def table(self, doc: Mapping[str, Any], name: str) -> dict[str, Any]:
         value = doc[name]
