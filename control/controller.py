@@ -24,12 +24,10 @@ from control.ik import (
     IkParams,
     WholeBodyIk,
     frame_chain,
-    log3_mul_t,
     quat_rows,
-    rotation_yaw,
-    transpose_rows,
     yaw_rotation,
 )
+from control.kernels import log3_mul_t, rotation_yaw
 from control.pd import PdGains, pd_torque_from_errors
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
@@ -274,7 +272,7 @@ class WholeBodyController:
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
-        rot = yaw_rotation(rotation_yaw(R_rows))
+        rot = yaw_rotation(rotation_yaw(R))
         s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
         r_c = None
@@ -370,7 +368,7 @@ class WholeBodyController:
         base_rows = base_rot.tolist()
         # base orientation towards the IK's (upright) base, local frame
         # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
-        e0, e1, e2 = log3_mul_t(transpose_rows(base_rows), transpose_rows(quat_rows(q_des[3:7])))
+        e0, e1, e2 = log3_mul_t(base_rot.T, np.array(quat_rows(q_des[3:7])).T)
         d0, d1, d2 = v_des[3:6].tolist()
         m0, m1, m2 = v[3:6].tolist()
         a0, a1, a2 = a_ff[3:6].tolist()
@@ -468,7 +466,7 @@ class WholeBodyController:
             if p.kp_contact_rot > 0.0:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
                 kr = p.kp_contact_rot
-                l0, l1, l2 = log3_mul_t(rot_rows, R_rows)
+                l0, l1, l2 = log3_mul_t(rot, R_meas)
                 a_i[3] += kr * l0
                 a_i[4] += kr * l1
                 a_i[5] += kr * l2

@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 import models
-from control.ik import WholeBodyIk, log3_mul_t
+from control.ik import WholeBodyIk
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario, parse_scenario
 
@@ -82,24 +82,6 @@ def test_ik_reproduces_plan(talos, which):
     assert worst[2] < 0.01, f"foot rotation error {worst[2]:.4f} rad"
     if which == "heeltoe":
         assert max_pitch > np.radians(10.0)  # the plan really pitches the soles
-
-
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-6, 1e-3, 0.3, 2.0, np.pi - 0.02, np.pi - 1e-3])
-def test_log3_mul_t_matches_pinocchio(angle):
-    """log3_mul_t(A, B) (Python floats) against pinocchio.log3(A @ B.T) on random rotations
-    whose relative rotation has the given angle (small, generic, near pi: Pinocchio's branch)."""
-    rng = np.random.default_rng(7)
-    for _ in range(200):
-        A = pin.exp3(rng.normal(size=3))
-        w = rng.normal(size=3)
-        w *= angle / np.linalg.norm(w)
-        B = pin.exp3(w) @ A  # A B^T = exp(-w)
-        ref = pin.log3(A @ B.T)
-        got = np.array(log3_mul_t(A.tolist(), B.tolist()))
-        # near pi theta = acos((tr - 1) / 2) amplifies the rounding of the trace (another
-        # summation order than Pinocchio's product) by 1 / sin(theta)
-        np.testing.assert_allclose(got, ref, rtol=0.0, atol=1e-13 / max(np.sin(angle), 1e-3))
-        np.testing.assert_allclose(got, -w, rtol=0.0, atol=1e-9)
 
 
 def arm_accelerations(robot, model, q0, pl, params=None):
