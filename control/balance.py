@@ -42,8 +42,7 @@ def balance_moment(
     """(3,) balance moment (N m, world axes).
 
     Args:
-        base_rot: (3, 3) base orientation (from the IMU), body to world (an array, or its
-            nested rows).
+        base_rot: (3, 3) base orientation (from the IMU), body to world.
         gyro: (3,) base angular rate in the base BODY frame (rad/s), as the gyro reads it.
         omega_ref: (3,) reference angular rate, world axes (default zero).
         rot_ref: (3, 3) reference base orientation (default: no orientation feedback).

@@ -264,11 +264,10 @@ class WholeBodyController:
         cop_sole: np.ndarray,
         pitch: float,
         R: np.ndarray,
-        R_rows: list,
     ) -> ContactGeometry:
         """Contact region of foot i: the flat rectangle, or the contact line when rolling.
 
-        ``R`` (3, 3): the measured sole rotation, ``R_rows`` the same as nested lists.
+        ``R`` (3, 3): the measured sole rotation.
         With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
@@ -284,7 +283,7 @@ class WholeBodyController:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
         if r_c is not None:
             tol = p.line_tolerance_m
-            return ContactGeometry(rot, np.array(mat_vec(R_rows, r_c)), -tol, tol, -hw, hw)
+            return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
         return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
 
     def _ik_sample(self, sample):
@@ -365,7 +364,6 @@ class WholeBodyController:
             base_rot = data.oMi[1].rotation
         else:  # the base frame sits at the root joint: the same matrix, cheaper to read
             base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
-        base_rows = base_rot.tolist()
         # base orientation towards the IK's (upright) base, local frame
         # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
         e0, e1, e2 = log3_mul_t(base_rot.T, np.array(quat_rows(q_des[3:7])).T)
@@ -379,8 +377,8 @@ class WholeBodyController:
             a2 + (kp_b * e2 + kd_b * (d2 - m2)),
         )
         # log(R_base R_ik^T) = -R_base log(R_base^T R_ik): the same error in world axes
-        r0, r1, r2 = mat_vec(base_rows, (e0, e1, e2))
-        n_bal = balance_moment(p.balance, base_rows, gyro, rot_err=(-r0, -r1, -r2))
+        r0, r1, r2 = mat_vec(base_rot, (e0, e1, e2))
+        n_bal = balance_moment(p.balance, base_rot, gyro, rot_err=(-r0, -r1, -r2))
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = data.com[0].copy()
         com_vel = data.vcom[0].copy()
@@ -461,8 +459,6 @@ class WholeBodyController:
                     for r, r0, m in zip(v_ref, prev, v_meas, strict=True)
                 ]
             R_meas = R_feet[i]
-            R_rows = R_meas.tolist()
-            rot_rows = rot.tolist()
             if p.kp_contact_rot > 0.0:
                 # keep a loaded sole at its planned orientation (flat, or the planned pitch)
                 kr = p.kp_contact_rot
@@ -472,10 +468,10 @@ class WholeBodyController:
                 a_i[5] += kr * l2
             a_i = np.array(a_i)
             a_des.append(a_i)
-            cop = cops[i] = cop_in_sole(zmp, pos, rot_rows)
+            cop = cops[i] = cop_in_sole(zmp, pos, rot)
             c0, c1, c2 = cop.tolist()
-            u0, u1, u2 = mat_t_vec(R_rows, (sx, sy, sz))
-            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_rows, n_bal))
+            u0, u1, u2 = mat_t_vec(R_meas, (sx, sy, sz))
+            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_meas, n_bal))
             early = (
                 not contact
                 and contact_meas is not None
@@ -487,7 +483,7 @@ class WholeBodyController:
                 w_des[-1] = np.zeros(6)
                 a_des[-1] = -kd_c * np.array(v_meas)
             loaded.append(bool(contact) or early)
-            geoms.append(self._geometry(i, cop, pitch, R_meas, R_rows) if loaded[-1] else None)
+            geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
         self.cop_ref = (cops[0], cops[1])
         inp = IdQpInput(
             M,

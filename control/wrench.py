@@ -14,61 +14,53 @@ generalized force of the wrench.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 #: Gravity vector (m/s^2), world frame.
 GRAVITY = np.array([0.0, 0.0, -9.81])
 _GRAVITY_Z = float(GRAVITY[2])
 
-
-def floats(x) -> list[float] | tuple[float, ...]:
-    """The entries of a (3,) vector as Python floats: ``x.tolist()`` for an array, ``x``
-    itself for a sequence of floats (callers that have floats pass them)."""
-    return x.tolist() if isinstance(x, np.ndarray) else x
+# The functions below run every control tick on 3-vectors; compiled (numba), each call costs
+# well under a microsecond where numpy's call overhead alone is several. Vectors may be
+# arrays or tuples of three floats, rotations (3, 3) arrays.
 
 
-def mat_vec(R, x, transpose: bool = False) -> tuple[float, float, float]:
-    """R x (R^T x with ``transpose``) for a (3, 3) ``R`` (array or nested rows) and a (3,)
-    ``x`` (array or floats), as Python floats: a numpy matmul costs several microseconds of
-    call overhead on (3,) vectors."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (
-        R.tolist() if isinstance(R, np.ndarray) else R
-    )
-    if transpose:
-        r01, r02, r10, r12, r20, r21 = r10, r20, r01, r21, r02, r12
-    x0, x1, x2 = floats(x)
+@njit(cache=True)
+def mat_vec(R, x) -> tuple[float, float, float]:
+    """R x for a rotation ``R`` (3, 3) and a (3,) ``x``, as a tuple."""
     return (
-        r00 * x0 + r01 * x1 + r02 * x2,
-        r10 * x0 + r11 * x1 + r12 * x2,
-        r20 * x0 + r21 * x1 + r22 * x2,
+        R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2],
+        R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
+        R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2],
     )
 
 
+@njit(cache=True)
 def mat_t_vec(R, x) -> tuple[float, float, float]:
-    """R^T x for a (3, 3) ``R`` (array or nested rows) and a (3,) ``x``, as Python floats."""
-    return mat_vec(R, x, True)
+    """R^T x for a rotation ``R`` (3, 3) and a (3,) ``x``, as a tuple."""
+    return (
+        R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2],
+        R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
+        R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2],
+    )
 
 
-def in_frame(R, p: np.ndarray, origin: np.ndarray) -> tuple[float, float, float]:
+@njit(cache=True)
+def in_frame(R, p, origin) -> tuple[float, float, float]:
     """R^T (p - origin): the (3,) point ``p`` in the frame at ``origin`` (3,) with rotation
-    ``R`` (3, 3, array or nested rows), as Python floats."""
-    px, py, pz = p.tolist()
-    ox, oy, oz = origin.tolist()
-    return mat_t_vec(R, (px - ox, py - oy, pz - oz))
+    ``R`` (3, 3), as a tuple."""
+    return mat_t_vec(R, (p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]))
 
 
-def cop_in_sole(zmp_ref: np.ndarray, pos_ref: np.ndarray, rot_ref: np.ndarray) -> np.ndarray:
-    """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)
-    (``rot_ref`` (3, 3) an array or its nested rows)."""
-    return np.array(in_frame(rot_ref, zmp_ref, pos_ref))
+@njit(cache=True)
+def cop_in_sole(zmp_ref, pos_ref, rot_ref) -> np.ndarray:
+    """(3,) reference CoP of a foot in its REFERENCE sole frame: R_ref^T (zmp_ref - p_ref)."""
+    x, y, z = in_frame(rot_ref, zmp_ref, pos_ref)
+    return np.array((x, y, z))
 
 
-def desired_wrench(
-    weight: float,
-    total_force: np.ndarray,
-    cop_sole: np.ndarray,
-    rot_meas: np.ndarray,
-    balance_moment: np.ndarray,
-) -> np.ndarray:
+@njit(cache=True)
+def desired_wrench(weight, total_force, cop_sole, rot_meas, balance_moment) -> np.ndarray:
     """(6,) desired wrench of one foot (world axes, moment about the measured sole origin).
 
     Args:
@@ -78,29 +70,22 @@ def desired_wrench(
         rot_meas: (3, 3) measured sole-frame rotation (the CoP is carried with the foot).
         balance_moment: (3,) balance moment (N m, world), shared by weight.
     """
-    fx, fy, fz = (weight * c for c in floats(total_force))
+    fx, fy, fz = weight * total_force[0], weight * total_force[1], weight * total_force[2]
     rx, ry, rz = mat_vec(rot_meas, cop_sole)
-    nx, ny, nz = floats(balance_moment)
     return np.array(
         (
             fx,
             fy,
             fz,
-            (ry * fz - rz * fy) + weight * nx,
-            (rz * fx - rx * fz) + weight * ny,
-            (rx * fy - ry * fx) + weight * nz,
+            (ry * fz - rz * fy) + weight * balance_moment[0],
+            (rz * fx - rx * fz) + weight * balance_moment[1],
+            (rx * fy - ry * fx) + weight * balance_moment[2],
         )
     )
 
 
-def dcm_zmp_shift(
-    k_dcm: float,
-    omega: float,
-    com: np.ndarray,
-    com_vel: np.ndarray,
-    com_ref: np.ndarray | tuple[float, float, float],
-    com_vel_ref: np.ndarray,
-) -> np.ndarray:
+@njit(cache=True)
+def dcm_zmp_shift(k_dcm, omega, com, com_vel, com_ref, com_vel_ref) -> np.ndarray:
     """(3,) horizontal shift of the desired ZMP from divergent-component-of-motion feedback.
 
     With xi = c + c'/omega (LIPM, omega = sqrt(g/h), eq. (1)), xi' = omega (xi - p); choosing
@@ -108,25 +93,18 @@ def dcm_zmp_shift(
     This feedback is OUR addition to the paper's balance law (which only feeds back the base
     angular rate): without it nothing brings the measured CoM back to the plan.
     """
-    cx, cy, _ = floats(com)
-    rx, ry, _ = floats(com_ref)
-    vx, vy, _ = floats(com_vel)
-    ux, uy, _ = floats(com_vel_ref)
     gain = 1.0 + k_dcm / omega
     return np.array(
-        (gain * (cx - rx + (vx - ux) / omega), gain * (cy - ry + (vy - uy) / omega), 0.0)
+        (
+            gain * (com[0] - com_ref[0] + (com_vel[0] - com_vel_ref[0]) / omega),
+            gain * (com[1] - com_ref[1] + (com_vel[1] - com_vel_ref[1]) / omega),
+            0.0,
+        )
     )
 
 
-def plan_force(
-    mass: float,
-    com: np.ndarray,
-    com_ref: np.ndarray | tuple[float, float, float],
-    com_acc_ref: np.ndarray,
-    zmp_z: float,
-    shift: np.ndarray,
-    com_acc_z: float,
-) -> np.ndarray:
+@njit(cache=True)
+def plan_force(mass, com, com_ref, com_acc_ref, zmp_z, shift, com_acc_z) -> np.ndarray:
     """(3,) total contact force: the plan's CoM acceleration plus LIPM feedback.
 
     f_z = m (c''_z + g) and f_xy = m c''_ref,xy + (f_z / (c_z - p_z)) (c - c_ref - shift)_xy,
@@ -137,10 +115,12 @@ def plan_force(
     carries the whole-body correction of :mod:`control.dynamics_filter` it keeps the
     horizontal force that the corrected CoM motion needs instead of pointing it at the CoM.
     """
-    cx, cy, cz = floats(com)
-    rx, ry, _ = floats(com_ref)
-    ax, ay, _ = floats(com_acc_ref)
-    sx, sy, _ = floats(shift)
     fz = mass * (com_acc_z - _GRAVITY_Z)
-    s = fz / (cz - zmp_z)
-    return np.array((mass * ax + s * (cx - rx - sx), mass * ay + s * (cy - ry - sy), fz))
+    s = fz / (com[2] - zmp_z)
+    return np.array(
+        (
+            mass * com_acc_ref[0] + s * (com[0] - com_ref[0] - shift[0]),
+            mass * com_acc_ref[1] + s * (com[1] - com_ref[1] - shift[1]),
+            fz,
+        )
+    )

@@ -306,7 +306,7 @@ class Simulation:
         # IMU readings (site axes): base orientation R_site R_bS^T, rate R_bS w_site - w_rel
         R_site = self._R_site
         mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
-        R_base = (R_site.reshape(3, 3) @ R_bS.T).tolist()
+        R_base = R_site.reshape(3, 3) @ R_bS.T
         q[3:7] = matrix_quat(R_base)
         # base angular rate, base frame
         w0, w1, w2 = mat_vec(R_bS, sd[self._gyro_adr : self._gyro_adr + 3])
