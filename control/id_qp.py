@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from control.qp_backends import QpResult
 
@@ -96,37 +97,98 @@ def cone_rows(
     T maps the wrench (world, about the sole origin) to [F; N] in the contact frame about its
     origin: F = R^T f, N = R^T (n - r x f), r = offset.
     """
-    S = (_cone_template(params) if template is None else template).copy()
-    return write_cone_rows(np.empty((N_CONE_ROWS, 6)), S, geom)
-
-
-def write_cone_rows(out: np.ndarray, S: np.ndarray, geom: ContactGeometry) -> np.ndarray:
-    """:func:`cone_rows` written into ``out`` without allocating: out = S T.
-
-    ``out``: (11, 6), or the same memory viewed as (11, 2, 3) (the caller may keep that
-    view). ``S`` (11, 6): a C-contiguous copy of the template whose CoP entries (column F_z,
-    rows 5-8) are set here. With T = [[R^T, 0], [-R^T [r]x, R^T]], S T is the two 3-column
-    blocks of S times R^T (one stacked product), plus S_N (-R^T [r]x) in the force columns
-    when the contact origin is offset from the sole origin.
-    """
-    S[5, 2] = -geom.x_max
-    S[6, 2] = geom.x_min
-    S[7, 2] = -geom.y_max
-    S[8, 2] = geom.y_min
-    RT = geom.rot.T
-    o3 = out if out.ndim == 3 else out.reshape(N_CONE_ROWS, 2, 3)
-    np.matmul(S.reshape(N_CONE_ROWS, 2, 3), RT, out=o3)
-    r0, r1, r2 = geom.offset.tolist()
-    if r0 or r1 or r2:
-        # -R^T [r]x, row by row: -(u x ...) with [r]x y = r x y
-        B = np.array(
-            [
-                (u2 * r1 - u1 * r2, u0 * r2 - u2 * r0, u1 * r0 - u0 * r1)
-                for u0, u1, u2 in RT.tolist()
-            ]
-        )
-        o3[:, 0, :] += S[:, 3:] @ B
+    S = _cone_template(params) if template is None else template
+    out = np.empty((N_CONE_ROWS, 6))
+    g = geom
+    write_cone_rows(out, S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
     return out
+
+
+@njit(cache=True)
+def write_cone_rows(out, S, rot, offset, x_min, x_max, y_min, y_max) -> None:
+    """:func:`cone_rows` of a :class:`ContactGeometry` (its fields) written into ``out``
+    (11, 6) (a view of the QP's constraint matrix): out = S' T, with S' the template ``S``
+    (11, 6) whose CoP entries (column F_z, rows 5-8) are the bounds.
+
+    T = [[R^T, 0], [-R^T [r]x, R^T]]: both 3-column blocks of S' times R^T, plus
+    S'_N (-R^T [r]x) in the force columns when the contact origin is offset (r != 0);
+    row k of -R^T [r]x is r x u_k, u_k the k-th column of R."""
+    r0, r1, r2 = offset[0], offset[1], offset[2]
+    shifted = r0 != 0.0 or r1 != 0.0 or r2 != 0.0
+    for r in range(N_CONE_ROWS):
+        s_fz = S[r, 2]
+        if r == 5:
+            s_fz = -x_max
+        elif r == 6:
+            s_fz = x_min
+        elif r == 7:
+            s_fz = -y_max
+        elif r == 8:
+            s_fz = y_min
+        sf0, sf1 = S[r, 0], S[r, 1]
+        sn0, sn1, sn2 = S[r, 3], S[r, 4], S[r, 5]
+        for c in range(3):
+            out[r, c] = sf0 * rot[c, 0] + sf1 * rot[c, 1] + s_fz * rot[c, 2]
+            out[r, 3 + c] = sn0 * rot[c, 0] + sn1 * rot[c, 1] + sn2 * rot[c, 2]
+        if shifted:
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    u0, u1, u2 = rot[0, k], rot[1, k], rot[2, k]
+                    if c == 0:
+                        b = r1 * u2 - r2 * u1
+                    elif c == 1:
+                        b = r2 * u0 - r0 * u2
+                    else:
+                        b = r0 * u1 - r1 * u0
+                    acc += S[r, 3 + k] * b
+                out[r, c] += acc
+
+
+@njit(cache=True)
+def write_base_rows(C, lo, hi, q, M, h, neg_wq, qdd_des) -> None:
+    """The floating-base rows M_b qdd - sum_i J_i,b^T w_i = -h_b (their qdd columns) and the
+    acceleration task -W_q qdd_des of the QP arrays."""
+    nv = qdd_des.shape[0]
+    for c in range(nv):
+        q[c] = neg_wq[c] * qdd_des[c]
+    for r in range(6):
+        for c in range(nv):
+            C[r, c] = M[r, c]
+        lo[r] = hi[r] = -h[r]
+
+
+@njit(cache=True)
+def write_foot_rows(C, lo, hi, q, J, Jdv, a_des, w_des, neg_wf, nv, i) -> None:
+    """The rows and columns of loaded foot ``i`` (0 right, 1 left) in the QP arrays (the
+    cone rows apart): -J_b^T in the floating-base rows (its wrench columns), the contact
+    acceleration J qdd = a_des - J' v (equality rows 6 + 6 i), the wrench task -W_f w_des."""
+    c0 = nv + 6 * i
+    a0 = 6 + 6 * i
+    for r in range(6):
+        for k in range(6):
+            C[r, c0 + k] = -J[k, r]
+        for c in range(nv):
+            C[a0 + r, c] = J[r, c]
+        lo[a0 + r] = hi[a0 + r] = a_des[r] - Jdv[r]
+        q[c0 + r] = neg_wf[r] * w_des[r]
+
+
+@njit(cache=True)
+def generalized_forces(M, h, x, J_r, J_l, loaded_r, loaded_l, out) -> None:
+    """out (nv,) = M qdd + h - sum_i J_i^T w_i over the loaded feet, x = [qdd; w_r; w_l]."""
+    nv = out.shape[0]
+    for r in range(nv):
+        s = h[r]
+        for c in range(nv):
+            s += M[r, c] * x[c]
+        if loaded_r:
+            for k in range(6):
+                s -= J_r[k, r] * x[nv + k]
+        if loaded_l:
+            for k in range(6):
+                s -= J_l[k, r] * x[nv + 6 + k]
+        out[r] = s
 
 
 @dataclass
@@ -228,36 +290,6 @@ class IdQp:
         self._lb, self._lo = self._lower[:n], self._lower[n:]
         self._ub, self._hi = self._upper[:n], self._upper[n:]
         self._loaded_prev: list[bool | None] = [None, None]
-        self._S_cone = np.empty((N_CONE_ROWS, 6))
-        self._S_cone_src: np.ndarray | None = None
-        # per foot, the views that build() writes (taken once): C[:6] wrench columns,
-        # contact-acceleration rows of C, lo and hi, wrench part of q, cone block of C
-        # viewed as (11, 2, 3) (see write_cone_rows)
-        self._foot_views = []
-        for i in range(2):
-            c0, a0, r0 = nv + 6 * i, 6 + 6 * i, 18 + N_CONE_ROWS * i
-            cone = self._C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6].reshape(N_CONE_ROWS, 2, 3)
-            if not np.shares_memory(cone, self._C):  # reshape of this view never copies
-                raise RuntimeError("ID QP: cone block view is a copy")
-            self._foot_views.append(
-                (
-                    self._C[:6, c0 : c0 + 6],
-                    self._C[a0 : a0 + 6, :nv],
-                    self._lo[a0 : a0 + 6],
-                    self._hi[a0 : a0 + 6],
-                    self._q[c0 : c0 + 6],
-                    cone,
-                )
-            )
-        self._base_views = (self._q[:nv], self._C[:6, :nv], self._lo[:6], self._hi[:6])
-
-    def _cone_into(self, out: np.ndarray, geom: ContactGeometry) -> None:
-        """:func:`cone_rows` written into ``out`` (11, 6) or its (11, 2, 3) view with this
-        object's buffers."""
-        if self._S_cone_src is not self._cone_S:  # new parameters: new template
-            self._S_cone[:] = self._cone_S
-            self._S_cone_src = self._cone_S
-        write_cone_rows(out, self._S_cone, geom)
 
     def build(self, inp: IdQpInput):
         """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.
@@ -268,12 +300,7 @@ class IdQp:
             self._alloc()
         P, Pd, q, C = self._P, self._Pd, self._q, self._C
         lo, hi, lb, ub = self._lo, self._hi, self._lb, self._ub
-        q_qdd, C_base, lo_base, hi_base = self._base_views
-        np.multiply(self._neg_wq, inp.qdd_des, out=q_qdd)
-        # floating-base rows: M_b qdd - sum J_b^T w = -h_b
-        C_base[:] = inp.M[:6]
-        np.negative(inp.h[:6], out=lo_base)
-        hi_base[:] = lo_base
+        write_base_rows(C, lo, hi, q, inp.M, inp.h, self._neg_wq, inp.qdd_des)
         n_cone0 = 18
         tau_rows = 18 + 2 * N_CONE_ROWS
         for i in range(2):
@@ -296,7 +323,7 @@ class IdQp:
                         C[tau_rows:, c0 : c0 + 6] = 0.0
                     self._loaded_prev[i] = False
                 else:
-                    self._foot_views[i][4][:] = 0.0  # the wrench part of q
+                    q[c0 : c0 + 6] = 0.0  # the wrench task
                 continue
             if self._loaded_prev[i] is not True:
                 lb[c0 : c0 + 6] = -np.inf
@@ -304,17 +331,12 @@ class IdQp:
                 Pd[c0 : c0 + 6] = self._wf
                 hi[r0 : r0 + N_CONE_ROWS] = 0.0
                 self._loaded_prev[i] = True
-            J = inp.J[i]
-            C_w, C_acc, lo_acc, hi_acc, q_w, cone = self._foot_views[i]
-            np.negative(J[:, :6].T, out=C_w)
-            # contact acceleration: J qdd + J' v = a_des
-            C_acc[:] = J
-            np.subtract(inp.a_des[i], inp.Jdv[i], out=lo_acc)
-            hi_acc[:] = lo_acc
-            # wrench task
-            np.multiply(self._neg_wf, inp.w_des[i], out=q_w)
-            # cone: S T w <= 0, first row -Fz <= -f_min
-            self._cone_into(cone, inp.geom[i])
+            write_foot_rows(
+                C, lo, hi, q, inp.J[i], inp.Jdv[i], inp.a_des[i], inp.w_des[i], self._neg_wf, nv, i
+            )
+            g = inp.geom[i]
+            cone = C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6]
+            write_cone_rows(cone, self._cone_S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
             hi[r0] = -p.f_min
         if self.n_tau:
             # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
@@ -349,10 +371,7 @@ class IdQp:
 
     def torques(self, inp: IdQpInput, x: np.ndarray) -> np.ndarray:
         """(nv,) generalized forces M qdd + h - sum_i J_i^T w_i (rows 6: are the joints)."""
-        nv = self.nv
-        tau = inp.M @ x[:nv]
-        tau += inp.h
-        for i in range(2):
-            if inp.loaded[i]:
-                tau -= inp.J[i].T @ x[nv + 6 * i : nv + 6 * i + 6]
+        J_r, J_l = inp.J
+        tau = np.empty(self.nv)
+        generalized_forces(inp.M, inp.h, x, J_r, J_l, inp.loaded[0], inp.loaded[1], tau)
         return tau
