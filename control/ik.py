@@ -94,36 +94,6 @@ def quat_rows(q: np.ndarray) -> tuple[tuple[float, float, float], ...]:
     )
 
 
-def matrix_quat(R) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation ``R`` (3, 3) (array or nested rows): the
-    algorithm of ``pinocchio.Quaternion(R)`` (Eigen's), normalised, in Python floats."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = (
-        R.tolist() if isinstance(R, np.ndarray) else R
-    )
-    t = m00 + m11 + m22
-    if t > 0.0:
-        t = math.sqrt(t + 1.0)
-        w = 0.5 * t
-        t = 0.5 / t
-        x, y, z = (m21 - m12) * t, (m02 - m20) * t, (m10 - m01) * t
-    else:
-        m = ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22))
-        i = 1 if m11 > m00 else 0
-        if m22 > m[i][i]:
-            i = 2
-        j, k = (i + 1) % 3, (i + 2) % 3
-        t = math.sqrt(m[i][i] - m[j][j] - m[k][k] + 1.0)
-        c = [0.0, 0.0, 0.0]
-        c[i] = 0.5 * t
-        t = 0.5 / t
-        w = (m[k][j] - m[j][k]) * t
-        c[j] = (m[j][i] + m[i][j]) * t
-        c[k] = (m[k][i] + m[i][k]) * t
-        x, y, z = c
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    return x / n, y / n, z / n, w / n
-
-
 class WholeBodyIk:
     """Kinematic whole-body IK on its own configuration, one least-squares solve per tick.
 

@@ -108,6 +108,34 @@ def cholesky_solve(H: np.ndarray, g: np.ndarray, x: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def matrix_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a rotation ``R`` (3, 3): the algorithm of
+    ``pinocchio.Quaternion(R)`` (Eigen's: from the trace when it is positive, else from the
+    largest diagonal entry), normalised."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        t = math.sqrt(t + 1.0)
+        w = 0.5 * t
+        t = 0.5 / t
+        x, y, z = (R[2, 1] - R[1, 2]) * t, (R[0, 2] - R[2, 0]) * t, (R[1, 0] - R[0, 1]) * t
+    else:
+        i = 1 if R[1, 1] > R[0, 0] else 0
+        if R[2, 2] > R[i, i]:
+            i = 2
+        j, k = (i + 1) % 3, (i + 2) % 3
+        t = math.sqrt(R[i, i] - R[j, j] - R[k, k] + 1.0)
+        c = np.empty(3)
+        c[i] = 0.5 * t
+        t = 0.5 / t
+        w = (R[k, j] - R[j, k]) * t
+        c[j] = (R[j, i] + R[i, j]) * t
+        c[k] = (R[k, i] + R[i, k]) * t
+        x, y, z = c[0], c[1], c[2]
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
+
+
+@njit(cache=True)
 def rotation_yaw(R: np.ndarray) -> float:
     """Yaw (rad) of the x axis of rotation ``R`` (3, 3) projected on the ground."""
     return math.atan2(R[1, 0], R[0, 0])

@@ -16,20 +16,54 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from control.kernels import matrix_quat
 from planner.errors import HeeltoeError
 
 
+@njit(cache=True)
 def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
     """(4,) unit quaternion w x y z -> (3, 3) rotation matrix."""
-    w, x, y, z = q
+    w, x, y, z = q[0], q[1], q[2], q[3]
     return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
+        (
+            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+        )
     )
+
+
+@njit(cache=True)
+def base_from_imu(site_quat, R_bS, site_gyro, w_rel, vel_world, q, v) -> None:
+    """The base's orientation and velocity from an IMU on a link above it.
+
+    ``site_quat`` (4,) w x y z: the IMU's orientation (world); ``R_bS`` (3, 3): the IMU axes
+    in the base frame and ``w_rel`` (3,): the IMU's rate relative to the base, in base axes
+    (both from the joints between them); ``site_gyro`` (3,): the gyro (IMU axes);
+    ``vel_world`` (3,): the base's linear velocity (world). Writes the base orientation
+    R_site R_bS^T into ``q[3:7]`` (x y z w), its rate R_bS gyro - w_rel (base axes) into
+    ``v[3:6]`` and the linear velocity R_base^T vel_world into ``v[0:3]``."""
+    R_site = quat_wxyz_to_matrix(site_quat)
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = (
+                R_site[i, 0] * R_bS[j, 0] + R_site[i, 1] * R_bS[j, 1] + R_site[i, 2] * R_bS[j, 2]
+            )
+    q[3], q[4], q[5], q[6] = matrix_quat(R)
+    for i in range(3):
+        v[3 + i] = (
+            R_bS[i, 0] * site_gyro[0] + R_bS[i, 1] * site_gyro[1] + R_bS[i, 2] * site_gyro[2]
+        ) - w_rel[i]
+        v[i] = R[0, i] * vel_world[0] + R[1, i] * vel_world[1] + R[2, i] * vel_world[2]
+
+
+@njit(cache=True)
+def _gather(dst, dst_idx, src, src_idx) -> None:
+    for i in range(dst_idx.shape[0]):
+        dst[dst_idx[i]] = src[src_idx[i]]
 
 
 class JointMap:
@@ -107,8 +141,8 @@ class JointMap:
         q = np.empty(self.nq_pin)
         v = np.empty(self.nv_pin)
         q[0:3] = qpos[0:3]
-        q[self.pin_qadr] = qpos[self.mj_qadr]
-        v[self.pin_dadr] = qvel[self.mj_dadr]
+        _gather(q, self.pin_qadr, qpos, self.mj_qadr)
+        _gather(v, self.pin_dadr, qvel, self.mj_dadr)
         return q, v
 
     def mj_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

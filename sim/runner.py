@@ -33,12 +33,12 @@ import pinocchio as pin
 import models
 from control.controller import ControllerParams, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
-from control.ik import frame_chain, matrix_quat
+from control.ik import frame_chain
 from control.pd import DelayedDrive
-from control.wrench import in_frame, mat_t_vec, mat_vec
+from control.wrench import in_frame
 from planner.errors import HeeltoeError
 from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
-from sim.convert import JointMap
+from sim.convert import JointMap, base_from_imu
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
 from sim.summary import RunTrace, summarize
@@ -202,7 +202,6 @@ class Simulation:
         R_frame = self._imu_data.oMf[self._imu_frame].rotation
         R_site = d0.site_xmat[imu_site].reshape(3, 3)
         self._R_off = R_frame.T @ R_site  # MuJoCo IMU site axes in the Pinocchio IMU frame
-        self._R_site = np.empty(9)
         # per tick, the IMU's kinematics on the model reduced to the joints between the base
         # and the IMU (the others locked; same joint and frame placements, less work), with
         # a frame "imu_site" on the IMU link in the axes of the MuJoCo IMU site (so that the
@@ -303,18 +302,12 @@ class Simulation:
         # R_bS: IMU site axes in the base frame; w_rel: IMU rate relative to the base
         R_bS = pin.updateFramePlacement(model, idata, frame).rotation
         w_rel = pin.getFrameVelocity(model, idata, frame, pin.WORLD).angular
-        # IMU readings (site axes): base orientation R_site R_bS^T, rate R_bS w_site - w_rel
-        R_site = self._R_site
-        mujoco.mju_quat2Mat(R_site, sd[self._quat_adr : self._quat_adr + 4])
-        R_base = R_site.reshape(3, 3) @ R_bS.T
-        q[3:7] = matrix_quat(R_base)
-        # base angular rate, base frame
-        w0, w1, w2 = mat_vec(R_bS, sd[self._gyro_adr : self._gyro_adr + 3])
-        r0, r1, r2 = w_rel.tolist()
-        gyro = np.array((w0 - r0, w1 - r1, w2 - r2))
-        v[3:6] = gyro
+        # IMU readings (site axes): base orientation R_site R_bS^T, rate R_bS w_site - w_rel,
         # base linear velocity (simulator state, world) in the base frame
-        v[0:3] = mat_t_vec(R_base, qvel[0:3])
+        a = self._quat_adr
+        g = self._gyro_adr
+        base_from_imu(sd[a : a + 4], R_bS, sd[g : g + 3], w_rel, qvel[0:3], q, v)
+        gyro = v[3:6].copy()
         return q, v, gyro
 
     # ------------------------------------------------------------------ one tick

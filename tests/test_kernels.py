@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from control.kernels import cholesky_solve, ik_velocity, log3_mul_t, mean_foot_yaw
+from control.kernels import cholesky_solve, ik_velocity, log3_mul_t, matrix_quat, mean_foot_yaw
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-6, 1e-3, 0.3, 2.0, np.pi - 0.02, np.pi - 1e-3])
@@ -28,6 +28,20 @@ def test_log3_mul_t_matches_pinocchio(angle):
         np.testing.assert_allclose(got, -w, rtol=0.0, atol=1e-9)
         # layouts: a transposed (Fortran-ordered) argument gives the same numbers
         np.testing.assert_array_equal(np.array(log3_mul_t(A.T.copy().T, B)), got)
+
+
+def test_matrix_quat_matches_pinocchio():
+    """Random rotations, and rotations by pi about each axis (every branch: trace <= 0 with
+    each diagonal entry the largest), against pinocchio.Quaternion(R) (sign-free)."""
+    rng = np.random.default_rng(4)
+    Rs = [pin.exp3(rng.normal(size=3) * 2.0) for _ in range(300)]
+    Rs += [pin.exp3(np.pi * e + 1e-3 * rng.normal(size=3)) for e in np.eye(3)]
+    for R in Rs:
+        got = np.array(matrix_quat(R))
+        ref = pin.Quaternion(R).coeffs()  # x y z w
+        assert min(np.abs(got - ref).max(), np.abs(got + ref).max()) < 1e-12
+        assert abs(np.linalg.norm(got) - 1.0) < 1e-15
+        np.testing.assert_allclose(pin.Quaternion(got).matrix(), R, atol=1e-12)
 
 
 def test_cholesky_solve():
