@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from models.description import RobotDescription
 from planner.errors import HeeltoeError
@@ -58,9 +59,8 @@ class FootContact:
     in_contact: bool
 
 
-def cop_on_plane(
-    force: np.ndarray, torque: np.ndarray, point: np.ndarray, ground_z: float
-) -> np.ndarray:
+@njit(cache=True)
+def cop_on_plane(force, torque, point, ground_z) -> np.ndarray:
     """Centre of pressure on the plane z = ``ground_z`` of a wrench.
 
     Args:
@@ -72,11 +72,41 @@ def cop_on_plane(
         (3,) the point p on the plane where the torque has no x, y components:
         ``tau_p = tau + (point - p) x f`` with ``tau_p[0] = tau_p[1] = 0``.
     """
-    fx, fy, fz = force
+    fx, fy, fz = force[0], force[1], force[2]
     rz = point[2] - ground_z
     rx = (torque[1] + rz * fx) / fz
     ry = (rz * fy - torque[0]) / fz
-    return np.array([point[0] - rx, point[1] - ry, ground_z])
+    return np.array((point[0] - rx, point[1] - ry, ground_z))
+
+
+@njit(cache=True)
+def body_wrench_contacts(cfrc_ext, subtree_com, bodies, roots, ground_z, min_force, out) -> None:
+    """Per-foot contact from MuJoCo's external body wrenches (``cfrc_ext`` (nbody, 6):
+    [torque about ``subtree_com`` of the body's root; force], world).
+
+    ``out`` (2, 8) rows right, left: force (3), ZMP on the ground plane (3; NaN when not
+    loaded), weight ratio, loaded (1.0 when the vertical force exceeds ``min_force``)."""
+    fz_total = 0.0
+    for i in range(2):
+        fz_total += max(cfrc_ext[bodies[i], 5], 0.0)
+    for i in range(2):
+        b, r = bodies[i], roots[i]
+        f = cfrc_ext[b, 3:6]
+        px, py, pz = subtree_com[r, 0], subtree_com[r, 1], subtree_com[r, 2]
+        fx, fy, fz = f[0], f[1], f[2]
+        # torque about the world origin: tau + p x f
+        t = np.empty(3)
+        t[0] = cfrc_ext[b, 0] + (py * fz - pz * fy)
+        t[1] = cfrc_ext[b, 1] + (pz * fx - px * fz)
+        t[2] = cfrc_ext[b, 2] + (px * fy - py * fx)
+        out[i, 0], out[i, 1], out[i, 2] = fx, fy, fz
+        loaded = fz > min_force
+        if loaded:
+            out[i, 3:6] = cop_on_plane(f, t, np.zeros(3), ground_z)
+        else:
+            out[i, 3:6] = np.nan
+        out[i, 6] = max(fz, 0.0) / fz_total if fz_total > min_force else 0.0
+        out[i, 7] = 1.0 if loaded else 0.0
 
 
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

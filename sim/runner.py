@@ -37,7 +37,7 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
-from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, cop_on_plane
+from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, body_wrench_contacts
 from sim.convert import JointMap, base_from_imu
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
@@ -70,10 +70,6 @@ class RunOptions:
     dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
 
 
-_NAN3 = np.full(3, np.nan)
-_ORIGIN = (0.0, 0.0, 0.0)
-
-
 def foot_pitch(R: np.ndarray) -> float:
     """Pitch (rad) of a sole frame rotation (3, 3) about its y axis, + when on the toe."""
     return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
@@ -98,6 +94,9 @@ class SoleWrenches:
         self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
         self.ground_z = ground_z
         self._data: mujoco.MjData | None = None
+        self._bodies = np.array(self.bodies, dtype=np.int64)
+        self._roots = np.array(self.roots, dtype=np.int64)
+        self._out = np.empty((2, 8))
 
     def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
         """(right, left) contact after ``mj_step`` (computes ``cfrc_ext`` unless MuJoCo did:
@@ -108,32 +107,15 @@ class SoleWrenches:
         if data is not self._data:  # the arrays of this MjData (views, taken once)
             self._data, self._arrays = data, (data.cfrc_ext, data.subtree_com)
         cfrc, scom = self._arrays
-        (br, bl), (rr, rl) = self.bodies, self.roots
-        out = []
-        # [torque about subtree_com[root]; force], as Python floats
-        for (tx, ty, tz, fx, fy, fz), (px, py, pz) in (
-            (cfrc[br].tolist(), scom[rr].tolist()),
-            (cfrc[bl].tolist(), scom[rl].tolist()),
-        ):
-            # torque about the world origin: tau + p x f
-            out.append(
-                (
-                    (fx, fy, fz),
-                    (tx + (py * fz - pz * fy), ty + (pz * fx - px * fz), tz + (px * fy - py * fx)),
-                )
-            )
-        fz_r, fz_l = out[0][0][2], out[1][0][2]
-        total = max(fz_r, 0.0) + max(fz_l, 0.0)
-        feet = []
-        for f, t in out:
-            fz = f[2]
-            loaded = fz > MIN_CONTACT_FORCE_N
-            zmp = cop_on_plane(f, t, _ORIGIN, self.ground_z) if loaded else _NAN3.copy()
-            ratio = max(fz, 0.0) / total if total > MIN_CONTACT_FORCE_N else 0.0
-            feet.append(
-                FootContact(force=np.array(f), zmp=zmp, weight_ratio=ratio, in_contact=loaded)
-            )
-        return feet[0], feet[1]
+        out = self._out
+        body_wrench_contacts(
+            cfrc, scom, self._bodies, self._roots, self.ground_z, MIN_CONTACT_FORCE_N, out
+        )
+        r, l = out.tolist()
+        return (
+            FootContact(np.array(r[0:3]), np.array(r[3:6]), r[6], r[7] > 0.0),
+            FootContact(np.array(l[0:3]), np.array(l[3:6]), l[6], l[7] > 0.0),
+        )
 
 
 class Simulation:
