@@ -17,17 +17,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from control.balance import BalanceParams, balance_moment
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
-from control.ik import (
-    IkParams,
-    WholeBodyIk,
-    frame_chain,
-    quat_rows,
-    yaw_rotation,
-)
-from control.kernels import log3_mul_t, rotation_yaw
+from control.ik import IkParams, WholeBodyIk, frame_chain
+from control.kernels import log3_mul_t, quat_matrix, rotation_yaw, yaw_rotation
 from control.pd import PdGains, pd_torque_from_errors
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
@@ -154,6 +149,61 @@ def joint_pd_gains(
     return PdGains(kp, kd)
 
 
+@njit(cache=True)
+def foot_targets(
+    J,
+    v,
+    vel_ref,
+    angvel_ref,
+    prev_ref,
+    has_prev,
+    dt,
+    kd_contact,
+    kp_contact_rot,
+    rot_ref,
+    rot_meas,
+    zmp_ref,
+    pos_ref,
+    weight,
+    f_tot,
+    shift,
+    n_bal,
+    early,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(a_des (6,), w_des (6,), cop (3,)) of one foot for the ID QP.
+
+    a_des: the sole's desired spatial acceleration (world-aligned, [linear; angular]): the
+    reference's finite-difference acceleration (v_ref - ``prev_ref``) / dt (0 on the first
+    tick, ``has_prev`` False) plus ``kd_contact`` (v_ref - J v) and, with
+    ``kp_contact_rot``, the orientation error log(R_ref R_meas^T) (a loaded sole stays at its
+    planned orientation). ``prev_ref`` (6,) is overwritten with this tick's v_ref.
+    cop: the reference CoP in the reference sole frame (:func:`control.wrench.cop_in_sole`);
+    w_des: :func:`control.wrench.desired_wrench` with the CoP moved by the DCM ``shift``
+    (world, into the measured sole frame). ``early`` (an early touchdown): zero wrench and
+    a_des = -kd_contact J v (the foot is brought to rest on the ground)."""
+    a = np.empty(6)
+    for r in range(6):
+        v_ref = vel_ref[r] if r < 3 else angvel_ref[r - 3]
+        s = 0.0
+        for c in range(v.shape[0]):
+            s += J[r, c] * v[c]
+        ff = (v_ref - prev_ref[r]) / dt if has_prev else 0.0
+        a[r] = ff + kd_contact * (v_ref - s) if not early else -kd_contact * s
+        prev_ref[r] = v_ref
+    if kp_contact_rot > 0.0 and not early:
+        l0, l1, l2 = log3_mul_t(rot_ref, rot_meas)
+        a[3] += kp_contact_rot * l0
+        a[4] += kp_contact_rot * l1
+        a[5] += kp_contact_rot * l2
+    cop = cop_in_sole(zmp_ref, pos_ref, rot_ref)
+    u0, u1, u2 = mat_t_vec(rot_meas, shift)
+    if early:
+        w = np.zeros(6)
+    else:
+        w = desired_wrench(weight, f_tot, (cop[0] + u0, cop[1] + u1, cop[2] + u2), rot_meas, n_bal)
+    return a, w, cop
+
+
 class WholeBodyController:
     """IK -> desired wrenches -> ID QP -> PD, on a Pinocchio model with a free-flyer root.
 
@@ -225,7 +275,8 @@ class WholeBodyController:
         if not np.array_equal(d0.M, d0.M.T):
             raise RuntimeError("pinocchio.computeAllTerms left M unsymmetric (Pinocchio < 4?)")
         self._offset = [np.zeros(3), np.zeros(3)]
-        self._prev_ref_vel: list[list[float] | None] = [None, None]  # [v; w] per foot
+        self._prev_ref_vel = (np.zeros(6), np.zeros(6))  # [v; w] of the last sample per foot
+        self._has_prev_ref = False
         #: (right, left) reference CoP (3,) of each foot in its reference sole frame, last step
         self.cop_ref: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(3))
         self._pitch_table = None
@@ -247,7 +298,7 @@ class WholeBodyController:
         """Initialise the IK on ``q_init`` and converge it on ``sample``; returns q (nq,)."""
         self.ik.reset(q_init)
         self.ik.converge(sample, iterations)
-        self._prev_ref_vel = [None, None]
+        self._has_prev_ref = False
         self._offset = [np.zeros(3), np.zeros(3)]
         return self.ik.q.copy()
 
@@ -366,7 +417,8 @@ class WholeBodyController:
             base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
         # base orientation towards the IK's (upright) base, local frame
         # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
-        e0, e1, e2 = log3_mul_t(base_rot.T, np.array(quat_rows(q_des[3:7])).T)
+        qx, qy, qz, qw = q_des[3:7].tolist()
+        e0, e1, e2 = log3_mul_t(base_rot.T, quat_matrix(qx, qy, qz, qw).T)
         d0, d1, d2 = v_des[3:6].tolist()
         m0, m1, m2 = v[3:6].tolist()
         a0, a1, a2 = a_ff[3:6].tolist()
@@ -444,46 +496,42 @@ class WholeBodyController:
         )
         a_des, w_des, loaded, geoms = [], [], [], []
         cops = [None, None]
-        kd_c = p.kd_contact
+        shift_xyz = (sx, sy, sz)
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
-            J = Js[i]
-            v_ref = vel.tolist() + angvel.tolist()
-            prev = self._prev_ref_vel[i]
-            self._prev_ref_vel[i] = v_ref
-            v_meas = (J @ v).tolist()
-            if prev is None:
-                a_i = [0.0 + kd_c * (r - m) for r, m in zip(v_ref, v_meas, strict=True)]
-            else:
-                a_i = [
-                    (r - r0) / self.dt + kd_c * (r - m)
-                    for r, r0, m in zip(v_ref, prev, v_meas, strict=True)
-                ]
             R_meas = R_feet[i]
-            if p.kp_contact_rot > 0.0:
-                # keep a loaded sole at its planned orientation (flat, or the planned pitch)
-                kr = p.kp_contact_rot
-                l0, l1, l2 = log3_mul_t(rot, R_meas)
-                a_i[3] += kr * l0
-                a_i[4] += kr * l1
-                a_i[5] += kr * l2
-            a_i = np.array(a_i)
-            a_des.append(a_i)
-            cop = cops[i] = cop_in_sole(zmp, pos, rot)
-            c0, c1, c2 = cop.tolist()
-            u0, u1, u2 = mat_t_vec(R_meas, (sx, sy, sz))
-            w_des.append(desired_wrench(w, f_tot, (c0 + u0, c1 + u1, c2 + u2), R_meas, n_bal))
-            early = (
+            early = bool(
                 not contact
                 and contact_meas is not None
                 and contact_meas[i]
                 and vel[2] <= 0.0
                 and p.early_touchdown
             )
-            if early:
-                w_des[-1] = np.zeros(6)
-                a_des[-1] = -kd_c * np.array(v_meas)
+            a_i, w_i, cop = foot_targets(
+                Js[i],
+                v,
+                vel,
+                angvel,
+                self._prev_ref_vel[i],
+                self._has_prev_ref,
+                self.dt,
+                p.kd_contact,
+                p.kp_contact_rot,
+                rot,
+                R_meas,
+                zmp,
+                pos,
+                w,
+                f_tot,
+                shift_xyz,
+                n_bal,
+                early,
+            )
+            a_des.append(a_i)
+            w_des.append(w_i)
+            cops[i] = cop
             loaded.append(bool(contact) or early)
             geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
+        self._has_prev_ref = True
         self.cop_ref = (cops[0], cops[1])
         inp = IdQpInput(
             M,

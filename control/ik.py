@@ -21,7 +21,6 @@ the desired joint configuration and velocity for the inverse dynamics and the PD
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,32 +65,6 @@ def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
     """Ids of the joints that move frame ``frame_id``, from the root outwards, without the
     universe and the floating base (joints 0 and 1)."""
     return [j for j in model.supports[model.frames[frame_id].parentJoint] if j > 1]
-
-
-def yaw_rows(yaw: float) -> tuple[tuple[float, float, float], ...]:
-    """Rows of the rotation about world z by ``yaw`` (rad), as Python floats."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return (c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)
-
-
-def yaw_rotation(yaw: float) -> np.ndarray:
-    """(3, 3) rotation about world z by ``yaw`` (rad): :func:`yaw_rows` as an array."""
-    return np.array(yaw_rows(yaw))
-
-
-def quat_rows(q: np.ndarray) -> tuple[tuple[float, float, float], ...]:
-    """Rows of the rotation of a unit quaternion ``q`` (4,) in Pinocchio's order x y z w, as
-    Python floats; the same arithmetic as ``pinocchio.Quaternion(q).matrix()``."""
-    x, y, z, w = q.tolist()
-    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
-    twx, twy, twz = tx * w, ty * w, tz * w
-    txx, txy, txz = tx * x, ty * x, tz * x
-    tyy, tyz, tzz = ty * y, tz * y, tz * z
-    return (
-        (1.0 - (tyy + tzz), txy - twz, txz + twy),
-        (txy + twz, 1.0 - (txx + tzz), tyz - twx),
-        (txz - twy, tyz + twx, 1.0 - (txx + tyy)),
-    )
 
 
 class WholeBodyIk:

@@ -108,6 +108,30 @@ def cholesky_solve(H: np.ndarray, g: np.ndarray, x: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """(3, 3) rotation about world z by ``yaw`` (rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+
+
+@njit(cache=True)
+def quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """(3, 3) rotation of the unit quaternion w + x i + y j + z k, with the arithmetic of
+    Eigen's ``toRotationMatrix`` (``pinocchio.Quaternion(...).matrix()``)."""
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    return np.array(
+        (
+            (1.0 - (tyy + tzz), txy - twz, txz + twy),
+            (txy + twz, 1.0 - (txx + tzz), tyz - twx),
+            (txz - twy, tyz + twx, 1.0 - (txx + tyy)),
+        )
+    )
+
+
+@njit(cache=True)
 def matrix_quat(R: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (x, y, z, w) of a rotation ``R`` (3, 3): the algorithm of
     ``pinocchio.Quaternion(R)`` (Eigen's: from the trace when it is positive, else from the
@@ -229,10 +253,7 @@ def ik_velocity(
     _foot_rows(b, 3, vr_ref, wr_ref, pr_ref, Rr_ref, pr, Rr, k_foot)
     _foot_rows(b, 9, vl_ref, wl_ref, pl_ref, Rl_ref, pl, Rl, k_foot)
     # upright base at the mean reference yaw (shortest way round)
-    yaw = mean_foot_yaw(Rr_ref, Rl_ref)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    R_ref = np.array(((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0)))
-    e0, e1, e2 = log3_mul_t(R_ref, Rb)
+    e0, e1, e2 = log3_mul_t(yaw_rotation(mean_foot_yaw(Rr_ref, Rl_ref)), Rb)
     b[15], b[16], b[17] = k_base * e0, k_base * e1, k_base * e2
     b[18] = b[19] = b[20] = 0.0
     for c in range(nv):

@@ -18,21 +18,14 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from control.kernels import matrix_quat
+from control.kernels import matrix_quat, quat_matrix
 from planner.errors import HeeltoeError
 
 
 @njit(cache=True)
 def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(4,) unit quaternion w x y z -> (3, 3) rotation matrix."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return np.array(
-        (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
-    )
+    """(4,) unit quaternion w x y z (MuJoCo's order) -> (3, 3) rotation matrix."""
+    return quat_matrix(q[1], q[2], q[3], q[0])
 
 
 @njit(cache=True)

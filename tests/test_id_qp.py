@@ -18,8 +18,7 @@ import pytest
 
 import models
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
-from control.ik import yaw_rotation
-from control.kernels import rotation_yaw
+from control.kernels import rotation_yaw, yaw_rotation
 from control.qp_backends import DaqpBackend, QpBackendError, make_backend
 from sim.contact import cop_on_plane
 
