@@ -256,7 +256,6 @@ class WholeBodyController:
         self.mass = float(pin.computeTotalMass(model))
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
-        self._neg_tau_limit = -self.tau_limit
         self.gains = joint_pd_gains(model, p, ankle_joints)
         # ankle joints per foot (first half of ankle_joints: right, second half: left)
         names = list(model.names[2:])
@@ -558,7 +557,7 @@ class WholeBodyController:
                     kp[idx] = self._swing_gains.kp[idx]
                     kd[idx] = self._swing_gains.kd[idx]
             gains = PdGains(kp, kd)
-        tau = pd_torque_from_errors(gains, self.tau_limit, tau_des, e_q, e_v, self._neg_tau_limit)
+        tau = pd_torque_from_errors(gains, self.tau_limit, tau_des, e_q, e_v)
         t4 = time.perf_counter()
         nv = model.nv
         return ControlOutput(

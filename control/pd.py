@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -27,15 +28,19 @@ def pd_torque_from_errors(
     tau_des: np.ndarray,
     e_q: np.ndarray,
     e_qd: np.ndarray,
-    neg_tau_limit: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n,) tau_des + Kp e_q + Kd e_qd, clipped to +-tau_limit (n,), from the errors
-    e_q = q_des - q and e_qd = qd_des - qd (n,); ``neg_tau_limit``: ``-tau_limit`` if the
-    caller keeps it (saves an array per call)."""
-    tau = tau_des + gains.kp * e_q + gains.kd * e_qd
-    # = np.clip(tau, -tau_limit, tau_limit), without np.clip's Python-level overhead
-    np.maximum(tau, -tau_limit if neg_tau_limit is None else neg_tau_limit, out=tau)
-    return np.minimum(tau, tau_limit, out=tau)
+    e_q = q_des - q and e_qd = qd_des - qd (n,)."""
+    return _pd_clipped(gains.kp, gains.kd, tau_limit, tau_des, e_q, e_qd)
+
+
+@njit(cache=True)
+def _pd_clipped(kp, kd, tau_limit, tau_des, e_q, e_qd) -> np.ndarray:
+    tau = np.empty(tau_des.shape[0])
+    for i in range(tau.shape[0]):
+        t = tau_des[i] + kp[i] * e_q[i] + kd[i] * e_qd[i]
+        tau[i] = min(max(t, -tau_limit[i]), tau_limit[i])
+    return tau
 
 
 class DelayedDrive:

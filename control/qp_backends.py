@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from planner.errors import HeeltoeError
 
@@ -39,6 +40,18 @@ BACKENDS = (
 )
 DEFAULT_BACKEND = "daqp"
 _INF = 1.0e20
+
+
+@njit(cache=True)
+def _daqp_bounds(lower, upper, bl, bu, sense) -> None:
+    """daqp's bounds: ``lower``/``upper`` clipped to +-1e20 into ``bl``/``bu``, and ``sense``
+    5 (active and immutable: an equality) where lower >= upper, else 0."""
+    for i in range(lower.shape[0]):
+        lo = max(lower[i], -_INF)
+        hi = min(upper[i], _INF)
+        bl[i] = lo
+        bu[i] = hi
+        sense[i] = 5 if lo >= hi else 0
 
 
 class QpBackendError(HeeltoeError, ValueError):
@@ -95,11 +108,9 @@ class DaqpBackend:
             shapes = f"P {P.shape}, q ({n},), C {C.shape}, lo/hi ({lo.size}, {hi.size})"
             return QpResult(None, "error", 0.0, f"daqp: inconsistent shapes: {shapes}")
         self._buffers(n, m)
-        bu, bl = self._bu, self._bl
-        np.minimum(ub, _INF, out=bu[:n])
-        np.maximum(lb, -_INF, out=bl[:n])
-        np.minimum(hi, _INF, out=bu[n:])
-        np.maximum(lo, -_INF, out=bl[n:])
+        _daqp_bounds(
+            np.concatenate((lb, lo)), np.concatenate((ub, hi)), self._bl, self._bu, self._sense
+        )
         return self._solve_clipped(P, q, C)
 
     def _buffers(self, n: int, m: int) -> None:
@@ -108,8 +119,6 @@ class DaqpBackend:
             self._bu = np.empty(n + m)
             self._bl = np.empty(n + m)
             self._sense = np.zeros(n + m, dtype=np.intc)  # = ctypes c_int
-            self._eq = np.empty(n + m, dtype=bool)
-            self._five = np.full(n + m, 5, dtype=np.intc)
 
     def solve_stacked(self, P, q, C, lower, upper) -> QpResult:
         """:meth:`solve` with the bounds stacked: ``lower`` = [lb; lo], ``upper`` = [ub; hi]
@@ -118,16 +127,12 @@ class DaqpBackend:
         if P.shape != (n, n) or C.shape != (m, n) or lower.size != n + m or upper.size != n + m:
             return QpResult(None, "error", 0.0, "daqp: inconsistent shapes of stacked bounds")
         self._buffers(n, m)
-        np.minimum(upper, _INF, out=self._bu)
-        np.maximum(lower, -_INF, out=self._bl)
+        _daqp_bounds(lower, upper, self._bl, self._bu, self._sense)
         return self._solve_clipped(P, q, C)
 
     def _solve_clipped(self, P, q, C) -> QpResult:
-        """Solve with the bounds already in ``self._bl``/``self._bu`` (clipped to +-1e20)."""
-        bu, bl, sense, eq = self._bu, self._bl, self._sense, self._eq
-        # equality (lo >= hi, lb >= ub; clipping keeps the order): 5 = active + immutable
-        np.greater_equal(bl, bu, out=eq)
-        np.multiply(eq, self._five, out=sense)
+        """Solve with the bounds and senses set by :func:`_daqp_bounds`."""
+        bu, bl, sense = self._bu, self._bl, self._sense
         if not C.flags.c_contiguous:
             C = np.ascontiguousarray(C)
         t0 = time.perf_counter()
