@@ -264,12 +264,11 @@ def ik_velocity(
         for i in range(6):
             Jw[3 + i, c] = Jr[i, c] * W[3 + i, c]
             Jw[9 + i, c] = Jl[i, c] * W[9 + i, c]
-    bw = b * sqrt_w
-    H[:, :] = np.dot(Jw.T, Jw)
+    np.dot(Jw.T, Jw, H)
     for i in range(nv):
         s = 0.0
         for r in range(21):
-            s += Jw[r, i] * bw[r]
+            s += Jw[r, i] * (b[r] * sqrt_w[r])
         g[i] = s
         for j in range(nv):
             H[i, j] += h_const[i, j]

@@ -101,10 +101,11 @@ def body_wrench_contacts(cfrc_ext, subtree_com, bodies, roots, ground_z, min_for
         t[2] = cfrc_ext[b, 2] + (px * fy - py * fx)
         out[i, 0], out[i, 1], out[i, 2] = fx, fy, fz
         loaded = fz > min_force
+        for k in range(3):
+            out[i, 3 + k] = np.nan
         if loaded:
-            out[i, 3:6] = cop_on_plane(f, t, np.zeros(3), ground_z)
-        else:
-            out[i, 3:6] = np.nan
+            z = cop_on_plane(f, t, np.zeros(3), ground_z)
+            out[i, 3], out[i, 4], out[i, 5] = z[0], z[1], z[2]
         out[i, 6] = max(fz, 0.0) / fz_total if fz_total > min_force else 0.0
         out[i, 7] = 1.0 if loaded else 0.0
 
