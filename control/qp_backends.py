@@ -54,6 +54,33 @@ def _daqp_bounds(lower, upper, bl, bu, sense) -> None:
         sense[i] = 5 if lo >= hi else 0
 
 
+@njit(cache=True)
+def _osqp_values(P, C, lo, hi, lb, ub, P_flat, A_C_flat, A_C_pos, Px, Px_last, Ax, l, u) -> bool:
+    """OSQP's per-tick data: the stored entries of P (flat indices ``P_flat``) into ``Px``,
+    those of C (``A_C_flat``) into ``Ax`` at ``A_C_pos``, bounds l = [lo; lb], u = [hi; ub]
+    clipped to +-1e20. Returns whether P changed since ``Px_last`` (then updated)."""
+    m = lo.shape[0]
+    for i in range(m):
+        l[i] = max(lo[i], -_INF)
+        u[i] = min(hi[i], _INF)
+    for i in range(lb.shape[0]):
+        l[m + i] = max(lb[i], -_INF)
+        u[m + i] = min(ub[i], _INF)
+    Pf = P.reshape(-1)
+    changed = False
+    for k in range(P_flat.shape[0]):
+        x = Pf[P_flat[k]]
+        Px[k] = x
+        if x != Px_last[k]:
+            changed = True
+    if changed:
+        Px_last[:] = Px
+    Cf = C.reshape(-1)
+    for k in range(A_C_flat.shape[0]):
+        Ax[A_C_pos[k]] = Cf[A_C_flat[k]]
+    return changed
+
+
 class QpBackendError(HeeltoeError, ValueError):
     """Unknown or unavailable QP back end."""
 
@@ -252,14 +279,23 @@ class OsqpBackend:
                 u = np.minimum(np.concatenate((hi, ub)), _INF)
                 self._setup(P, q, C, l, u)
             else:
-                l, u = self._l, self._u
-                np.maximum(lo, -_INF, out=l[:m])
-                np.maximum(lb, -_INF, out=l[m:])
-                np.minimum(hi, _INF, out=u[:m])
-                np.minimum(ub, _INF, out=u[m:])
-                Px, Ax = self._Px, self._Ax
-                np.take(P.reshape(-1), self._P_flat, out=Px)
-                Ax[self._A_C_pos] = np.take(C.reshape(-1), self._A_C_flat)
+                l, u, Px, Ax = self._l, self._u, self._Px, self._Ax
+                P_changed = _osqp_values(
+                    P,
+                    C,
+                    lo,
+                    hi,
+                    lb,
+                    ub,
+                    self._P_flat,
+                    self._A_C_flat,
+                    self._A_C_pos,
+                    Px,
+                    self._Px_last,
+                    Ax,
+                    l,
+                    u,
+                )
                 raw = self._raw
                 if raw is None:
                     self._solver.update(q=q, l=l, u=u, Px=Px, Ax=Ax)
@@ -268,11 +304,7 @@ class OsqpBackend:
                     # Python-side copies; l, u are clipped above): P only when it changed
                     # (it does when a foot's contact changes), A every tick
                     raw.update_data_vec(q=q, l=l, u=u)
-                    if np.array_equal(Px, self._Px_last):
-                        raw.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
-                    else:
-                        raw.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
-                        self._Px_last[:] = Px
+                    raw.update_data_mat(P_x=Px if P_changed else None, P_i=None, A_x=Ax, A_i=None)
             if self._raw is None:
                 res = self._solver.solve(raise_error=False)
                 x, status_name = res.x, res.info.status
