@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from control.wrench import mat_vec
 
@@ -49,16 +50,33 @@ def balance_moment(
         rot_err: e_R = log(R_base R_ref^T) (world axes) if the caller has it (instead of
             ``rot_ref``).
     """
-    ox, oy, oz = mat_vec(base_rot, gyro)
-    if omega_ref is not None:
-        rx, ry, rz = omega_ref.tolist()
-        ox, oy, oz = ox - rx, oy - ry, oz - rz
-    n0, n1, n2 = -params.k_roll * ox, -params.k_pitch * oy, -params.k_yaw * oz
     if rot_err is None and rot_ref is not None:
-        rot_err = pin.log3(np.asarray(base_rot) @ rot_ref.T).tolist()
-    if rot_err is not None and (params.kr_roll or params.kr_pitch or params.kr_yaw):
-        e0, e1, e2 = rot_err
-        n0 -= params.kr_roll * e0
-        n1 -= params.kr_pitch * e1
-        n2 -= params.kr_yaw * e2
-    return np.array((n0, n1, n2))
+        rot_err = pin.log3(np.asarray(base_rot) @ rot_ref.T)
+    out = np.empty(3)
+    balance_law(
+        balance_gains(params),
+        base_rot,
+        gyro,
+        _ZERO3 if omega_ref is None else omega_ref,
+        _ZERO3 if rot_err is None else rot_err,
+        out,
+    )
+    return out
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+def balance_gains(params: BalanceParams) -> np.ndarray:
+    """(6,) the gains of :func:`balance_law`: rate (roll, pitch, yaw), orientation (same)."""
+    p = params
+    return np.array((p.k_roll, p.k_pitch, p.k_yaw, p.kr_roll, p.kr_pitch, p.kr_yaw))
+
+
+@njit(cache=True)
+def balance_law(gains, base_rot, gyro, omega_ref, rot_err, out) -> None:
+    """out (3,) = -K_w (R_base gyro - omega_ref) - K_R e_R (the module docstring), ``gains``
+    (6,) = (K_w, K_R) diagonals (:func:`balance_gains`)."""
+    w = mat_vec(base_rot, gyro)
+    for i in range(3):
+        out[i] = -gains[i] * (w[i] - omega_ref[i]) - gains[3 + i] * rot_err[i]

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from control.balance import BalanceParams, balance_moment
+from control.balance import BalanceParams, balance_gains, balance_law
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import IkParams, WholeBodyIk, frame_chain
 from control.kernels import log3_mul_t, quat_matrix, rotation_yaw, yaw_rotation
@@ -150,6 +150,82 @@ def joint_pd_gains(
 
 
 @njit(cache=True)
+def centroidal_targets(
+    a_ff,
+    q,
+    v,
+    q_des,
+    v_des,
+    base_rot,
+    gyro,
+    com,
+    com_vel,
+    com_plan,
+    com_vel_ref,
+    com_acc_ref,
+    zmp_z,
+    p_r,
+    p_l,
+    p_r_plan,
+    p_l_plan,
+    w_r,
+    w_l,
+    gains,
+    balance,
+    qdd_des,
+    e_q,
+    e_v,
+    out,
+) -> None:
+    """The loop's whole-body targets between the IK and the ID QP.
+
+    ``gains`` (9,): kp_acc, kd_acc, kp_base, kd_base, k_dcm, kp_com_z, kd_com_z, mass,
+    feet_relative (1 or 0); ``balance`` (6,): :func:`control.balance.balance_gains`.
+    Writes the joint errors ``e_q`` = q_des - q, ``e_v`` = v_des - v (joints); ``qdd_des``
+    (nv,): the IK's feed-forward ``a_ff`` plus joint PD and, for the base rotation, PD
+    towards the IK's base orientation (log(R_base^T R_ik), local axes); ``out`` (9,): the
+    balance moment (:func:`control.balance.balance_law` with the same orientation error in
+    world axes), the total contact force (:func:`control.wrench.plan_force`, vertical with
+    CoM height feedback) and the DCM shift of the ZMP (:func:`control.wrench.dcm_zmp_shift`,
+    0 with k_dcm = 0). With feet_relative, the plan's CoM moves by the weighted displacement
+    of the soles ``p_r``, ``p_l`` (measured) from ``p_r_plan``, ``p_l_plan``."""
+    kp_acc, kd_acc, kp_b, kd_b = gains[0], gains[1], gains[2], gains[3]
+    k_dcm, kp_z, kd_z, mass = gains[4], gains[5], gains[6], gains[7]
+    nj = e_q.shape[0]
+    for j in range(nj):
+        e_q[j] = q_des[7 + j] - q[7 + j]
+        e_v[j] = v_des[6 + j] - v[6 + j]
+        qdd_des[6 + j] = a_ff[6 + j] + (kp_acc * e_q[j] + kd_acc * e_v[j])
+    # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
+    e = log3_mul_t(base_rot.T, quat_matrix(q_des[3], q_des[4], q_des[5], q_des[6]).T)
+    for i in range(3):
+        qdd_des[i] = a_ff[i]
+        qdd_des[3 + i] = a_ff[3 + i] + (kp_b * e[i] + kd_b * (v_des[3 + i] - v[3 + i]))
+    # log(R_base R_ik^T) = -R_base log(R_base^T R_ik): the same error in world axes
+    r0, r1, r2 = mat_vec(base_rot, e)
+    n_bal = np.empty(3)
+    balance_law(balance, base_rot, gyro, (0.0, 0.0, 0.0), (-r0, -r1, -r2), n_bal)
+    omega = math.sqrt(_G / max(com_plan[2] - zmp_z, 0.1))
+    if gains[8] > 0.0:
+        d0 = w_r * (p_r[0] - p_r_plan[0]) + w_l * (p_l[0] - p_l_plan[0])
+        d1 = w_r * (p_r[1] - p_r_plan[1]) + w_l * (p_l[1] - p_l_plan[1])
+    else:
+        d0 = d1 = 0.0
+    com_ref = (com_plan[0] + d0, com_plan[1] + d1, com_plan[2])
+    if k_dcm > 0.0:
+        shift = dcm_zmp_shift(k_dcm, omega, com, com_vel, com_ref, com_vel_ref)
+    else:
+        shift = np.zeros(3)
+    # vertical: planned CoM acceleration plus height feedback (our addition)
+    acc_z = com_acc_ref[2] + kp_z * (com_plan[2] - com[2]) + kd_z * (com_vel_ref[2] - com_vel[2])
+    f_tot = plan_force(mass, com, com_ref, com_acc_ref, zmp_z, shift, acc_z)
+    for i in range(3):
+        out[i] = n_bal[i]
+        out[3 + i] = f_tot[i]
+        out[6 + i] = shift[i]
+
+
+@njit(cache=True)
 def foot_targets(
     J,
     v,
@@ -254,6 +330,8 @@ class WholeBodyController:
             qp_tau = np.where(limited, p.qp_torque_fraction * lim, 1e6)
         self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
         self.mass = float(pin.computeTotalMass(model))
+        self._packed_params = None
+        self._centroidal = np.empty(9)
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p, ankle_joints)
@@ -367,6 +445,26 @@ class WholeBodyController:
             com=sample.com + sample.w_r * o_r + sample.w_l * o_l,
         )
 
+    def _pack_params(self) -> None:
+        """The parameters of :func:`centroidal_targets` as arrays (again when ``params``
+        is replaced)."""
+        p = self.params
+        self._gains_packed = np.array(
+            (
+                p.kp_acc,
+                p.kd_acc,
+                p.kp_base,
+                p.kd_base,
+                p.k_dcm,
+                p.kp_com_z,
+                p.kd_com_z,
+                self.mass,
+                1.0 if p.feet_relative else 0.0,
+            )
+        )
+        self._balance_packed = balance_gains(p.balance)
+        self._packed_params = p
+
     def step(
         self,
         sample,
@@ -406,37 +504,19 @@ class WholeBodyController:
         # views on self.data, valid until the next computeAllTerms (this tick's QP input)
         M = data.M
         h = data.nle
-        qdd_des = a_ff.copy()
-        e_q = q_des[7:] - q[7:]  # joint errors, shared with the PD drive
-        e_v = v_des[6:] - v[6:]
-        qdd_des[6:] += p.kp_acc * e_q + p.kd_acc * e_v
+        # desired accelerations (joint PD towards the IK, base orientation towards the IK's
+        # upright base), the balance moment, the DCM shift and the total contact force
+        qdd_des = np.empty(model.nv)
+        e_q = np.empty(model.nv - 6)  # joint errors, shared with the PD drive
+        e_v = np.empty(model.nv - 6)
         if self._base_fid is None:
             base_rot = data.oMi[1].rotation
         else:  # the base frame sits at the root joint: the same matrix, cheaper to read
             base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
-        # base orientation towards the IK's (upright) base, local frame
-        # log(R_base^T R_ik) = log(A B^T) with A = R_base^T, B = R_ik^T
-        qx, qy, qz, qw = q_des[3:7].tolist()
-        e0, e1, e2 = log3_mul_t(base_rot.T, quat_matrix(qx, qy, qz, qw).T)
-        d0, d1, d2 = v_des[3:6].tolist()
-        m0, m1, m2 = v[3:6].tolist()
-        a0, a1, a2 = a_ff[3:6].tolist()
-        kp_b, kd_b = p.kp_base, p.kd_base
-        qdd_des[3:6] = (
-            a0 + (kp_b * e0 + kd_b * (d0 - m0)),
-            a1 + (kp_b * e1 + kd_b * (d1 - m1)),
-            a2 + (kp_b * e2 + kd_b * (d2 - m2)),
-        )
-        # log(R_base R_ik^T) = -R_base log(R_base^T R_ik): the same error in world axes
-        r0, r1, r2 = mat_vec(base_rot, (e0, e1, e2))
-        n_bal = balance_moment(p.balance, base_rot, gyro, rot_err=(-r0, -r1, -r2))
         # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = data.com[0].copy()
         com_vel = data.vcom[0].copy()
         self.com_meas, self.com_vel_meas = com, com_vel
-        s_com = sample.com.tolist()
-        s_zmp = sample.zmp.tolist()
-        omega = math.sqrt(_G / max(s_com[2] - s_zmp[2], 0.1))
         # the plan relative to where the support feet really are: its CoM and ZMP move with
         # the weighted displacement of the loaded soles from their planned positions
         M_feet = (
@@ -444,33 +524,37 @@ class WholeBodyController:
             pin.updateFramePlacement(model, data, fl),
         )
         R_feet = (M_feet[0].rotation, M_feet[1].rotation)
-        w_r, w_l = sample.w_r, sample.w_l
-        if p.feet_relative:
-            tr = M_feet[0].translation.tolist()
-            tl = M_feet[1].translation.tolist()
-            pr = sample.foot_r_pos.tolist()
-            pl = sample.foot_l_pos.tolist()
-            delta = (
-                w_r * (tr[0] - pr[0]) + w_l * (tl[0] - pl[0]),
-                w_r * (tr[1] - pr[1]) + w_l * (tl[1] - pl[1]),
-            )
-        else:
-            delta = (0.0, 0.0)
-        com_ref = (s_com[0] + delta[0], s_com[1] + delta[1], s_com[2])
-        if p.k_dcm > 0.0:
-            shift = dcm_zmp_shift(p.k_dcm, omega, com, com_vel, com_ref, sample.com_vel)
-            sx, sy, sz = shift.tolist()
-        else:
-            shift = np.zeros(3)
-            sx = sy = sz = 0.0
-        # vertical: planned CoM acceleration plus height feedback (our addition)
-        c_z, cv_z = float(com[2]), float(com_vel[2])
-        acc_z = (
-            float(sample.com_acc[2])
-            + p.kp_com_z * (s_com[2] - c_z)
-            + p.kd_com_z * (float(sample.com_vel[2]) - cv_z)
+        if p is not self._packed_params:
+            self._pack_params()
+        cen = self._centroidal
+        centroidal_targets(
+            a_ff,
+            q,
+            v,
+            q_des,
+            v_des,
+            base_rot,
+            gyro,
+            com,
+            com_vel,
+            sample.com,
+            sample.com_vel,
+            sample.com_acc,
+            float(sample.zmp[2]),
+            M_feet[0].translation,
+            M_feet[1].translation,
+            sample.foot_r_pos,
+            sample.foot_l_pos,
+            sample.w_r,
+            sample.w_l,
+            self._gains_packed,
+            self._balance_packed,
+            qdd_des,
+            e_q,
+            e_v,
+            cen,
         )
-        f_tot = plan_force(self.mass, com, com_ref, sample.com_acc, s_zmp[2], shift, acc_z)
+        n_bal, f_tot, shift = cen[0:3], cen[3:6], cen[6:9]
         refs = (
             (
                 sample.w_r,
@@ -495,7 +579,6 @@ class WholeBodyController:
         )
         a_des, w_des, loaded, geoms = [], [], [], []
         cops = [None, None]
-        shift_xyz = (sx, sy, sz)
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
             R_meas = R_feet[i]
             early = bool(
@@ -521,7 +604,7 @@ class WholeBodyController:
                 pos,
                 w,
                 f_tot,
-                shift_xyz,
+                shift,
                 n_bal,
                 early,
             )
