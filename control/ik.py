@@ -121,9 +121,9 @@ class WholeBodyIk:
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
-        # constant part of the Hessian: posture (joints) and damping
-        self._h_const = np.eye(nv) * p.w_damp
-        self._h_const[6:, 6:] += np.eye(nv - 6) * p.w_posture
+        # constant (diagonal) part of the Hessian: posture (joints) and damping
+        self._h_diag = np.full(nv, p.w_damp)
+        self._h_diag[6:] += p.w_posture
         self.limit_hits = 0
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
@@ -141,7 +141,7 @@ class WholeBodyIk:
         col = np.ones(nv)
         if self.locked.size:
             col[self.locked] = 0.0
-        self._W = self._sqrt_w[:, None] * col[None, :]
+        self._col = col
         self._Jw = np.empty((21, nv))
         self._H = np.empty((nv, nv))
         self._g = np.empty(nv)
@@ -233,8 +233,8 @@ class WholeBodyIk:
             pin.updateFramePlacement(model, data, fb).rotation,
             self._gains,
             self._sqrt_w,
-            self._W,
-            self._h_const,
+            self._col,
+            self._h_diag,
             q[7:],
             self.v[6:],
             self._q_targets,
@@ -277,7 +277,7 @@ class WholeBodyIk:
         """(nv, nv) the Hessian of the last :meth:`solve_velocity` (a new array; the work
         buffer holds its Cholesky factor)."""
         H = self._Jw.T @ self._Jw
-        H += self._h_const
+        H[np.diag_indices_from(H)] += self._h_diag
         return H
 
     def step(self, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -208,8 +208,8 @@ def ik_velocity(
     Rb,
     gains,
     sqrt_w,
-    W,
-    h_const,
+    col,
+    h_diag,
     q_j,
     v_prev_j,
     q_targets,
@@ -230,9 +230,10 @@ def ik_velocity(
     orientation 15:18 (``Jb`` (6, nv), its angular rows), centroidal angular momentum
     18:21 (``A6[3:]``, target 0). Right-hand sides: reference velocity plus ``gains`` =
     (k_com, k_foot, k_base) times the error; the base's reference is upright at the yaw
-    halfway between the reference feet. ``sqrt_w`` (21,): sqrt row weights, ``W`` (21, nv):
-    those times the column mask (0: locked joint). H = (J W)^T (J W) + ``h_const``,
-    g = (J W)^T (b sqrt w) plus the posture term ``target_gains[0] (q_targets[0] - q_j)``.
+    halfway between the reference feet. ``sqrt_w`` (21,): sqrt row weights, ``col`` (nv,):
+    the column mask (0: locked joint), J_w = diag(sqrt_w) J diag(col). H = J_w^T J_w +
+    diag(``h_diag``), g = J_w^T (b sqrt w) plus the posture term
+    ``target_gains[0] (q_targets[0] - q_j)``.
 
     Bounds (``bounds`` (2, nv), rows upper, lower): the velocity limits ``v_max_j`` and the
     position limits reached at ``target_gains[1:]`` (limit_gain / dt) times the distance
@@ -256,22 +257,25 @@ def ik_velocity(
     e0, e1, e2 = log3_mul_t(yaw_rotation(mean_foot_yaw(Rr_ref, Rl_ref)), Rb)
     b[15], b[16], b[17] = k_base * e0, k_base * e1, k_base * e2
     b[18] = b[19] = b[20] = 0.0
-    for c in range(nv):
-        for i in range(3):
-            Jw[i, c] = A6[i, c] * inv_mass * W[i, c]
-            Jw[18 + i, c] = A6[3 + i, c] * W[18 + i, c]
-            Jw[15 + i, c] = Jb[3 + i, c] * W[15 + i, c]
-        for i in range(6):
-            Jw[3 + i, c] = Jr[i, c] * W[3 + i, c]
-            Jw[9 + i, c] = Jl[i, c] * W[9 + i, c]
+    for i in range(3):
+        w_c, w_a, w_b = sqrt_w[i] * inv_mass, sqrt_w[18 + i], sqrt_w[15 + i]
+        for c in range(nv):
+            Jw[i, c] = A6[i, c] * w_c * col[c]
+            Jw[18 + i, c] = A6[3 + i, c] * w_a * col[c]
+            Jw[15 + i, c] = Jb[3 + i, c] * w_b * col[c]
+    for i in range(6):
+        w_r, w_l = sqrt_w[3 + i], sqrt_w[9 + i]
+        for c in range(nv):
+            Jw[3 + i, c] = Jr[i, c] * w_r * col[c]
+            Jw[9 + i, c] = Jl[i, c] * w_l * col[c]
     np.dot(Jw.T, Jw, H)
     for i in range(nv):
-        s = 0.0
-        for r in range(21):
-            s += Jw[r, i] * (b[r] * sqrt_w[r])
-        g[i] = s
-        for j in range(nv):
-            H[i, j] += h_const[i, j]
+        H[i, i] += h_diag[i]
+        g[i] = 0.0
+    for r in range(21):
+        br = b[r] * sqrt_w[r]
+        for i in range(nv):
+            g[i] += Jw[r, i] * br
     # joints: posture term, bounds (target_gains[1:] = limit_gain / dt)
     for i in range(6):
         bounds[0, i] = np.inf

@@ -91,10 +91,9 @@ def _problem(rng, nj=4, acc=np.inf, v_max=50.0, q=None, v_prev=None, dt=1e-3, ga
     k = np.array((200.0, 150.0, 20.0))
     w = np.concatenate(([1e4] * 3, [1e4] * 12, [10.0] * 3, [0.0, 0.0, 0.05]))
     sqrt_w = np.sqrt(w)
-    W = np.repeat(sqrt_w[:, None], nv, axis=1)
     w_post, k_post, w_damp = 1e-2, 2.0, 1e-6
-    h_const = np.eye(nv) * w_damp
-    h_const[6:, 6:] += np.eye(nj) * w_post
+    h_diag = np.full(nv, w_damp)
+    h_diag[6:] += w_post
     q_j = rng.uniform(-0.5, 0.5, nj) if q is None else np.asarray(q, float)
     q_post = rng.uniform(-0.5, 0.5, nj)
     q_up, q_lo = np.full(nj, 1.0), np.full(nj, -1.0)
@@ -105,8 +104,8 @@ def _problem(rng, nj=4, acc=np.inf, v_max=50.0, q=None, v_prev=None, dt=1e-3, ga
         *P.values(),
         k,
         sqrt_w,
-        W,
-        h_const,
+        np.ones(nv),
+        h_diag,
         q_j,
         np.zeros(nj) if v_prev is None else np.asarray(v_prev, float),
         np.stack((q_post, q_up, q_lo)),
