@@ -12,7 +12,11 @@ the median tick to a bare ``mj_step`` (free fall from rest, no contacts) measure
 process, a machine-independent figure.
 
     python -W ignore benchmarks/bench_control.py [--scenario S.toml] [--seconds 3]
-        [--skip-s 0.9] [--backends daqp osqp ...]
+        [--skip-s 0.9] [--backends daqp osqp ...] [--repeat N]
+
+With ``--repeat N`` the back ends are timed in turn N times (a fresh simulation each) and a
+last line per back end gives the median tick and RTF over the runs: the host is shared, and
+single runs vary with the other load.
 """
 
 from __future__ import annotations
@@ -98,7 +102,10 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=3.0, help="timed simulated s per back end")
     ap.add_argument("--skip-s", type=float, default=0.9, help="untimed standing start (s)")
     ap.add_argument("--backends", nargs="+", default=list(BACKENDS))
+    ap.add_argument("--repeat", type=int, default=1, help="runs per back end, interleaved")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f"--repeat: must be >= 1, got {args.repeat}")
     sc = load_scenario(args.scenario)
     pl = make_plan(sc)
     robot = models.get_robot(str(sc.robot.get("name", "talos")))
@@ -112,18 +119,29 @@ def main() -> int:
     width = 11
     header = " ".join(f"{s:>{width}s}" for s in STAGES)
     print(f"{'backend':17s} {header}   RTF RTF(cpu) tick/mj_step fell qp_fail")
-    for b in args.backends:
-        r = run_backend(sc, pl, robot, b, args.seconds, args.skip_s)
-        cells = []
-        for s in STAGES:
-            x = r["times"][s] * 1e6
-            cells.append(f"{np.median(x):4.0f}/{np.percentile(x, 99):<5.0f}".rjust(width))
-        ratio = np.median(r["times"]["tick"]) * 1e6 / base
-        print(
-            f"{b:17s} {' '.join(cells)}  {r['rtf']:4.2f}  {r['rtf_cpu']:6.2f}  {ratio:8.1f}"
-            f"     {'yes' if r['fell'] else 'no ':3s}  {r['qp_failures']}",
-            flush=True,
-        )
+    runs: dict[str, list[tuple[float, float]]] = {b: [] for b in args.backends}
+    for _ in range(args.repeat):
+        for b in args.backends:
+            r = run_backend(sc, pl, robot, b, args.seconds, args.skip_s)
+            cells = []
+            for s in STAGES:
+                x = r["times"][s] * 1e6
+                cells.append(f"{np.median(x):4.0f}/{np.percentile(x, 99):<5.0f}".rjust(width))
+            tick = float(np.median(r["times"]["tick"]) * 1e6)
+            runs[b].append((tick, r["rtf"]))
+            print(
+                f"{b:17s} {' '.join(cells)}  {r['rtf']:4.2f}  {r['rtf_cpu']:6.2f}  "
+                f"{tick / base:8.1f}     {'yes' if r['fell'] else 'no ':3s}  {r['qp_failures']}",
+                flush=True,
+            )
+    if args.repeat > 1:
+        for b, rs in runs.items():
+            ticks, rtfs = zip(*rs, strict=True)
+            print(
+                f"{b:17s} over {args.repeat} runs: median tick {np.median(ticks):.0f} us "
+                f"(range {min(ticks):.0f}-{max(ticks):.0f}), median RTF {np.median(rtfs):.2f} "
+                f"(range {min(rtfs):.2f}-{max(rtfs):.2f})"
+            )
     print(
         "cells: median/p99 us per tick; mujoco = state + mj_step + measure; RTF = simulated "
         "time / wall time of the timed loop; RTF(cpu) = simulated time / CPU time of this "
