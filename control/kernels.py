@@ -75,6 +75,8 @@ def log3_mul_t(A: np.ndarray, B: np.ndarray) -> tuple[float, float, float]:
     return t * u0, t * u1, t * u2
 
 
+# reassociation lets the inner products vectorise (about 20 % faster on 38 x 38); NaN and inf
+# keep their meaning, so a non-positive pivot is still found
 @njit(cache=True, fastmath={"reassoc", "contract"}, error_model="numpy")
 def cholesky_solve(H: np.ndarray, g: np.ndarray, x: np.ndarray) -> bool:
     """Solve H x = g for symmetric positive definite H (n, n); ``H`` is overwritten by its
