@@ -82,14 +82,16 @@ def cop_on_plane(force, torque, point, ground_z) -> np.ndarray:
 @njit(cache=True)
 def body_wrench_contacts(cfrc_ext, subtree_com, bodies, roots, ground_z, min_force, out) -> None:
     """Per-foot contact from MuJoCo's external body wrenches (``cfrc_ext`` (nbody, 6):
-    [torque about ``subtree_com`` of the body's root; force], world).
+    [torque about ``subtree_com`` of the body's root; force], world) of the sole bodies
+    ``bodies`` (n,) with root bodies ``roots`` (n,).
 
-    ``out`` (2, 8) rows right, left: force (3), ZMP on the ground plane (3; NaN when not
+    ``out`` (n, 8), a row per foot: force (3), ZMP on the ground plane (3; NaN when not
     loaded), weight ratio, loaded (1.0 when the vertical force exceeds ``min_force``)."""
+    n = bodies.shape[0]
     fz_total = 0.0
-    for i in range(2):
+    for i in range(n):
         fz_total += max(cfrc_ext[bodies[i], 5], 0.0)
-    for i in range(2):
+    for i in range(n):
         b, r = bodies[i], roots[i]
         f = cfrc_ext[b, 3:6]
         px, py, pz = subtree_com[r, 0], subtree_com[r, 1], subtree_com[r, 2]
@@ -169,7 +171,14 @@ class ContactMeasure:
         self.sole_body = {
             f.side: name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.sole_link) for f in robot.feet
         }
+        if min(self.sole_body.values()) < 0:
+            raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
         self._root = {s: int(model.body_rootid[b]) for s, b in self.sole_body.items()}
+        # body_contacts: the sole and root bodies in the order of sides, its output rows
+        self._body_ids = np.array([self.sole_body[s] for s in self.sides], dtype=np.int64)
+        self._root_ids = np.array([self._root[s] for s in self.sides], dtype=np.int64)
+        self._body_out = np.empty((len(self.sides), 8))
+        self._body_data: mujoco.MjData | None = None
         self.mass_below_ft = {
             s: float(model.body_subtreemass[b]) for s, b in self.ankle_body.items()
         }
@@ -270,22 +279,32 @@ class ContactMeasure:
 
     # -- from MuJoCo's per-body external forces -------------------------------------------
     def from_body_wrenches(self, data: mujoco.MjData) -> dict[str, FootContact]:
-        """Per-foot contact from ``cfrc_ext`` of the sole bodies (the fast path, ~5 us).
+        """side -> :meth:`body_contacts` (the fast path)."""
+        return dict(zip(self.sides, self.body_contacts(data), strict=True))
+
+    def body_contacts(self, data: mujoco.MjData) -> tuple[FootContact, ...]:
+        """Per-foot contact (in the order of ``sides``) from ``cfrc_ext`` of the sole bodies,
+        one compiled call (:func:`body_wrench_contacts`; the 1 kHz loop's measurement).
 
         ``cfrc_ext[b]`` is the total external wrench on body b, ``[torque about
         subtree_com[root]; force]``; only the floor touches the sole bodies, so it is the sum
         of their contact forces. MuJoCo computes it (``mj_rnePostConstraint``) in every
-        ``mj_forward``/``mj_step`` of this model because of the ankle force sensors; like the
+        ``mj_forward``/``mj_step`` of this model because of the ankle force sensors and sets
+        ``flg_rnepost``; without the flag it is computed here (the same numbers). Like the
         contacts it belongs to the state at the start of the last step.
         """
-        out = {}
-        for s in self.sides:
-            b = self.sole_body[s]
-            c = data.cfrc_ext[b]
-            f = c[3:].copy()
-            p = data.subtree_com[self._root[s]]
-            out[s] = (f, c[:3] + _cross(p[None], f[None])[0], np.zeros(3))
-        return self._finish(out)
+        if not data.flg_rnepost:
+            mujoco.mj_rnePostConstraint(self.model, data)
+        if data is not self._body_data:  # the arrays of this MjData (views, taken once)
+            self._body_data, self._body_arrays = data, (data.cfrc_ext, data.subtree_com)
+        cfrc, scom = self._body_arrays
+        out = self._body_out
+        body_wrench_contacts(
+            cfrc, scom, self._body_ids, self._root_ids, self.ground_z, self.min_force_n, out
+        )
+        return tuple(
+            FootContact(np.array(r[0:3]), np.array(r[3:6]), r[6], r[7] > 0.0) for r in out.tolist()
+        )
 
     # -- from the ankle force/torque sensors --------------------------------------------
     def ft_wrenches(

@@ -37,7 +37,7 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
-from sim.contact import MIN_CONTACT_FORCE_N, ContactMeasure, FootContact, body_wrench_contacts
+from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
@@ -75,49 +75,6 @@ def foot_pitch(R: np.ndarray) -> float:
     return float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
 
 
-class SoleWrenches:
-    """Per-foot measured contact from MuJoCo's external body forces (``cfrc_ext``).
-
-    Same quantities as :meth:`sim.contact.ContactMeasure.from_contacts` (that loops over the
-    contacts in Python, ~1 ms per tick here) from one ``mj_rnePostConstraint`` call (~4 us):
-    the total external wrench on each sole body, which only the floor touches. The test
-    suite checks both agree.
-    """
-
-    def __init__(self, model: mujoco.MjModel, robot: Any, ground_z: float = 0.0) -> None:
-        self.model = model
-        self.bodies = tuple(
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f.sole_link) for f in robot.feet
-        )
-        if min(self.bodies) < 0:
-            raise HeeltoeError(f"robot {robot.name}: sole links are not MuJoCo bodies")
-        self.roots = tuple(int(model.body_rootid[b]) for b in self.bodies)
-        self.ground_z = ground_z
-        self._data: mujoco.MjData | None = None
-        self._bodies = np.array(self.bodies, dtype=np.int64)
-        self._roots = np.array(self.roots, dtype=np.int64)
-        self._out = np.empty((2, 8))
-
-    def measure(self, data: mujoco.MjData) -> tuple[FootContact, FootContact]:
-        """(right, left) contact after ``mj_step`` (computes ``cfrc_ext`` unless MuJoCo did:
-        ``mj_step`` runs ``mj_rnePostConstraint`` for the model's acceleration and force
-        sensors and sets ``flg_rnepost``; recomputing then gives the same numbers)."""
-        if not data.flg_rnepost:
-            mujoco.mj_rnePostConstraint(self.model, data)
-        if data is not self._data:  # the arrays of this MjData (views, taken once)
-            self._data, self._arrays = data, (data.cfrc_ext, data.subtree_com)
-        cfrc, scom = self._arrays
-        out = self._out
-        body_wrench_contacts(
-            cfrc, scom, self._bodies, self._roots, self.ground_z, MIN_CONTACT_FORCE_N, out
-        )
-        r, l = out.tolist()
-        return (
-            FootContact(np.array(r[0:3]), np.array(r[3:6]), r[6], r[7] > 0.0),
-            FootContact(np.array(l[0:3]), np.array(l[3:6]), l[6], l[7] > 0.0),
-        )
-
-
 class Simulation:
     """One robot, one plan, one MuJoCo model, stepped tick by tick.
 
@@ -139,7 +96,6 @@ class Simulation:
         self.dt = float(self.mj_model.opt.timestep)
         self.jmap = JointMap(self.mj_model, self.pin_model)
         self.contact = ContactMeasure(self.mj_model, robot)
-        self.soles = SoleWrenches(self.mj_model, robot)
         mjm = self.mj_model
         tau_limit = np.array([mjm.actuator_ctrlrange[a, 1] for a in self.jmap.ctrl_index])
         self.tau_limit = tau_limit
@@ -258,7 +214,7 @@ class Simulation:
             out = self.controller.step(s0, q, v, gyro, contact)
             self.jmap.write_ctrl(d.ctrl, self.drive.push(out.tau))
             mujoco.mj_step(self.mj_model, d)
-            m = self.soles.measure(d)
+            m = self.contact.body_contacts(d)
             contact = (m[0].in_contact, m[1].in_contact)
         self._contact_meas = contact
         d.time = 0.0
@@ -311,7 +267,7 @@ class Simulation:
         t4 = clock()
         self.last_output = out
         self.last_applied = applied
-        meas = self.soles.measure(d)
+        meas = self.contact.body_contacts(d)
         self._contact_meas = (meas[0].in_contact, meas[1].in_contact)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)

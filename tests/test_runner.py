@@ -158,7 +158,7 @@ def test_measured_zmp_is_on_the_measured_sole(recorded):
 def test_sole_wrenches_match_contact_forces(recorded):
     """The cfrc_ext measurement equals sim.contact's sum over MuJoCo contacts."""
     sc, sim, _ = recorded
-    cr, cl = sim.soles.measure(sim.mj_data)
+    cr, cl = sim.contact.body_contacts(sim.mj_data)
     ref = sim.contact.from_contacts(sim.mj_data)
     for mine, theirs in ((cr, ref["right"]), (cl, ref["left"])):
         np.testing.assert_allclose(mine.force, theirs.force, atol=1e-6)
@@ -170,7 +170,7 @@ def test_sole_wrenches_match_contact_forces(recorded):
     s2 = Simulation(make_plan(sc2), models.get_robot("talos"), sc2.sole)
     for _ in range(1300):
         s2.step()
-    mine = s2.soles.measure(s2.mj_data)
+    mine = s2.contact.body_contacts(s2.mj_data)
     theirs = s2.contact.from_contacts(s2.mj_data)
     for a, side in zip(mine, ("right", "left"), strict=True):
         np.testing.assert_allclose(a.force, theirs[side].force, atol=1e-6)
