@@ -43,29 +43,30 @@ _INF = 1.0e20
 
 
 @njit(cache=True)
+def _clip_into(lo, hi, l, u, start) -> None:
+    """``l``/``u`` from index ``start`` on: ``lo``/``hi`` clipped to +-1e20 (the solvers'
+    infinity)."""
+    for i in range(lo.shape[0]):
+        l[start + i] = max(lo[i], -_INF)
+        u[start + i] = min(hi[i], _INF)
+
+
+@njit(cache=True)
 def _daqp_bounds(lower, upper, bl, bu, sense) -> None:
-    """daqp's bounds: ``lower``/``upper`` clipped to +-1e20 into ``bl``/``bu``, and ``sense``
-    5 (active and immutable: an equality) where lower >= upper, else 0."""
-    for i in range(lower.shape[0]):
-        lo = max(lower[i], -_INF)
-        hi = min(upper[i], _INF)
-        bl[i] = lo
-        bu[i] = hi
-        sense[i] = 5 if lo >= hi else 0
+    """daqp's bounds: ``lower``/``upper`` clipped into ``bl``/``bu`` (:func:`_clip_into`),
+    and ``sense`` 5 (active and immutable: an equality) where lower >= upper, else 0."""
+    _clip_into(lower, upper, bl, bu, 0)
+    for i in range(bl.shape[0]):
+        sense[i] = 5 if bl[i] >= bu[i] else 0
 
 
 @njit(cache=True)
 def _osqp_values(P, C, lo, hi, lb, ub, P_flat, A_C_flat, A_C_pos, Px, Px_last, Ax, l, u) -> bool:
     """OSQP's per-tick data: the stored entries of P (flat indices ``P_flat``) into ``Px``,
     those of C (``A_C_flat``) into ``Ax`` at ``A_C_pos``, bounds l = [lo; lb], u = [hi; ub]
-    clipped to +-1e20. Returns whether P changed since ``Px_last`` (then updated)."""
-    m = lo.shape[0]
-    for i in range(m):
-        l[i] = max(lo[i], -_INF)
-        u[i] = min(hi[i], _INF)
-    for i in range(lb.shape[0]):
-        l[m + i] = max(lb[i], -_INF)
-        u[m + i] = min(ub[i], _INF)
+    (:func:`_clip_into`). Returns whether P changed since ``Px_last`` (then updated)."""
+    _clip_into(lo, hi, l, u, 0)
+    _clip_into(lb, ub, l, u, lo.shape[0])
     Pf = P.reshape(-1)
     changed = False
     for k in range(P_flat.shape[0]):
@@ -275,8 +276,9 @@ class OsqpBackend:
         t0 = time.perf_counter()
         try:
             if self._solver is None or self._shape != (n, m):
-                l = np.maximum(np.concatenate((lo, lb)), -_INF)
-                u = np.minimum(np.concatenate((hi, ub)), _INF)
+                l, u = np.empty(m + n), np.empty(m + n)
+                _clip_into(lo, hi, l, u, 0)
+                _clip_into(lb, ub, l, u, m)
                 self._setup(P, q, C, l, u)
             else:
                 l, u, Px, Ax = self._l, self._u, self._Px, self._Ax
