@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -41,59 +42,85 @@ _ZERO3.flags.writeable = False
 
 
 @dataclass(frozen=True)
-class ControllerParams:
-    """Gains of the whole controller.
+class AccelerationParams:
+    """Feedback in the accelerations the ID QP tracks (Section 4 of the paper's Fig. 6 loop:
+    IK -> inverse dynamics).
 
-    ``kp_acc``/``kd_acc`` (1/s^2, 1/s) make the ID QP's desired joint accelerations
-    qdd_des = a_ff + kp_acc (q_des - q) + kd_acc (qd_des - qd). ``kd_contact`` (1/s) damps the
-    loaded feet's velocity error, ``kp_contact_rot`` (1/s^2) their orientation error.
-    ``kp_base``/``kd_base``: joint-like feedback for the base orientation (towards the IK's
-    upright base; weighted by ``IdQpParams.w_qdd_base_ang``).
-    ``kp_com_z``/``kd_com_z`` (1/s^2, 1/s): CoM height feedback in the desired vertical
-    force. ``early_touchdown``: see :meth:`WholeBodyController.step`. ``feet_relative``: the
-    CoM/ZMP feedback takes the plan relative to the measured support feet (weighted
-    displacement of the loaded soles), not in absolute world coordinates.
-    ``rolling_pitch_rad``: above this |pitch| a foot's contact region is its contact line.
-    ``k_dcm`` (1/s): DCM feedback on the desired ZMP (:func:`control.wrench.dcm_zmp_shift`;
-    0 disables it, leaving the paper's law).
-    PD gains per joint group (N m/rad, N m s/rad).
-    """
+    qdd_des = a_ff + kp_joint (q_des - q) + kd_joint (qd_des - qd) for the joints (1/s^2,
+    1/s); the base orientation gets the same law towards the IK's upright base with
+    ``kp_base``/``kd_base`` (weighted by ``IdQpParams.w_qdd_base_ang``); ``kd_contact`` (1/s)
+    damps the loaded soles' velocity error in their desired acceleration."""
 
-    ik: IkParams = field(default_factory=IkParams)
-    qp: IdQpParams = field(default_factory=IdQpParams)
-    balance: BalanceParams = field(default_factory=BalanceParams)
-    k_dcm: float = 3.0
+    kp_joint: float = 200.0
+    kd_joint: float = 28.0
     kp_base: float = 100.0
     kd_base: float = 20.0
-    kp_acc: float = 200.0
-    kd_acc: float = 28.0
     kd_contact: float = 20.0
-    kp_contact_rot: float = 0.0
-    kp_com_z: float = 100.0
-    kd_com_z: float = 20.0
-    early_touchdown: bool = True
+
+
+@dataclass(frozen=True)
+class ComFeedbackParams:
+    """CoM feedback in the desired contact wrenches (our addition to the paper's law).
+
+    ``k_dcm`` (1/s): DCM feedback on the desired ZMP (:func:`control.wrench.dcm_zmp_shift`; 0
+    leaves the paper's law). ``kp_z``/``kd_z`` (1/s^2, 1/s): CoM height feedback in the
+    vertical force. ``feet_relative``: the plan is taken relative to the measured support
+    feet (the weighted displacement of the loaded soles from their planned positions), not in
+    absolute world coordinates."""
+
+    k_dcm: float = 3.0
+    kp_z: float = 100.0
+    kd_z: float = 20.0
     feet_relative: bool = True
-    #: the ID QP keeps its torques within this fraction of the motor limits (0: no rows)
-    qp_torque_fraction: float = 0.0
-    #: joints whose torque the QP bounds (names starting with these)
-    qp_torque_prefixes: tuple[str, ...] = ("leg_", "torso_")
-    #: time constant of the swing-foot placement correction (s; 0 disables it)
-    placement_tau_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Which feet the ID QP treats as loaded, and their contact regions.
+
+    ``early_touchdown``: a swing foot that the plan lowers and that already touches the
+    ground is loaded with a zero desired wrench (see :meth:`WholeBodyController.step`).
+    ``rolling_pitch_rad``: above this planned |pitch| a foot's contact region is its contact
+    line instead of the flat rectangle."""
+
+    early_touchdown: bool = True
+    rolling_pitch_rad: float = 0.005
     contact_from_measured_pitch: bool = False
     rolling_pitch_meas_rad: float = 0.03
-    rolling_pitch_rad: float = 0.005
+
+
+@dataclass(frozen=True)
+class PdParams:
+    """Joint PD gains per joint group (N m/rad, N m s/rad)."""
+
     kp_leg: float = 2000.0
     kd_leg: float = 20.0
     kp_ankle: float = 300.0
     kd_ankle: float = 6.0
-    kp_ankle_swing: float = 300.0  # = kp_ankle: no scheduling (2000 was not better)
-    kd_ankle_swing: float = 6.0
     kp_torso: float = 600.0
     kd_torso: float = 12.0
     kp_arm: float = 150.0
     kd_arm: float = 3.0
     kp_other: float = 20.0
     kd_other: float = 0.5
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """The whole controller's parameters, one set per stage of the loop.
+
+    ``ik``: the IK's tasks; ``accel``: the accelerations the ID QP tracks; ``com`` and
+    ``balance``: feedback in the desired wrenches; ``contact``: loaded feet and contact
+    regions; ``qp``: the ID QP's weights and contact model; ``pd``: the joint PD drive;
+    ``qp_backend``: the QP back end (:func:`control.qp_backends.make_backend`)."""
+
+    ik: IkParams = field(default_factory=IkParams)
+    accel: AccelerationParams = field(default_factory=AccelerationParams)
+    com: ComFeedbackParams = field(default_factory=ComFeedbackParams)
+    balance: BalanceParams = field(default_factory=BalanceParams)
+    contact: ContactParams = field(default_factory=ContactParams)
+    qp: IdQpParams = field(default_factory=IdQpParams)
+    pd: PdParams = field(default_factory=PdParams)
     qp_backend: str = DEFAULT_BACKEND
     #: joints the IK holds at the posture (name prefixes): Talos grippers, head and the torso
     #: pitch joint (free, it swung into its stop in the long steps and walks fell more often)
@@ -133,19 +160,20 @@ def joint_pd_gains(
     model: pin.Model, params: ControllerParams, ankle_joints: tuple[str, ...] = ()
 ) -> PdGains:
     """PD gains by joint group: ankles (names given), leg_, torso_, arm_, anything else."""
+    g = params.pd
     kp = np.empty(model.nv - 6)
     kd = np.empty(model.nv - 6)
     for i, name in enumerate(model.names[2:]):
         if name in ankle_joints:
-            kp[i], kd[i] = params.kp_ankle, params.kd_ankle
+            kp[i], kd[i] = g.kp_ankle, g.kd_ankle
         elif name.startswith("leg_"):
-            kp[i], kd[i] = params.kp_leg, params.kd_leg
+            kp[i], kd[i] = g.kp_leg, g.kd_leg
         elif name.startswith("torso_"):
-            kp[i], kd[i] = params.kp_torso, params.kd_torso
+            kp[i], kd[i] = g.kp_torso, g.kd_torso
         elif name.startswith("arm_"):
-            kp[i], kd[i] = params.kp_arm, params.kd_arm
+            kp[i], kd[i] = g.kp_arm, g.kd_arm
         else:
-            kp[i], kd[i] = params.kp_other, params.kd_other
+            kp[i], kd[i] = g.kp_other, g.kd_other
     return PdGains(kp, kd)
 
 
@@ -235,7 +263,6 @@ def foot_targets(
     has_prev,
     dt,
     kd_contact,
-    kp_contact_rot,
     rot_ref,
     rot_meas,
     zmp_ref,
@@ -250,9 +277,8 @@ def foot_targets(
 
     a_des: the sole's desired spatial acceleration (world-aligned, [linear; angular]): the
     reference's finite-difference acceleration (v_ref - ``prev_ref``) / dt (0 on the first
-    tick, ``has_prev`` False) plus ``kd_contact`` (v_ref - J v) and, with
-    ``kp_contact_rot``, the orientation error log(R_ref R_meas^T) (a loaded sole stays at its
-    planned orientation). ``prev_ref`` (6,) is overwritten with this tick's v_ref.
+    tick, ``has_prev`` False) plus ``kd_contact`` (v_ref - J v). ``prev_ref`` (6,) is
+    overwritten with this tick's v_ref.
     cop: the reference CoP in the reference sole frame (:func:`control.wrench.cop_in_sole`);
     w_des: :func:`control.wrench.desired_wrench` with the CoP moved by the DCM ``shift``
     (world, into the measured sole frame). ``early`` (an early touchdown): zero wrench and
@@ -266,11 +292,6 @@ def foot_targets(
         ff = (v_ref - prev_ref[r]) / dt if has_prev else 0.0
         a[r] = ff + kd_contact * (v_ref - s) if not early else -kd_contact * s
         prev_ref[r] = v_ref
-    if kp_contact_rot > 0.0 and not early:
-        l0, l1, l2 = log3_mul_t(rot_ref, rot_meas)
-        a[3] += kp_contact_rot * l0
-        a[4] += kp_contact_rot * l1
-        a[5] += kp_contact_rot * l2
     cop = cop_in_sole(zmp_ref, pos_ref, rot_ref)
     u0, u1, u2 = mat_t_vec(rot_meas, shift)
     if early:
@@ -278,6 +299,31 @@ def foot_targets(
     else:
         w = desired_wrench(weight, f_tot, (cop[0] + u0, cop[1] + u1, cop[2] + u2), rot_meas, n_bal)
     return a, w, cop
+
+
+class _Measured(NamedTuple):
+    """The measured robot at this tick, from one pass of Pinocchio over (q, v)."""
+
+    M: np.ndarray  # (nv, nv) joint-space inertia (view on the controller's data)
+    h: np.ndarray  # (nv,) nonlinear effects
+    J: tuple[np.ndarray, np.ndarray]  # (6, nv) sole-frame Jacobians (world-aligned)
+    Jdv: tuple[np.ndarray, np.ndarray]  # (6,) sole-frame drift accelerations
+    base_rot: np.ndarray  # (3, 3) base orientation
+    com: np.ndarray  # (3,) CoM (m)
+    com_vel: np.ndarray  # (3,) CoM velocity (m/s)
+    foot_pos: tuple[np.ndarray, np.ndarray]  # (3,) sole-frame origins (m)
+    foot_rot: tuple[np.ndarray, np.ndarray]  # (3, 3) sole-frame rotations
+
+
+class _Targets(NamedTuple):
+    """What the wrench stage hands to the ID QP (besides the feet's targets)."""
+
+    qdd_des: np.ndarray  # (nv,) desired accelerations
+    e_q: np.ndarray  # (nv - 6,) joint position errors q_des - q (also the PD's)
+    e_v: np.ndarray  # (nv - 6,) joint velocity errors
+    n_bal: np.ndarray  # (3,) balance moment (N m, world)
+    f_tot: np.ndarray  # (3,) total contact force (N, world)
+    shift: np.ndarray  # (3,) DCM shift of the ZMP (m, world)
 
 
 class WholeBodyController:
@@ -292,9 +338,8 @@ class WholeBodyController:
         tau_limit: (nv - 6,) motor torque limits (N m).
         dt: control period (s).
         params: gains; ``params.qp_backend`` names the QP back end.
-        ankle_joints: names of the ankle joints, the right foot's first, then the left's
-            (their own PD gains: a compliant ankle lets a loaded sole settle on the ground;
-            a swing foot's ankle gets the stiffer ``kp_ankle_swing``).
+        ankle_joints: names of the ankle joints (their own PD gains: a compliant ankle lets a
+            loaded sole settle on the ground).
         sole_profile: the curved sole (``planner.sole.SoleProfile``): where it touches the
             ground at a given pitch (contact line of a rolling foot).
     """
@@ -323,39 +368,26 @@ class WholeBodyController:
         base = model.frames[self.ik.base_id]
         at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
         self._base_fid = self.ik.base_id if at_root else None
-        lim = np.asarray(tau_limit, dtype=float)
-        qp_tau = None
-        if p.qp_torque_fraction > 0:
-            limited = np.array([n.startswith(p.qp_torque_prefixes) for n in model.names[2:]])
-            qp_tau = np.where(limited, p.qp_torque_fraction * lim, 1e6)
-        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
+        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs())
         self.mass = float(pin.computeTotalMass(model))
-        self._packed_params = None
+        self._packed_params: ControllerParams | None = None
         self._centroidal = np.empty(9)
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
         self.gains = joint_pd_gains(model, p, ankle_joints)
-        # ankle joints per foot (first half of ankle_joints: right, second half: left)
-        names = list(model.names[2:])
-        half = len(ankle_joints) // 2
-        self._ankles = (
-            np.array([names.index(n) for n in ankle_joints[:half]], dtype=int),
-            np.array([names.index(n) for n in ankle_joints[half:]], dtype=int),
-        )
-        self._swing_gains = joint_pd_gains(
-            model, replace(p, kp_ankle=p.kp_ankle_swing, kd_ankle=p.kd_ankle_swing), ankle_joints
-        )
         # the per-tick path reads M from computeAllTerms, which fills the whole symmetric
         # matrix in Pinocchio 4 (3 filled the upper triangle only): checked once here
         d0 = model.createData()
         pin.computeAllTerms(model, d0, np.asarray(q_posture, dtype=float), np.ones(model.nv))
         if not np.array_equal(d0.M, d0.M.T):
             raise RuntimeError("pinocchio.computeAllTerms left M unsymmetric (Pinocchio < 4?)")
-        self._offset = [np.zeros(3), np.zeros(3)]
         self._prev_ref_vel = (np.zeros(6), np.zeros(6))  # [v; w] of the last sample per foot
         self._has_prev_ref = False
         #: (right, left) reference CoP (3,) of each foot in its reference sole frame, last step
         self.cop_ref: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(3))
+        #: measured CoM position and velocity of the last step (m, m/s)
+        self.com_meas = np.zeros(3)
+        self.com_vel_meas = np.zeros(3)
         self._pitch_table = None
         if sole_profile is not None:
             ph = np.linspace(-sole_profile.max_pitch_heel, sole_profile.max_pitch_toe, 4001)
@@ -376,7 +408,6 @@ class WholeBodyController:
         self.ik.reset(q_init)
         self.ik.converge(sample, iterations)
         self._has_prev_ref = False
-        self._offset = [np.zeros(3), np.zeros(3)]
         return self.ik.q.copy()
 
     def _contact_point(self, pitch: float) -> np.ndarray | None:
@@ -400,71 +431,42 @@ class WholeBodyController:
         contact line use the MEASURED pitch of the sole (the line where the real curved sole
         touches the ground); otherwise the plan's pitch and reference CoP."""
         rot = yaw_rotation(rotation_yaw(R))
-        s, p = self.sole, self.qp.params
+        s, p, c = self.sole, self.qp.params, self.params.contact
         hw = s.half_width * p.cop_margin
         r_c = None
-        if self.params.contact_from_measured_pitch and self._pitch_table is not None:
+        if c.contact_from_measured_pitch and self._pitch_table is not None:
             pitch = float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
-            if abs(pitch) > self.params.rolling_pitch_meas_rad:
+            if abs(pitch) > c.rolling_pitch_meas_rad:
                 r_c = self._contact_point(pitch)
-        elif abs(pitch) > self.params.rolling_pitch_rad:
+        elif abs(pitch) > c.rolling_pitch_rad:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
         if r_c is not None:
             tol = p.line_tolerance_m
             return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
         return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
 
-    def _ik_sample(self, sample):
-        """The sample the IK tracks: with ``placement_correction``, each swing foot's target
-        moves so that the real foot lands where the plan says in the world.
-
-        The IK world and the real world differ by the placement error of the stance foot.
-        A swing foot i gets the offset o_i -> 2 o_j - (p_j,meas - p_j,plan) (stance foot j,
-        horizontal), low-pass filtered; offsets freeze while a foot is in contact, and the
-        CoM target moves by the weighted offsets of the feet."""
-        p = self.params
-        if p.placement_tau_s <= 0.0:
-            return sample
-        contact = (sample.contact_r, sample.contact_l)
-        plan_pos = (sample.foot_r_pos, sample.foot_l_pos)
-        a = min(self.dt / p.placement_tau_s, 1.0)
-        for i, j in ((0, 1), (1, 0)):
-            if contact[i] or not contact[j]:
-                continue
-            e_j = self.data.oMf[self.foot_ids[j]].translation - plan_pos[j]
-            target = 2.0 * self._offset[j] - e_j
-            target[2] = 0.0
-            self._offset[i] += a * (target - self._offset[i])
-        o_r, o_l = self._offset
-        if not (o_r.any() or o_l.any()):
-            return sample
-        return replace(
-            sample,
-            foot_r_pos=sample.foot_r_pos + o_r,
-            foot_l_pos=sample.foot_l_pos + o_l,
-            com=sample.com + sample.w_r * o_r + sample.w_l * o_l,
-        )
-
     def _pack_params(self) -> None:
         """The parameters of :func:`centroidal_targets` as arrays (again when ``params``
         is replaced)."""
         p = self.params
+        a, c = p.accel, p.com
         self._gains_packed = np.array(
             (
-                p.kp_acc,
-                p.kd_acc,
-                p.kp_base,
-                p.kd_base,
-                p.k_dcm,
-                p.kp_com_z,
-                p.kd_com_z,
+                a.kp_joint,
+                a.kd_joint,
+                a.kp_base,
+                a.kd_base,
+                c.k_dcm,
+                c.kp_z,
+                c.kd_z,
                 self.mass,
-                1.0 if p.feet_relative else 0.0,
+                1.0 if c.feet_relative else 0.0,
             )
         )
         self._balance_packed = balance_gains(p.balance)
         self._packed_params = p
 
+    # ------------------------------------------------------------------ the loop's stages
     def step(
         self,
         sample,
@@ -473,21 +475,47 @@ class WholeBodyController:
         gyro: np.ndarray,
         contact_meas: tuple[bool, bool] | None = None,
     ) -> ControlOutput:
-        """One tick: ``q`` (nq,), ``v`` (nv,) measured (Pinocchio conventions; base angular
-        velocity in ``v[3:6]`` is the gyro), ``gyro`` (3,) body-frame rate.
+        """One tick of Fig. 6: ``q`` (nq,), ``v`` (nv,) measured (Pinocchio conventions; base
+        angular velocity in ``v[3:6]`` is the gyro), ``gyro`` (3,) body-frame rate.
 
         ``contact_meas`` (right, left): measured contact (e.g. foot force above a threshold).
         A swing foot that is descending in the plan and already touches the ground (early
         touchdown) is treated as a loaded foot with zero desired wrench, so the dynamics
         account for its contact instead of fighting it."""
-        model, data, p = self.model, self.data, self.params
         t0 = time.perf_counter()
-        # measured kinematics and dynamics terms first, in one pass (the foot placement
-        # correction of the IK needs the frames): forward kinematics with zero acceleration
-        # (drift terms), joint Jacobians, M (whole, symmetric), h, CoM and its velocity
+        meas = self._measure(q, v)
+        t_ik = time.perf_counter()
+        q_des, v_des, a_ff = self.ik.step(sample)
+        t1 = time.perf_counter()
+        tg = self._wrench_targets(sample, q, v, gyro, meas, q_des, v_des, a_ff)
+        inp = self._foot_targets(sample, v, meas, tg, contact_meas)
+        t2 = time.perf_counter()
+        x, res = self.qp.solve(inp)
+        t3 = time.perf_counter()
+        tau_des = self.qp.torques(inp, x)[6:]
+        tau = self._pd_drive(tau_des, tg.e_q, tg.e_v)
+        t4 = time.perf_counter()
+        nv = self.model.nv
+        return ControlOutput(
+            tau=tau,
+            tau_des=tau_des,
+            q_des=q_des.copy(),
+            v_des=v_des.copy(),
+            wrench=x[nv:].copy(),
+            wrench_des=np.concatenate(inp.w_des),
+            qp_status=res.status,
+            qp_solve_time_s=res.solve_time_s,
+            stage_times_s=(t1 - t_ik, t2 - t1 + t_ik - t0, t3 - t2, t4 - t3),
+        )
+
+    def _measure(self, q: np.ndarray, v: np.ndarray) -> _Measured:
+        """Measured kinematics and dynamics terms in one pass: forward kinematics with zero
+        acceleration (drift terms), joint Jacobians, M (whole, symmetric), h, CoM and its
+        velocity; then the soles' Jacobians, drifts and placements and the base rotation."""
+        model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        # sole-frame Jacobians and drift accelerations; getFrameJacobian also sets the feet's
-        # data.oMf (the only frames used: no updateFramePlacements)
+        # getFrameJacobian also sets the feet's data.oMf (the only frames used: no
+        # updateFramePlacements)
         fr, fl = self.foot_ids
         lwa = pin.LOCAL_WORLD_ALIGNED
         Js = (
@@ -498,34 +526,41 @@ class WholeBodyController:
             pin.getFrameClassicalAcceleration(model, data, fr, lwa).vector,
             pin.getFrameClassicalAcceleration(model, data, fl, lwa).vector,
         )
-        t_ik = time.perf_counter()
-        q_des, v_des, a_ff = self.ik.step(self._ik_sample(sample))
-        t1 = time.perf_counter()
-        # views on self.data, valid until the next computeAllTerms (this tick's QP input)
-        M = data.M
-        h = data.nle
-        # desired accelerations (joint PD towards the IK, base orientation towards the IK's
-        # upright base), the balance moment, the DCM shift and the total contact force
-        qdd_des = np.empty(model.nv)
-        e_q = np.empty(model.nv - 6)  # joint errors, shared with the PD drive
-        e_v = np.empty(model.nv - 6)
         if self._base_fid is None:
             base_rot = data.oMi[1].rotation
         else:  # the base frame sits at the root joint: the same matrix, cheaper to read
             base_rot = pin.updateFramePlacement(model, data, self._base_fid).rotation
-        # CoM feedback: shift the desired ZMP by the DCM error, force through the CoM
         com = data.com[0].copy()
         com_vel = data.vcom[0].copy()
         self.com_meas, self.com_vel_meas = com, com_vel
-        # the plan relative to where the support feet really are: its CoM and ZMP move with
-        # the weighted displacement of the loaded soles from their planned positions
         M_feet = (
             pin.updateFramePlacement(model, data, fr),
             pin.updateFramePlacement(model, data, fl),
         )
-        R_feet = (M_feet[0].rotation, M_feet[1].rotation)
-        if p is not self._packed_params:
+        # M and h are views on self.data, valid until the next computeAllTerms
+        return _Measured(
+            data.M,
+            data.nle,
+            Js,
+            Jdvs,
+            base_rot,
+            com,
+            com_vel,
+            (M_feet[0].translation, M_feet[1].translation),
+            (M_feet[0].rotation, M_feet[1].rotation),
+        )
+
+    def _wrench_targets(self, sample, q, v, gyro, meas: _Measured, q_des, v_des, a_ff) -> _Targets:
+        """The targets between the IK and the ID QP (:func:`centroidal_targets`): desired
+        accelerations (joint PD towards the IK, base orientation towards the IK's upright
+        base), the balance moment, the total contact force and the DCM shift of the ZMP; the
+        plan's CoM taken relative to where the support feet really are."""
+        nv = self.model.nv
+        if self.params is not self._packed_params:
             self._pack_params()
+        qdd_des = np.empty(nv)
+        e_q = np.empty(nv - 6)  # joint errors, shared with the PD drive
+        e_v = np.empty(nv - 6)
         cen = self._centroidal
         centroidal_targets(
             a_ff,
@@ -533,16 +568,16 @@ class WholeBodyController:
             v,
             q_des,
             v_des,
-            base_rot,
+            meas.base_rot,
             gyro,
-            com,
-            com_vel,
+            meas.com,
+            meas.com_vel,
             sample.com,
             sample.com_vel,
             sample.com_acc,
             float(sample.zmp[2]),
-            M_feet[0].translation,
-            M_feet[1].translation,
+            meas.foot_pos[0],
+            meas.foot_pos[1],
             sample.foot_r_pos,
             sample.foot_l_pos,
             sample.w_r,
@@ -554,7 +589,20 @@ class WholeBodyController:
             e_v,
             cen,
         )
-        n_bal, f_tot, shift = cen[0:3], cen[3:6], cen[6:9]
+        return _Targets(qdd_des, e_q, e_v, cen[0:3], cen[3:6], cen[6:9])
+
+    def _foot_targets(
+        self,
+        sample,
+        v: np.ndarray,
+        meas: _Measured,
+        tg: _Targets,
+        contact_meas: tuple[bool, bool] | None,
+    ) -> IdQpInput:
+        """Each foot's desired sole acceleration and wrench (its share of the total force
+        with its CoP at its reference ZMP, plus the balance moment), whether it is loaded,
+        and its contact region: the ID QP's input."""
+        p = self.params
         refs = (
             (
                 sample.w_r,
@@ -578,79 +626,55 @@ class WholeBodyController:
             ),
         )
         a_des, w_des, loaded, geoms = [], [], [], []
-        cops = [None, None]
+        cops = []
         for i, (w, zmp, pos, rot, vel, angvel, contact, pitch) in enumerate(refs):
-            R_meas = R_feet[i]
+            R_meas = meas.foot_rot[i]
             early = bool(
                 not contact
                 and contact_meas is not None
                 and contact_meas[i]
                 and vel[2] <= 0.0
-                and p.early_touchdown
+                and p.contact.early_touchdown
             )
             a_i, w_i, cop = foot_targets(
-                Js[i],
+                meas.J[i],
                 v,
                 vel,
                 angvel,
                 self._prev_ref_vel[i],
                 self._has_prev_ref,
                 self.dt,
-                p.kd_contact,
-                p.kp_contact_rot,
+                p.accel.kd_contact,
                 rot,
                 R_meas,
                 zmp,
                 pos,
                 w,
-                f_tot,
-                shift,
-                n_bal,
+                tg.f_tot,
+                tg.shift,
+                tg.n_bal,
                 early,
             )
             a_des.append(a_i)
             w_des.append(w_i)
-            cops[i] = cop
+            cops.append(cop)
             loaded.append(bool(contact) or early)
             geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
         self._has_prev_ref = True
         self.cop_ref = (cops[0], cops[1])
-        inp = IdQpInput(
-            M,
-            h,
-            qdd_des,
-            Js,
-            Jdvs,
-            tuple(a_des),
-            tuple(w_des),
-            tuple(loaded),
-            tuple(geoms),
+        return IdQpInput(
+            meas.M,
+            meas.h,
+            tg.qdd_des,
+            meas.J,
+            meas.Jdv,
+            (a_des[0], a_des[1]),
+            (w_des[0], w_des[1]),
+            (loaded[0], loaded[1]),
+            (geoms[0], geoms[1]),
         )
-        t2 = time.perf_counter()
-        x, res = self.qp.solve(inp)
-        t3 = time.perf_counter()
-        tau_des = self.qp.torques(inp, x)[6:]
-        gains = self.gains
-        if not (loaded[0] and loaded[1]) and p.kp_ankle_swing != p.kp_ankle:
-            # a swing foot's ankle is stiff (holds the foot against the swing's inertia)
-            kp, kd = self.gains.kp.copy(), self.gains.kd.copy()
-            for i in range(2):
-                if not loaded[i]:
-                    idx = self._ankles[i]
-                    kp[idx] = self._swing_gains.kp[idx]
-                    kd[idx] = self._swing_gains.kd[idx]
-            gains = PdGains(kp, kd)
-        tau = pd_torque_from_errors(gains, self.tau_limit, tau_des, e_q, e_v)
-        t4 = time.perf_counter()
-        nv = model.nv
-        return ControlOutput(
-            tau=tau,
-            tau_des=tau_des,
-            q_des=q_des.copy(),
-            v_des=v_des.copy(),
-            wrench=x[nv:].copy(),
-            wrench_des=np.concatenate(w_des),
-            qp_status=res.status,
-            qp_solve_time_s=res.solve_time_s,
-            stage_times_s=(t1 - t_ik, t2 - t1 + t_ik - t0, t3 - t2, t4 - t3),
-        )
+
+    def _pd_drive(self, tau_des: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
+        """tau = tau_des + Kp e_q + Kd e_v, clipped to the motor limits (applied a tick late
+        by the caller)."""
+        return pd_torque_from_errors(self.gains, self.tau_limit, tau_des, e_q, e_v)

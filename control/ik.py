@@ -49,10 +49,6 @@ class IkParams:
     k_posture: float = 2.0
     #: fraction of the distance to a joint position limit that may be covered in one period
     limit_gain: float = 0.5
-    #: joint velocity limits are scaled by this factor (margin against the hardware limit)
-    velocity_limit_scale: float = 1.0
-    #: further scale of the velocity limit of joints whose name starts with a prefix
-    velocity_scale_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 1.0),)
     #: joint acceleration limits (rad/s^2) by joint-name prefix: the velocity may change by at
     #: most this times the period per tick. The arms' 50 rad/s^2 is about what Talos's
     #: shoulder motors (22-45 N m) can give them; unlimited, the IK swung them (against the
@@ -112,11 +108,7 @@ class WholeBodyIk:
         vmax = np.asarray(model.velocityLimit, dtype=float).copy()
         vmax[:6] = np.inf
         vmax[vmax > 1e6] = 1e6
-        self.v_max = vmax * self.params.velocity_limit_scale
-        for prefix, scale in self.params.velocity_scale_by_prefix:
-            for j in range(2, model.njoints):
-                if model.names[j].startswith(prefix):
-                    self.v_max[model.joints[j].idx_v] *= scale
+        self.v_max = vmax
         self._init_acceleration_limits(model)
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()

@@ -2,8 +2,9 @@
 
 The planner carries the table untouched (``Scenario.controller``); this module checks it
 against the parameter dataclasses and applies it. Keys are the field names of
-``ControllerParams``; its nested parameter sets are sub-tables (``[controller.ik]``,
-``[controller.qp]``, ``[controller.balance]``). Values by field type:
+``ControllerParams``; its parameter sets are sub-tables, one per stage of the loop
+(``[controller.ik]``, ``[controller.accel]``, ``[controller.com]``, ``[controller.balance]``,
+``[controller.contact]``, ``[controller.qp]``, ``[controller.pd]``). Values by field type:
 
 - numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
   strings for str fields;

@@ -24,24 +24,26 @@ def with_controller(table: str) -> str:
 def test_overrides_nested_and_top_level_fields():
     sc = parse_scenario(
         with_controller(
-            "[controller]\nkp_arm = 100\nearly_touchdown = false\n"
-            'locked_prefixes = ["gripper_", "head_"]\n'
+            '[controller]\nlocked_prefixes = ["gripper_", "head_"]\n'
+            "[controller.pd]\nkp_arm = 100\n[controller.contact]\nearly_touchdown = false\n"
             "[controller.ik]\nw_am = 0.01\nacc_limit_by_prefix = { arm_ = 50.0, torso_ = 80 }\n"
         ),
         "inline.toml",
     )
     cp = scenario_controller(sc)
     default = ControllerParams()
-    assert cp.kp_arm == 100.0 and cp.early_touchdown is False
+    assert cp.pd.kp_arm == 100.0 and cp.contact.early_touchdown is False
     assert cp.locked_prefixes == ("gripper_", "head_")
     assert cp.ik.w_am == 0.01
     assert cp.ik.acc_limit_by_prefix == (("arm_", 50.0), ("torso_", 80.0))
     # everything else keeps its default
-    changed = {"kp_arm", "early_touchdown", "locked_prefixes", "ik"}
+    changed = {"pd", "contact", "locked_prefixes", "ik"}
     for f in fields(ControllerParams):
         if f.name not in changed:
             assert getattr(cp, f.name) == getattr(default, f.name), f.name
     assert cp.ik.w_com == default.ik.w_com and cp.qp == default.qp
+    assert cp.pd.kd_arm == default.pd.kd_arm
+    assert cp.contact.rolling_pitch_rad == default.contact.rolling_pitch_rad
 
 
 def test_no_table_gives_the_defaults():
@@ -51,7 +53,8 @@ def test_no_table_gives_the_defaults():
 @pytest.mark.parametrize(
     ("table", "field_name", "allowed"),
     [
-        ("[controller]\nkp_arms = 1\n", "controller.kp_arms", "kp_arm"),
+        ("[controller]\nkp_arm = 1\n", "controller.kp_arm", "accel, balance, com"),
+        ("[controller.pd]\nkp_arms = 1\n", "controller.pd.kp_arms", "kp_arm"),
         ("[controller.ik]\nw_angular = 1\n", "controller.ik.w_angular", "w_am"),
         ("[controller.ik]\nw_am = -0.1\n", "controller.ik.w_am", ">= 0"),
         ('[controller.ik]\nw_am = "low"\n', "controller.ik.w_am", ">= 0"),
@@ -63,7 +66,8 @@ def test_no_table_gives_the_defaults():
          "controller.ik.acc_limit_by_prefix.arm_", ">= 0"),
         ("[controller]\nlocked_prefixes = \"head_\"\n", "controller.locked_prefixes",
          "list of joint-name prefixes"),
-        ("[controller]\nearly_touchdown = 1\n", "controller.early_touchdown", "true or false"),
+        ("[controller.contact]\nearly_touchdown = 1\n", "controller.contact.early_touchdown",
+         "true or false"),
         ("[controller]\nqp_backend = 3\n", "controller.qp_backend", "string"),
     ],
 )  # fmt: skip
