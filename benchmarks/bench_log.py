@@ -6,7 +6,7 @@ Ticks of a real MuJoCo run (Talos standing under PD, tests/log_fixtures.py) are 
 then:
 
 1. a paced loop doing ``--loop-us`` of busy work per tick (a stand-in for controller + MuJoCo
-   step) runs without and with :class:`sim.mcap_log.McapLogger`: prints the wall time of
+   step) runs without and with :class:`sim.log.mcap_log.McapLogger`: prints the wall time of
    both, their ratio (the real-time factor kept with logging), and ``tick()``'s cost in the
    loop's process (median, p99);
 2. the writer child's work (JSON formatting + mcap writer + compression) is run in this
@@ -38,8 +38,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from log_fixtures import standing_ticks, talos  # noqa: E402
 
-import sim.mcap_log as ml  # noqa: E402
-import sim.mcap_writer as mw  # noqa: E402
+import sim.log.mcap_log as ml  # noqa: E402
+import sim.log.mcap_writer as mw  # noqa: E402
 
 
 class _State:

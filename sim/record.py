@@ -2,7 +2,7 @@
 
 One :class:`TickRecord` per control tick (1 ms of simulated time). The run loop builds it
 from the plan sample, the controller's outputs and the measured MuJoCo state; the logger
-(:mod:`sim.mcap_log`) turns it into time-series messages. Fields are exactly those listed in
+(:mod:`sim.log.mcap_log`) turns it into time-series messages. Fields are exactly those listed in
 ``docs/architecture.md`` ("Per-tick record"). All vectors are world frame unless stated.
 """
 

@@ -24,7 +24,7 @@ from models.pinocchio_model import build_pinocchio, reference_configuration
 from planner.scenario import load_scenario
 from sim.contact import ContactMeasure
 from sim.convert import JointMap
-from sim.mcap_log import McapLogger
+from sim.log.mcap_log import McapLogger
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
 
@@ -195,7 +195,7 @@ def walk_log() -> tuple[Path, dict]:
     import shutil
     import tempfile
 
-    from sim.commands.run import run_scenario
+    from sim.run import run_scenario
 
     tmp = Path(tempfile.mkdtemp(prefix="heeltoe-walk-log-"))
     atexit.register(shutil.rmtree, tmp, ignore_errors=True)

@@ -19,9 +19,9 @@ import pytest
 from log_fixtures import SCENARIO_PATH, foxglove_schema_errors, schema_errors, stand, walk_log
 from mcap.reader import SeekingReader
 
-from sim import foxglove as fx
-from sim.commands.info import describe, summary_from_log
-from sim.mcap_log import (
+from sim.cli.info import describe
+from sim.log import foxglove as fx
+from sim.log.mcap_log import (
     MARKERS_TOPIC,
     SCENE_TOPIC,
     STATE_TOPIC,
@@ -33,7 +33,8 @@ from sim.mcap_log import (
     iter_messages,
     read_log,
 )
-from sim.mcap_writer import Field, _TopicFormatter
+from sim.log.mcap_writer import Field, _TopicFormatter
+from sim.summary import summary_from_log
 
 N_TICKS = 250
 RATE_HZ = 100.0
@@ -295,7 +296,7 @@ def test_run_loop_killed_without_closing(tmp_path):
         f"""
         import os, sys
         sys.path.insert(0, {str(Path(__file__).parent)!r})
-        import log_fixtures, sim.mcap_log as ml
+        import log_fixtures, sim.log.mcap_log as ml
         real_tick = ml.McapLogger.tick
         def tick(self, rec, data):
             if self.n_ticks == 40:
@@ -556,7 +557,7 @@ def test_ctrl_c_is_deferred_to_the_end_of_a_pipe_write():
     import signal
     import time
 
-    from sim.mcap_log import deferred_sigint
+    from sim.log.mcap_log import deferred_sigint
 
     reached_end = False
     with pytest.raises(KeyboardInterrupt):

@@ -10,8 +10,8 @@ from log_fixtures import SCENARIO_PATH, talos, walk_log
 from PIL import Image
 
 from sim.cli import main
-from sim.mcap_log import read_log
-from sim.plots import FIGURES, fig8a, fig9, fig11, torque_figure, write_plots
+from sim.log.mcap_log import read_log
+from sim.viewer.plots import FIGURES, fig8a, fig9, fig11, torque_figure, write_plots
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from log_fixtures import stand, talos, walk_log
 
-from sim.mcap_log import LogError, McapLogger, read_log
-from sim.replay import Replay
+from sim.log.mcap_log import LogError, McapLogger, read_log
+from sim.viewer.replay import Replay
 
 
 def _quat_close(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import IO
 
 import numpy as np
 
+import scenarios
 from planner.errors import HeeltoeError
 
 
@@ -28,7 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="plan a scenario (both stages of the pattern generator)",
         description="Plan the CoM, ZMP and foot trajectories of a scenario file.",
     )
-    p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper_fig8.toml")
+    p.add_argument(
+        "scenario",
+        help="scenario TOML file, or the name of a shipped scenario (e.g. paper_fig8)",
+    )
     p.add_argument("--out", metavar="PLAN.npz", help="write the sampled reference (npz)")
     p.add_argument("--plot", metavar="PLAN.png", help="draw Fig. 8a / Fig. 9 style plots")
     p.add_argument("--dt", type=float, default=1e-3, help="sampling step of --out (s)")
@@ -106,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
             raise HeeltoeError(
                 f"--plot {args.plot}: unknown image type; allowed: {', '.join(sorted(kinds))}"
             )
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(scenarios.resolve(args.scenario))
     p = plan(sc, solver=args.solver)
     arrays = p.to_arrays(args.dt) if out else None
     for line in summary_lines(p):

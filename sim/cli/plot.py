@@ -1,4 +1,4 @@
-"""``heeltoe plot RUN.mcap [--out DIR]``: PNG figures of a logged run (see :mod:`sim.plots`)."""
+"""``heeltoe plot RUN.mcap [--out DIR]``: PNG figures of a logged run (:mod:`sim.viewer.plots`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.plots import write_plots
+    from sim.viewer.plots import write_plots
 
     out = args.out or str(Path(args.log).with_suffix("")) + "_plots"
     for path in write_plots(args.log, out, dpi=args.dpi):

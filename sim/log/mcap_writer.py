@@ -1,6 +1,6 @@
-"""The MCAP log layout and the writer process (``python -m sim.mcap_writer``).
+"""The MCAP log layout and the writer process (``python -m sim.log.mcap_writer``).
 
-:mod:`sim.mcap_log` holds the logger the run loop uses and the readers; this module holds
+:mod:`sim.log.mcap_log` holds the logger the run loop uses and the readers; this module holds
 what the writer child needs (topics, fields, message formatting, the wire protocol and the
 writer itself), and imports neither MuJoCo nor the planner, so the child starts fast.
 Frames from the logger: a header ``(kind, payload bytes, log time ns)`` then the payload.
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from sim import foxglove as fx
+from sim.log import foxglove as fx
 from sim.record import QP_STATUSES, TickRecord
 
 TF_TOPIC = "/tf"
@@ -457,7 +457,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) != 2 or args[0] != "--writer-fd":
         print(
-            "usage: python -m sim.mcap_writer --writer-fd FD (internal: the log writer)",
+            "usage: python -m sim.log.mcap_writer --writer-fd FD (internal: the log writer)",
             file=sys.stderr,
         )
         return 2

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.mcap_log import LogError, RunLog, deferred_sigint, read_log
+from sim.log.mcap_log import LogError, RunLog, deferred_sigint, read_log
 
 
 def model_from_log(log: RunLog) -> Any:

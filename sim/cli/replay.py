@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         env = {**os.environ, "MUJOCO_GL": "egl"}
         cmd = [sys.executable, "-m", "sim.cli", "replay", *replay_argv(args)]
         return subprocess.run(cmd, env=env, check=False).returncode
-    from sim.replay import Replay, play_viewer, render_video
+    from sim.viewer.replay import Replay, play_viewer, render_video
 
     replay = Replay.open(args.log)
     if args.video:

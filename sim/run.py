@@ -1,73 +1,16 @@
-"""``heeltoe run [SCENARIO]``: plan, then simulate the walk in MuJoCo at 1 kHz, print a summary.
+"""Running a scenario: plan it, simulate it in MuJoCo, return the run summary.
 
-Exit status: 0 when the robot walked the whole scenario, 1 when it fell (or the run was
-interrupted), 2 on bad input (via ``sim.cli``).
+The library behind ``heeltoe run`` (and ``heeltoe torques``): :func:`run_scenario` is the
+whole path scenario file -> planner -> controller -> MuJoCo -> summary (and MCAP log).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from pathlib import Path
 from typing import Any
 
-#: The scenario ``heeltoe run`` walks when none is given (a Talos walk that must succeed).
-DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "talos_flat.toml"
+import numpy as np
 
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "run",
-        help="plan and simulate a scenario in MuJoCo, print the run summary",
-        description="Plan the scenario, simulate it headless at 1 ms with the whole-body "
-        "controller and print the run summary (JSON). Exit status 1 if the robot falls.",
-    )
-    add_scenario_arguments(p)
-    p.add_argument("--summary", metavar="OUT.json", help="also write the summary to this file")
-    p.add_argument(
-        "--qp",
-        metavar="BACKEND",
-        default=None,
-        help="QP back end of the inverse dynamics: daqp (default), osqp (native, "
-        "warm-started), qpsolvers:<solver>",
-    )
-    p.add_argument("--log", metavar="RUN.mcap", help="write an MCAP log of the run")
-    p.add_argument(
-        "--log-rate",
-        metavar="HZ",
-        type=float,
-        default=100.0,
-        help="rate of /tf, /sim/state and /scene/markers in the log (>= 100 Hz, default 100; "
-        "the /ts time series are always logged every 1 ms tick)",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(func=run_command)
-
-
-def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
-    """The optional SCENARIO (default: the Talos walk that must succeed) and
-    ``--dynamics-filter PASSES`` (checked by :func:`dynamics_filter_params`)."""
-    p.add_argument(
-        "scenario",
-        nargs="?",
-        default=str(DEFAULT_SCENARIO),
-        help=f"scenario TOML (default: {DEFAULT_SCENARIO.name})",
-    )
-    p.add_argument(
-        "--dynamics-filter",
-        metavar="PASSES",
-        type=int,
-        default=None,
-        help="passes of the whole-body correction of the plan's CoM (control.dynamics_filter; "
-        "default: DynamicsFilterParams.iterations; 0: the CoM as planned)",
-    )
-
-
-def longest_step(footsteps: Any) -> float:
-    """Longest forward distance between consecutive footsteps (m)."""
-    xs = [f.x for f in footsteps]
-    return max((abs(b - a) for a, b in zip(xs[:-1], xs[1:], strict=True)), default=0.0)
+from planner.footsteps import step_lengths
 
 
 def scenario_robot(sc: Any) -> Any:
@@ -123,7 +66,7 @@ def run_scenario(
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.controller_config import scenario_controller
-    from sim.mcap_log import MIN_RATE_HZ, LogError
+    from sim.log.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
 
     dyn = dynamics_filter_params(filter_passes)  # before planning
@@ -143,7 +86,7 @@ def run_scenario(
     sim = Simulation(pl, robot, sc.sole, options)
     logger = None
     if log:
-        from sim.mcap_log import McapLogger
+        from sim.log.mcap_log import McapLogger
 
         logger = McapLogger(
             log,
@@ -168,7 +111,7 @@ def run_scenario(
             logger.close({**summary, "ended": "error"})
             logger = None
         raise
-    summary["longest_step_m"] = longest_step(sc.footsteps)
+    summary["longest_step_m"] = float(np.max(np.abs(step_lengths(sc.footsteps))))
     summary["dynamics_filter_mm"] = sim.dynamics_filter_mm
     order = (
         "scenario",
@@ -196,26 +139,3 @@ def run_scenario(
     if logger is not None:
         logger.close(summary)
     return summary
-
-
-def run_command(args: argparse.Namespace) -> int:
-    summary = run_scenario(
-        args.scenario,
-        args.qp,
-        args.log,
-        progress=not args.no_progress,
-        log_rate_hz=args.log_rate,
-        filter_passes=args.dynamics_filter,
-    )
-    text = json.dumps(summary, indent=2)
-    print(text)
-    if args.summary:
-        Path(args.summary).write_text(text + "\n", encoding="utf-8")
-    if summary["fell"]:
-        print(
-            f"heeltoe run: the robot fell at t = {summary['fall_time_s']:.3f} s "
-            f"({summary['fall_reason']})",
-            file=sys.stderr,
-        )
-        return 1
-    return 0 if summary["ended"] == "completed" else 1

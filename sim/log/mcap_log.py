@@ -13,7 +13,7 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
 - ``/ts`` (``heeltoe.TickSample``): one message per control tick (1 kHz) with the fields of
   :func:`ts_fields` (reference and measured ZMP, weights, contacts, pitch, CoM, base, joints,
   QP); numbers have a resolution of 1e-9 of their unit (see
-  :class:`sim.mcap_writer._TopicFormatter`), weights are exact, NaN is written as ``null``.
+  :class:`sim.log.mcap_writer._TopicFormatter`), weights are exact, NaN is written as ``null``.
 - ``/sim/state`` (``heeltoe.SimState``): ``t``, ``qpos``, ``qvel`` exactly (17 digits) at
   ``rate_hz``, for replay without re-simulating.
 - metadata records ``scenario`` (path, text), ``versions``, ``git``, ``run`` (robot, joint
@@ -22,7 +22,7 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
 
 Cost: serialising ~200 floats to JSON takes ~50-100 us in CPython, a third of a control tick,
 so the run loop's process only packs each tick into one float64 row (~10 us) and writes it to
-a pipe; a child process (``python -m sim.mcap_writer``) formats the JSON and writes the chunked,
+a pipe; a child process (``python -m sim.log.mcap_writer``) formats the JSON and writes the chunked,
 zstd-compressed MCAP file with summary and index. The child finishes the file when the
 parent closes the logger, and also when the parent dies without closing it (end of input:
 ``ended = "aborted"``), so a run that raises, falls or is interrupted leaves a readable file.
@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner.errors import HeeltoeError
-from sim.mcap_writer import (
+from sim.log.mcap_writer import (
     _FINISH,
     _HEADER,
     _META,
@@ -63,10 +63,10 @@ from sim.mcap_writer import (
     record_row,
     ts_fields,
 )
-from sim.mcap_writer import ENDINGS as ENDINGS  # re-exported: the log layout
-from sim.mcap_writer import MARKERS_TOPIC as MARKERS_TOPIC
-from sim.mcap_writer import PHASES as PHASES
-from sim.mcap_writer import SCENE_TOPIC as SCENE_TOPIC
+from sim.log.mcap_writer import ENDINGS as ENDINGS  # re-exported: the log layout
+from sim.log.mcap_writer import MARKERS_TOPIC as MARKERS_TOPIC
+from sim.log.mcap_writer import PHASES as PHASES
+from sim.log.mcap_writer import SCENE_TOPIC as SCENE_TOPIC
 from sim.record import TickRecord
 
 if TYPE_CHECKING:
@@ -235,7 +235,7 @@ class McapLogger:
             raise LogError(f"{self.path}: cannot open the log for writing: {exc.strerror}") from exc
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "sim.mcap_writer", "--writer-fd", str(fd)],
+                [sys.executable, "-m", "sim.log.mcap_writer", "--writer-fd", str(fd)],
                 stdin=subprocess.PIPE,
                 bufsize=0,  # unbuffered: _flush() writes the batches itself
                 pass_fds=(fd,),
@@ -281,7 +281,7 @@ class McapLogger:
             },
         }
         self._send(_SETUP, 0, json.dumps(setup).encode())
-        from sim.scene import static_scene
+        from sim.log.scene import static_scene
 
         try:
             scene = static_scene(mj_model, plan, t_ns=0)

@@ -10,13 +10,13 @@ run loop's own definitions (:mod:`sim.summary`).
 from __future__ import annotations
 
 import argparse
-import types
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sim.mcap_log import RunLog, channels, read_log
+from sim.log.mcap_log import RunLog, channels, read_log
+from sim.summary import summary_from_log
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,38 +27,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", metavar="RUN.mcap", help="log written by heeltoe run --log")
     p.set_defaults(func=run)
-
-
-def summary_from_log(log: RunLog, step_period_s: float | None = None) -> dict[str, Any]:
-    """The run summary's measured fields recomputed from the ``/ts`` series (sim.summary)."""
-    from sim.summary import RunTrace, summarize
-
-    ts = log.ts
-    n = len(ts["t"])
-    trace = RunTrace.allocate(max(n, 1))
-    for k in range(n):
-        s = types.SimpleNamespace(
-            contact_r=bool(ts["contact_r_ref"][k]), contact_l=bool(ts["contact_l_ref"][k]),
-            w_r=float(ts["w_r_ref"][k]), w_l=float(ts["w_l_ref"][k]),
-        )  # fmt: skip
-        trace.add(
-            k, ts["t"][k], s, ts["base_pos"][k], ts["com_meas"][k],
-            ts["zmp_r_meas_foot"][k], ts["zmp_l_meas_foot"][k],
-            ts["zmp_r_ref_foot"][k], ts["zmp_l_ref_foot"][k],
-            ts["w_r_meas"][k], ts["w_l_meas"][k],
-            bool(ts["contact_r_meas"][k]), bool(ts["contact_l_meas"][k]),
-            ts["qp_status"][k] != "solved",
-            world=(ts["zmp_r_meas"][k], ts["zmp_l_meas"][k],
-                   ts["zmp_r_ref"][k], ts["zmp_l_ref"][k]),
-        )  # fmt: skip
-    dt = float(log.run.get("timestep_s", 1e-3))
-    out = summarize(
-        trace, n, dt, 0.0, ended=log.summary.get("ended", "?"), fell=bool(log.summary.get("fell")),
-        fall_time_s=log.summary.get("fall_time_s"), fall_reason=log.summary.get("fall_reason", ""),
-        qp_failures=int(np.sum(ts["qp_status"] != "solved")), step_period_s=step_period_s,
-    )  # fmt: skip
-    out.pop("real_time_factor")
-    return out
 
 
 def _step_period(log: RunLog) -> float | None:

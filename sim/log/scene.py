@@ -15,7 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim import foxglove as fx
+from sim.log import foxglove as fx
 
 #: MuJoCo geom groups drawn: 1 visual, 2 soles (see sim.mjmodel).
 DRAWN_GROUPS = (1, 2)

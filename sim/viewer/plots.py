@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from planner.plot import COLORS, _footprint, _runs
-from sim.mcap_log import LogError, RunLog, read_log
+from sim.log.mcap_log import LogError, RunLog, read_log
 from sim.summary import SUPPORT_WEIGHT
 
 SIDES = (("right", "r"), ("left", "l"))

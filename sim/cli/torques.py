@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from sim.commands.run import add_scenario_arguments
+import scenarios
+from sim.cli.run import add_scenario_arguments, filter_passes
 
 #: percentiles of |tau| / limit reported per joint
 PERCENTILES = (95.0, 99.0)
@@ -43,8 +44,8 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     from control.torque_demand import single_support_torques
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
-    from sim.commands.run import dynamics_filter_params, scenario_robot
     from sim.controller_config import scenario_controller
+    from sim.run import dynamics_filter_params, scenario_robot
     from sim.runner import RunOptions, Simulation
     from sim.summary import KMH_PER_MPS, peak_window_speed
 
@@ -123,7 +124,7 @@ def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    rep = torque_report(args.scenario, args.dynamics_filter)
+    rep = torque_report(scenarios.resolve(args.scenario), filter_passes(args))
     print(format_report(rep))
     if args.json:
         Path(args.json).write_text(json.dumps(rep, indent=2) + "\n", encoding="utf-8")

@@ -1,16 +1,17 @@
-"""The ``heeltoe`` console script: one sub-command per module in :mod:`sim.commands`."""
+"""The ``heeltoe`` console script: one sub-command per module of :mod:`sim.cli`."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import importlib.util
+import os
 import sys
 
 from planner.errors import HeeltoeError
 
 #: Sub-commands in the order ``heeltoe --help`` lists them.
-COMMANDS = ("plan", "model", "run", "torques", "replay", "plot", "info")
+COMMANDS = ("scenarios", "plan", "model", "run", "torques", "replay", "plot", "info")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,7 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        modname = f"sim.commands.{name}"
+        modname = f"sim.cli.{name}"
         if importlib.util.find_spec(modname) is None:
             continue
         importlib.import_module(modname).register(sub)
@@ -38,7 +39,6 @@ def main(argv: list[str] | None = None) -> int:
     except HeeltoeError as exc:
         print(f"heeltoe {args.command}: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    except BrokenPipeError:  # the reader of stdout went away (`heeltoe plan X | head`)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1

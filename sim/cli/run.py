@@ -1,0 +1,104 @@
+"""``heeltoe run [SCENARIO]``: plan, then simulate the walk in MuJoCo at 1 kHz, print a summary.
+
+Exit status: 0 when the robot walked the whole scenario, 1 when it fell (or the run was
+interrupted), 2 on bad input (via ``sim.cli``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import scenarios
+from sim.run import run_scenario
+
+
+class FilterPassesDefault:
+    """``--dynamics-filter``'s default: the passes of ``DynamicsFilterParams``, read (and its
+    heavy module imported) only when the help is printed."""
+
+    def __str__(self) -> str:
+        from control.dynamics_filter import DynamicsFilterParams
+
+        return str(DynamicsFilterParams().iterations)
+
+
+def filter_passes(args: argparse.Namespace) -> int | None:
+    """The ``--dynamics-filter`` count given on the command line (None: the default)."""
+    value = args.dynamics_filter
+    return None if isinstance(value, FilterPassesDefault) else value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run",
+        help="plan and simulate a scenario in MuJoCo, print the run summary",
+        description="Plan the scenario, simulate it headless at 1 ms with the whole-body "
+        "controller and print the run summary (JSON). Exit status 1 if the robot falls.",
+    )
+    add_scenario_arguments(p)
+    p.add_argument("--summary", metavar="OUT.json", help="also write the summary to this file")
+    p.add_argument(
+        "--qp",
+        metavar="BACKEND",
+        default=None,
+        help="QP back end of the inverse dynamics: daqp (default), osqp (native, "
+        "warm-started), qpsolvers:<solver>",
+    )
+    p.add_argument("--log", metavar="RUN.mcap", help="write an MCAP log of the run")
+    p.add_argument(
+        "--log-rate",
+        metavar="HZ",
+        type=float,
+        default=100.0,
+        help="rate of /tf, /sim/state and /scene/markers in the log (>= 100 Hz, default 100; "
+        "the /ts time series are always logged every 1 ms tick)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run_command)
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """The optional SCENARIO (a file, or the name of a shipped scenario; default: the Talos
+    walk that must succeed) and ``--dynamics-filter PASSES`` (checked by
+    :func:`sim.run.dynamics_filter_params`)."""
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        default=scenarios.DEFAULT,
+        help="scenario TOML file, or the name of a shipped scenario (heeltoe scenarios lists "
+        f"them; default: {scenarios.DEFAULT})",
+    )
+    p.add_argument(
+        "--dynamics-filter",
+        metavar="PASSES",
+        type=int,
+        default=FilterPassesDefault(),
+        help="passes of the whole-body correction of the plan's CoM (control.dynamics_filter; "
+        "default: %(default)s; 0: the CoM as planned)",
+    )
+
+
+def run_command(args: argparse.Namespace) -> int:
+    summary = run_scenario(
+        scenarios.resolve(args.scenario),
+        args.qp,
+        args.log,
+        progress=not args.no_progress,
+        log_rate_hz=args.log_rate,
+        filter_passes=filter_passes(args),
+    )
+    text = json.dumps(summary, indent=2)
+    print(text)
+    if args.summary:
+        Path(args.summary).write_text(text + "\n", encoding="utf-8")
+    if summary["fell"]:
+        print(
+            f"heeltoe run: the robot fell at t = {summary['fall_time_s']:.3f} s "
+            f"({summary['fall_reason']})",
+            file=sys.stderr,
+        )
+        return 1
+    return 0 if summary["ended"] == "completed" else 1
