@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 
 import models
-from control.controller import ControllerParams, locked_joints
+from control.controller import ControllerParams
 from control.dynamics_filter import DynamicsFilterParams, filter_plan, replay
 from control.ik import WholeBodyIk
+from control.joints import robot_ik
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario
 
@@ -36,12 +37,10 @@ def main() -> None:
     robot = models.get_robot("talos")
     model = models.build_pinocchio(robot)
     q0 = models.reference_configuration(robot, model)
-    feet = tuple(f.sole_frame for f in robot.feet)
     cp = ControllerParams()
-    locked = locked_joints(model, cp)
 
     def make_ik() -> WholeBodyIk:
-        return WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, cp.ik, locked)
+        return robot_ik(model, robot, q0, 1e-3, cp)
 
     params = DynamicsFilterParams()
     print(f"python benchmarks/bench_dynamics_filter.py  (passes {params.iterations})")

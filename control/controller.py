@@ -22,9 +22,10 @@ from numba import njit
 
 from control.balance import BalanceParams, balance_gains, balance_law
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
-from control.ik import IkParams, WholeBodyIk, frame_chain
+from control.ik import IkParams, frame_chain
+from control.joints import joint_setup, robot_ik
 from control.kernels import log3_mul_t, quat_matrix, rotation_yaw, yaw_rotation
-from control.pd import PdGains, pd_torque_from_errors
+from control.pd import pd_torque_from_errors
 from control.qp_backends import DEFAULT_BACKEND, make_backend
 from control.wrench import (
     GRAVITY,
@@ -35,6 +36,7 @@ from control.wrench import (
     mat_vec,
     plan_force,
 )
+from models.description import RobotDescription
 
 _G = -float(GRAVITY[2])  # m/s^2
 _ZERO3 = np.zeros(3)
@@ -85,24 +87,6 @@ class ContactParams:
 
     early_touchdown: bool = True
     rolling_pitch_rad: float = 0.005
-    contact_from_measured_pitch: bool = False
-    rolling_pitch_meas_rad: float = 0.03
-
-
-@dataclass(frozen=True)
-class PdParams:
-    """Joint PD gains per joint group (N m/rad, N m s/rad)."""
-
-    kp_leg: float = 2000.0
-    kd_leg: float = 20.0
-    kp_ankle: float = 300.0
-    kd_ankle: float = 6.0
-    kp_torso: float = 600.0
-    kd_torso: float = 12.0
-    kp_arm: float = 150.0
-    kd_arm: float = 3.0
-    kp_other: float = 20.0
-    kd_other: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -111,8 +95,10 @@ class ControllerParams:
 
     ``ik``: the IK's tasks; ``accel``: the accelerations the ID QP tracks; ``com`` and
     ``balance``: feedback in the desired wrenches; ``contact``: loaded feet and contact
-    regions; ``qp``: the ID QP's weights and contact model; ``pd``: the joint PD drive;
-    ``qp_backend``: the QP back end (:func:`control.qp_backends.make_backend`)."""
+    regions; ``qp``: the ID QP's weights and contact model; ``pd_gains``: (gain group, kp
+    (N m/rad), kd (N m s/rad)) replacing the robot's PD gains of that group
+    (``models.RobotDescription.pd_gains``); ``qp_backend``: the QP back end
+    (:func:`control.qp_backends.make_backend`)."""
 
     ik: IkParams = field(default_factory=IkParams)
     accel: AccelerationParams = field(default_factory=AccelerationParams)
@@ -120,11 +106,8 @@ class ControllerParams:
     balance: BalanceParams = field(default_factory=BalanceParams)
     contact: ContactParams = field(default_factory=ContactParams)
     qp: IdQpParams = field(default_factory=IdQpParams)
-    pd: PdParams = field(default_factory=PdParams)
+    pd_gains: tuple[tuple[str, float, float], ...] = ()
     qp_backend: str = DEFAULT_BACKEND
-    #: joints the IK holds at the posture (name prefixes): Talos grippers, head and the torso
-    #: pitch joint (free, it swung into its stop in the long steps and walks fell more often)
-    locked_prefixes: tuple[str, ...] = ("gripper_", "head_", "torso_2")
 
 
 @dataclass(frozen=True)
@@ -149,32 +132,6 @@ class ControlOutput:
     qp_status: str
     qp_solve_time_s: float
     stage_times_s: tuple[float, float, float, float]  # ik, dynamics terms, qp, pd
-
-
-def locked_joints(model: pin.Model, params: ControllerParams) -> tuple[str, ...]:
-    """Names of the joints the IK holds at the posture (``params.locked_prefixes``)."""
-    return tuple(n for n in model.names[2:] if n.startswith(params.locked_prefixes))
-
-
-def joint_pd_gains(
-    model: pin.Model, params: ControllerParams, ankle_joints: tuple[str, ...] = ()
-) -> PdGains:
-    """PD gains by joint group: ankles (names given), leg_, torso_, arm_, anything else."""
-    g = params.pd
-    kp = np.empty(model.nv - 6)
-    kd = np.empty(model.nv - 6)
-    for i, name in enumerate(model.names[2:]):
-        if name in ankle_joints:
-            kp[i], kd[i] = g.kp_ankle, g.kd_ankle
-        elif name.startswith("leg_"):
-            kp[i], kd[i] = g.kp_leg, g.kd_leg
-        elif name.startswith("torso_"):
-            kp[i], kd[i] = g.kp_torso, g.kd_torso
-        elif name.startswith("arm_"):
-            kp[i], kd[i] = g.kp_arm, g.kd_arm
-        else:
-            kp[i], kd[i] = g.kp_other, g.kd_other
-    return PdGains(kp, kd)
 
 
 @njit(cache=True)
@@ -330,40 +287,33 @@ class WholeBodyController:
     """IK -> desired wrenches -> ID QP -> PD, on a Pinocchio model with a free-flyer root.
 
     Args:
-        model: Pinocchio model (free flyer, revolute joints), same joints as the simulator.
-        foot_frames: (right, left) sole-frame names.
-        base_frame: base link frame (kept upright by the IK; carries the IMU).
+        model: Pinocchio model of ``robot`` (free flyer, revolute joints), the simulator's
+            joints.
+        robot: the robot's description: sole frames (right, left), base link (kept upright
+            by the IK; carries the IMU), and the joint settings (:func:`joint_setup`).
         q_posture: (nq,) posture reference for the IK.
         sole: flat contact region of the soles.
         tau_limit: (nv - 6,) motor torque limits (N m).
         dt: control period (s).
         params: gains; ``params.qp_backend`` names the QP back end.
-        ankle_joints: names of the ankle joints (their own PD gains: a compliant ankle lets a
-            loaded sole settle on the ground).
-        sole_profile: the curved sole (``planner.sole.SoleProfile``): where it touches the
-            ground at a given pitch (contact line of a rolling foot).
     """
 
     def __init__(
         self,
         model: pin.Model,
-        foot_frames: tuple[str, str],
-        base_frame: str,
+        robot: RobotDescription,
         q_posture: np.ndarray,
         sole: SoleRegion,
         tau_limit: np.ndarray,
         dt: float = 1e-3,
         params: ControllerParams | None = None,
-        ankle_joints: tuple[str, ...] = (),
-        sole_profile=None,
     ) -> None:
         self.model = model
         self.params = p = params or ControllerParams()
         self.dt = dt
         self.data = model.createData()
-        self.ik = WholeBodyIk(
-            model, foot_frames, base_frame, q_posture, dt, p.ik, locked_joints(model, p)
-        )
+        self.joints = joint_setup(model, robot, p)
+        self.ik = robot_ik(model, robot, q_posture, dt, p)
         self.foot_ids = self.ik.foot_ids
         base = model.frames[self.ik.base_id]
         at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
@@ -374,7 +324,7 @@ class WholeBodyController:
         self._centroidal = np.empty(9)
         self.sole = sole
         self.tau_limit = np.asarray(tau_limit, dtype=float)
-        self.gains = joint_pd_gains(model, p, ankle_joints)
+        self.gains = self.joints.gains
         # the per-tick path reads M from computeAllTerms, which fills the whole symmetric
         # matrix in Pinocchio 4 (3 filled the upper triangle only): checked once here
         d0 = model.createData()
@@ -388,11 +338,6 @@ class WholeBodyController:
         #: measured CoM position and velocity of the last step (m, m/s)
         self.com_meas = np.zeros(3)
         self.com_vel_meas = np.zeros(3)
-        self._pitch_table = None
-        if sole_profile is not None:
-            ph = np.linspace(-sole_profile.max_pitch_heel, sole_profile.max_pitch_toe, 4001)
-            cp = sole_profile.contact_point(sole_profile.phi_inv(ph))
-            self._pitch_table = (ph, cp[:, 0].copy(), cp[:, 1].copy())
 
     def _leg_dofs(self) -> tuple[np.ndarray, np.ndarray]:
         """v indices (besides the base) of the joints that move each sole frame."""
@@ -410,37 +355,15 @@ class WholeBodyController:
         self._has_prev_ref = False
         return self.ik.q.copy()
 
-    def _contact_point(self, pitch: float) -> np.ndarray | None:
-        """(3,) sole-frame contact point of the curved sole at ``pitch`` (table), or None."""
-        if self._pitch_table is None:
-            return None
-        ph, x, z = self._pitch_table
-        return np.array([np.interp(pitch, ph, x), 0.0, np.interp(pitch, ph, z)])
-
-    def _geometry(
-        self,
-        i: int,
-        cop_sole: np.ndarray,
-        pitch: float,
-        R: np.ndarray,
-    ) -> ContactGeometry:
-        """Contact region of foot i: the flat rectangle, or the contact line when rolling.
-
-        ``R`` (3, 3): the measured sole rotation.
-        With a sole profile and ``contact_from_measured_pitch``, the rolling test and the
-        contact line use the MEASURED pitch of the sole (the line where the real curved sole
-        touches the ground); otherwise the plan's pitch and reference CoP."""
+    def _geometry(self, cop_sole: np.ndarray, pitch: float, R: np.ndarray) -> ContactGeometry:
+        """Contact region of a loaded foot: the flat rectangle, or, when the plan rolls it
+        (|pitch| > ``rolling_pitch_rad``), the contact line through its reference CoP
+        ``cop_sole`` (3,) (sole frame). ``R`` (3, 3): the measured sole rotation."""
         rot = yaw_rotation(rotation_yaw(R))
-        s, p, c = self.sole, self.qp.params, self.params.contact
+        s, p = self.sole, self.qp.params
         hw = s.half_width * p.cop_margin
-        r_c = None
-        if c.contact_from_measured_pitch and self._pitch_table is not None:
-            pitch = float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
-            if abs(pitch) > c.rolling_pitch_meas_rad:
-                r_c = self._contact_point(pitch)
-        elif abs(pitch) > c.rolling_pitch_rad:
+        if abs(pitch) > self.params.contact.rolling_pitch_rad:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
-        if r_c is not None:
             tol = p.line_tolerance_m
             return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
         return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
@@ -659,7 +582,7 @@ class WholeBodyController:
             w_des.append(w_i)
             cops.append(cop)
             loaded.append(bool(contact) or early)
-            geoms.append(self._geometry(i, cop, pitch, R_meas) if loaded[-1] else None)
+            geoms.append(self._geometry(cop, pitch, R_meas) if loaded[-1] else None)
         self._has_prev_ref = True
         self.cop_ref = (cops[0], cops[1])
         return IdQpInput(

@@ -49,12 +49,11 @@ class IkParams:
     k_posture: float = 2.0
     #: fraction of the distance to a joint position limit that may be covered in one period
     limit_gain: float = 0.5
-    #: joint acceleration limits (rad/s^2) by joint-name prefix: the velocity may change by at
-    #: most this times the period per tick. The arms' 50 rad/s^2 is about what Talos's
-    #: shoulder motors (22-45 N m) can give them; unlimited, the IK swung them (against the
-    #: yaw momentum, and into their velocity limits) with many times that torque, and the
-    #: saturated arms shook the trunk
-    acc_limit_by_prefix: tuple[tuple[str, float], ...] = (("arm_", 50.0),)
+    #: joint acceleration limits (rad/s^2) by joint group, replacing the robot's
+    #: (``models.RobotDescription.acc_limits``; resolved by :func:`control.joints.joint_setup`)
+    acc_limits: tuple[tuple[str, float], ...] = ()
+    #: joints held at the posture, replacing the robot's ``ik_locked`` (None: the robot's)
+    locked_joints: tuple[str, ...] | None = None
 
 
 def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
@@ -74,6 +73,9 @@ class WholeBodyIk:
         dt: control period (s).
         params: weights and gains.
         locked: names of joints held at their posture (v = 0), e.g. grippers.
+        acc_limit: (nv - 6,) joint acceleration limits (rad/s^2, inf: none): the velocity
+            changes by at most this times the period per tick, with a braking bound at the
+            position limits (:func:`control.kernels.ik_velocity`).
     """
 
     def __init__(
@@ -85,8 +87,9 @@ class WholeBodyIk:
         dt: float,
         params: IkParams | None = None,
         locked: tuple[str, ...] = (),
+        acc_limit: np.ndarray | None = None,
     ) -> None:
-        self._settings = (model, foot_frames, base_frame, q_posture, dt, params, locked)
+        self._settings = (model, foot_frames, base_frame, q_posture, dt, params, locked, acc_limit)
         self.model = model
         self.data = model.createData()
         self.params = params or IkParams()
@@ -109,7 +112,7 @@ class WholeBodyIk:
         vmax[:6] = np.inf
         vmax[vmax > 1e6] = 1e6
         self.v_max = vmax
-        self._init_acceleration_limits(model)
+        self._init_acceleration_limits(model, acc_limit)
         self.q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[7:].copy()
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
@@ -252,14 +255,13 @@ class WholeBodyIk:
                 return vb
         return v
 
-    def _init_acceleration_limits(self, model: pin.Model) -> None:
-        """``self._acc_j`` (nv - 6,): the acceleration limit of each joint from
-        ``params.acc_limit_by_prefix`` (rad/s^2, inf: none), for :func:`ik_velocity`."""
-        acc = np.full(model.nv - 6, np.inf)
-        for prefix, a_max in self.params.acc_limit_by_prefix:
-            for j in range(2, model.njoints):
-                if model.names[j].startswith(prefix):
-                    acc[model.joints[j].idx_v - 6] = a_max
+    def _init_acceleration_limits(self, model: pin.Model, acc_limit: np.ndarray | None) -> None:
+        """``self._acc_j`` (nv - 6,): each joint's acceleration limit (rad/s^2, inf: none),
+        for :func:`ik_velocity`."""
+        nj = model.nv - 6
+        acc = np.full(nj, np.inf) if acc_limit is None else np.asarray(acc_limit, float).copy()
+        if acc.shape != (nj,):
+            raise ValueError(f"IK: acc_limit must have shape ({nj},), got {acc.shape}")
         gain = self.params.limit_gain
         if np.isfinite(acc).any() and not gain > 0.0:
             raise ValueError(f"IK: acceleration limits need limit_gain > 0, got {gain!r}")

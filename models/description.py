@@ -2,8 +2,11 @@
 
 A :class:`RobotDescription` names the robot's files (found through the installed
 ``example-robot-data`` distribution at call time, never by absolute path), its reference
-posture, joint groups, feet (sole link, sole frame, ankle force/torque body), the sole
-geometry and the robot's default walking parameters. One module per robot
+posture, joint groups, feet (sole link, sole frame, ankle force/torque body, ankle joints),
+the sole geometry, the robot's default walking parameters and what the controller needs to
+know about its joints: PD gains per joint group, the joints the IK holds at the posture and
+acceleration limits per joint group (robot constants in the robot's own module, as in mjlab's
+robot configurations). One module per robot
 (``models/talos.py``, ...) builds its description; :func:`get_robot` looks them up.
 """
 
@@ -66,6 +69,18 @@ def erd_robots_dir() -> Path:
     return path
 
 
+#: PD gain group of the ankle joints (``FootDescription.ankle_joints``): they get their own gains
+ANKLES = "ankles"
+
+
+@dataclass(frozen=True)
+class JointGains:
+    """PD gains of one joint group: ``kp`` (N m/rad), ``kd`` (N m s/rad)."""
+
+    kp: float
+    kd: float
+
+
 @dataclass(frozen=True)
 class FootDescription:
     """One foot.
@@ -81,6 +96,8 @@ class FootDescription:
         ft_site: MuJoCo site name of that sensor; sensors are ``<ft_site>_force`` and
             ``<ft_site>_torque``.
         leg_joints: the leg's joints from hip to ankle.
+        ankle_joints: the ankle's joints (a subset of ``leg_joints``; PD gain group
+            ``"ankles"``).
     """
 
     side: str
@@ -89,6 +106,7 @@ class FootDescription:
     ankle_link: str
     ft_site: str
     leg_joints: tuple[str, ...]
+    ankle_joints: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -105,7 +123,8 @@ class RobotDescription:
         reference_posture: SRDF group_state used as the standing posture.
         base_link: floating-base link (free flyer / free joint).
         imu_link: link carrying the IMU (gyro, accelerometer, orientation).
-        legs, torso, arms, head: joint groups (arms include grippers).
+        legs, torso, arms, head, grippers: joint groups (a partition of the actuated
+            joints; ``joint_groups``).
         feet: (right, left).
         foot_length_m, foot_width_m: sole size (x extent of the sole profile, y width).
         sole_offset: (3,) position of the sole frame in ``sole_link`` (rotation identity).
@@ -119,6 +138,12 @@ class RobotDescription:
         default_armature, default_damping: for joints not listed above.
         reference_joints: joint angles of the reference posture when there is no SRDF
             (joints not listed stay at Pinocchio's neutral value).
+        pd_gains: the joint PD drive's gains per gain group (``gain_groups``: the joint
+            groups, with the ankle joints in their own group ``"ankles"``); every non-empty
+            gain group has an entry.
+        ik_locked: joints the IK holds at the posture (v = 0).
+        acc_limits: joint acceleration limit (rad/s^2) per joint group for the IK (groups
+            not listed: none).
         notes: how the defaults were chosen.
     """
 
@@ -147,17 +172,59 @@ class RobotDescription:
     default_armature: float = 0.0
     default_damping: float = 0.0
     reference_joints: dict[str, float] = field(default_factory=dict, hash=False)
+    grippers: tuple[str, ...] = ()
+    pd_gains: dict[str, JointGains] = field(default_factory=dict, hash=False)
+    ik_locked: tuple[str, ...] = ()
+    acc_limits: dict[str, float] = field(default_factory=dict, hash=False)
     notes: str = ""
 
     @property
     def joint_groups(self) -> dict[str, tuple[str, ...]]:
-        """{"legs", "torso", "arms", "head"} -> joint names."""
-        return {"legs": self.legs, "torso": self.torso, "arms": self.arms, "head": self.head}
+        """{"legs", "torso", "arms", "grippers", "head"} -> joint names."""
+        return {
+            "legs": self.legs,
+            "torso": self.torso,
+            "arms": self.arms,
+            "grippers": self.grippers,
+            "head": self.head,
+        }
+
+    @property
+    def ankle_joints(self) -> tuple[str, ...]:
+        """The ankle joints of both feet (right foot's first)."""
+        return tuple(j for f in self.feet for j in f.ankle_joints)
+
+    @property
+    def gain_groups(self) -> dict[str, tuple[str, ...]]:
+        """PD gain groups -> joint names: the non-empty joint groups, the ankle joints taken
+        out of theirs into ``"ankles"``."""
+        ankles = self.ankle_joints
+        out = {ANKLES: ankles} if ankles else {}
+        for name, joints in self.joint_groups.items():
+            rest = tuple(j for j in joints if j not in ankles)
+            if rest:
+                out[name] = rest
+        return out
+
+    def gain_group(self, joint: str) -> str:
+        """The PD gain group of ``joint`` (see :attr:`gain_groups`)."""
+        for name, joints in self.gain_groups.items():
+            if joint in joints:
+                return name
+        raise HeeltoeError(f"robot {self.name!r}: joint {joint!r} is in no joint group")
+
+    def joint_group(self, joint: str) -> str:
+        """The joint group (:attr:`joint_groups`) of ``joint``."""
+        for name, joints in self.joint_groups.items():
+            if joint in joints:
+                return name
+        raise HeeltoeError(f"robot {self.name!r}: joint {joint!r} is in no joint group")
 
     @property
     def actuated_joints(self) -> tuple[str, ...]:
-        """All actuated joints, grouped (legs, torso, arms, head); not the models' order."""
-        return self.legs + self.torso + self.arms + self.head
+        """All actuated joints, grouped (legs, torso, arms, grippers, head); not the models'
+        order."""
+        return self.legs + self.torso + self.arms + self.grippers + self.head
 
     def foot(self, side: str) -> FootDescription:
         """The "right" or "left" foot."""

@@ -20,6 +20,13 @@ sole frames. Walking defaults: CoM height 0.69 m, lateral spacing 0.237 m (the s
 distance in that posture).
 Armature 0.01 kg m^2 on every joint (typical reflected inertia of its actuators; not in the
 URDF), damping 0.05 N m s/rad (MuJoCo only).
+
+PD gains: Talos's per group, scaled to the G1's joint inertias (diagonal of the joint-space
+inertia in the standing posture, armature included: hips 0.7-0.9, knees 0.12, ankles 0.01,
+waist 0.3-0.8, shoulders 0.14-0.19 kg m^2, against Talos's 2.5, 0.54, 0.12, 2.2-2.9,
+0.5-1.4), keeping about Talos's natural frequencies sqrt(kp / I) and damping ratios
+kd / kp. Arm accelerations within 150 rad/s^2 in the IK: the shoulder motors' 25 N m over
+their joint inertia (135-176 rad/s^2), as Talos's 50 rad/s^2 is for its shoulders.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from pathlib import Path
 from models.description import (
     ERD_PACKAGE_PREFIX,
     FootDescription,
+    JointGains,
     RobotDescription,
     RobotFileError,
     erd_robots_dir,
@@ -79,6 +87,16 @@ SOLE_CLOTHOID = {
     "toe_arc_length": 0.0735,
 }
 
+#: PD gains per gain group (N m/rad, N m s/rad), see the module docstring
+PD_GAINS = {
+    "legs": JointGains(500.0, 5.0),
+    "ankles": JointGains(40.0, 0.8),
+    "torso": JointGains(150.0, 3.0),
+    "arms": JointGains(30.0, 0.6),
+}
+#: joint acceleration limits of the IK (rad/s^2), see the module docstring
+ACC_LIMITS = {"arms": 150.0}
+
 STANDING = {
     "left_hip_pitch_joint": -0.2,
     "right_hip_pitch_joint": -0.2,
@@ -120,6 +138,7 @@ def describe(robots_dir: str | Path | None = None) -> RobotDescription:
                 ankle_link=f"{side}_ankle_roll_link",
                 ft_site=f"{side}_ankle_ft",
                 leg_joints=_leg(side),
+                ankle_joints=_leg(side)[4:],
             )
             for side in ("right", "left")
         ),
@@ -133,5 +152,7 @@ def describe(robots_dir: str | Path | None = None) -> RobotDescription:
         default_armature=0.01,
         default_damping=0.05,
         reference_joints=STANDING,
+        pd_gains=PD_GAINS,
+        acc_limits=ACC_LIMITS,
         notes=__doc__ or "",
     )

@@ -31,9 +31,12 @@ Pinocchio (tau = 0.1 * qd is below 0.1 N m at walking joint speeds).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from models.description import (
     ERD_PACKAGE_PREFIX,
     FootDescription,
+    JointGains,
     RobotDescription,
     RobotFileError,
     erd_robots_dir,
@@ -45,13 +48,30 @@ SRDF_RELPATH = ("talos_data", "srdf", "talos.srdf")
 
 _LEG_R = tuple(f"leg_right_{i}_joint" for i in range(1, 7))
 _LEG_L = tuple(f"leg_left_{i}_joint" for i in range(1, 7))
-_ARMS = (
-    tuple(f"arm_left_{i}_joint" for i in range(1, 8))
-    + ("gripper_left_joint",)
-    + tuple(f"arm_right_{i}_joint" for i in range(1, 8))
-    + ("gripper_right_joint",)
+_ARMS = tuple(f"arm_left_{i}_joint" for i in range(1, 8)) + tuple(
+    f"arm_right_{i}_joint" for i in range(1, 8)
 )
 _GRIPPERS = ("gripper_left_joint", "gripper_right_joint")
+_HEAD = ("head_1_joint", "head_2_joint")
+
+#: PD gains per gain group (N m/rad, N m s/rad). The ankles are compliant: a loaded sole
+#: settles on the ground instead of pivoting on an edge.
+PD_GAINS = {
+    "legs": JointGains(2000.0, 20.0),
+    "ankles": JointGains(300.0, 6.0),
+    "torso": JointGains(600.0, 12.0),
+    "arms": JointGains(150.0, 3.0),
+    "grippers": JointGains(20.0, 0.5),
+    "head": JointGains(20.0, 0.5),
+}
+#: joints the IK holds at the posture: grippers, head and the torso pitch joint (free, it
+#: swung between its stops in the long steps and walks fell more often)
+IK_LOCKED = _GRIPPERS + _HEAD + ("torso_2_joint",)
+#: joint acceleration limits of the IK (rad/s^2): the arms' 50 rad/s^2 is about what the
+#: shoulder motors (22-45 N m) can give them; unlimited, the IK swung them (against the yaw
+#: momentum, and into their velocity limits) with many times that torque, and the saturated
+#: arms shook the trunk
+ACC_LIMITS = {"arms": 50.0}
 
 SOLE_CIRCULAR = {
     "l_heel": 0.05,
@@ -73,14 +93,12 @@ SOLE_CLOTHOID = {
 }
 
 
-def describe(robots_dir=None) -> RobotDescription:
+def describe(robots_dir: str | Path | None = None) -> RobotDescription:
     """The TALOS description, with file paths resolved now.
 
     Args:
         robots_dir: example-robot-data ``robots`` directory (default: the installed one).
     """
-    from pathlib import Path
-
     base = Path(robots_dir) if robots_dir is not None else erd_robots_dir()
     urdf = base.joinpath(*URDF_RELPATH)
     srdf = base.joinpath(*SRDF_RELPATH)
@@ -100,7 +118,8 @@ def describe(robots_dir=None) -> RobotDescription:
         legs=_LEG_R + _LEG_L,
         torso=("torso_1_joint", "torso_2_joint"),
         arms=_ARMS,
-        head=("head_1_joint", "head_2_joint"),
+        grippers=_GRIPPERS,
+        head=_HEAD,
         feet=(
             FootDescription(
                 side="right",
@@ -109,6 +128,7 @@ def describe(robots_dir=None) -> RobotDescription:
                 ankle_link="leg_right_6_link",
                 ft_site="right_ankle_ft",
                 leg_joints=_LEG_R,
+                ankle_joints=_LEG_R[4:],
             ),
             FootDescription(
                 side="left",
@@ -117,6 +137,7 @@ def describe(robots_dir=None) -> RobotDescription:
                 ankle_link="leg_left_6_link",
                 ft_site="left_ankle_ft",
                 leg_joints=_LEG_L,
+                ankle_joints=_LEG_L[4:],
             ),
         ),
         foot_length_m=0.22,
@@ -130,5 +151,8 @@ def describe(robots_dir=None) -> RobotDescription:
         joint_damping=damping,
         default_armature=0.1,
         default_damping=0.1,
+        pd_gains=PD_GAINS,
+        ik_locked=IK_LOCKED,
+        acc_limits=ACC_LIMITS,
         notes=__doc__ or "",
     )

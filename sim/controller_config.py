@@ -4,16 +4,18 @@ The planner carries the table untouched (``Scenario.controller``); this module c
 against the parameter dataclasses and applies it. Keys are the field names of
 ``ControllerParams``; its parameter sets are sub-tables, one per stage of the loop
 (``[controller.ik]``, ``[controller.accel]``, ``[controller.com]``, ``[controller.balance]``,
-``[controller.contact]``, ``[controller.qp]``, ``[controller.pd]``). Values by field type:
+``[controller.contact]``, ``[controller.qp]``). Values by field type:
 
 - numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
   strings for str fields;
-- a list of strings for name-prefix tuples (``locked_prefixes = ["gripper_", "head_"]``);
-- a table of numbers by joint-name prefix for ``*_by_prefix`` fields
-  (``acc_limit_by_prefix = { arm_ = 50.0 }``).
+- a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``);
+- a table of [kp, kd] by PD gain group for ``pd_gains`` (``pd_gains = { arms = [150, 3] }``);
+- a list of joint names for ``ik.locked_joints``.
 
-Every mistake is a one-line :class:`planner.errors.ScenarioError` naming the file, the key
-(``controller.ik.w_am``) and what is allowed.
+The groups and joints are the robot's (``models.RobotDescription``): with a known
+``[robot] name`` the table is checked against that robot too. Every mistake is a one-line
+:class:`planner.errors.ScenarioError` naming the file, the key (``controller.ik.w_am``) and
+what is allowed.
 """
 
 from __future__ import annotations
@@ -22,19 +24,30 @@ import dataclasses
 import math
 from typing import Any
 
+import models
 from control.controller import ControllerParams
+from control.joints import override_problems
 from planner.errors import ScenarioError
 
-#: annotation of the prefix -> number fields (``IkParams.acc_limit_by_prefix``, ...)
-_PREFIX_MAP = "tuple[tuple[str, float], ...]"
-#: annotation of the name-prefix lists (``ControllerParams.locked_prefixes``, ...)
-_PREFIXES = "tuple[str, ...]"
+#: annotation of the group -> number fields (``IkParams.acc_limits``)
+_GROUP_MAP = "tuple[tuple[str, float], ...]"
+#: annotation of the group -> (kp, kd) fields (``ControllerParams.pd_gains``)
+_GAIN_MAP = "tuple[tuple[str, float, float], ...]"
+#: annotation of the joint-name lists (``IkParams.locked_joints``)
+_NAMES = "tuple[str, ...] | None"
 
 
 def scenario_controller(sc: Any, base: ControllerParams | None = None) -> ControllerParams:
     """``base`` (default: the defaults) with the overrides of scenario ``sc``'s
     ``[controller]`` table (see the module docstring)."""
-    return _apply(base or ControllerParams(), sc.controller, "controller", sc.path)
+    params = _apply(base or ControllerParams(), sc.controller, "controller", sc.path)
+    name = sc.robot.get("name") if isinstance(sc.robot, dict) else None
+    if isinstance(name, str) and name in models.list_robots():
+        problems = override_problems(models.get_robot(name), params.pd_gains, params.ik)
+        if problems:
+            key, problem = problems[0]
+            raise ScenarioError(sc.path, f"controller.{key}", problem)
+    return params
 
 
 def _apply(params: Any, table: dict[str, Any], name: str, path: str) -> Any:
@@ -68,18 +81,29 @@ def _number(value: Any, field_name: str, path: str) -> float:
 
 
 def _value(value: Any, kind: str, current: Any, field_name: str, path: str) -> Any:
-    if kind == _PREFIX_MAP:
+    if kind == _GROUP_MAP:
         if not isinstance(value, dict):
             raise ScenarioError(
-                path, field_name, f"must be a table of numbers by joint-name prefix, "
-                f"e.g. {{ arm_ = 50.0 }}, got {value!r}",
+                path, field_name, f"must be a table of numbers by joint group, "
+                f"e.g. {{ arms = 50.0 }}, got {value!r}",
             )  # fmt: skip
         return tuple((str(k), _number(v, f"{field_name}.{k}", path)) for k, v in value.items())
-    if kind == _PREFIXES:
-        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+    if kind == _GAIN_MAP:
+        if not isinstance(value, dict):
             raise ScenarioError(
-                path, field_name, f"must be a list of joint-name prefixes, got {value!r}"
-            )
+                path, field_name, f"must be a table of [kp, kd] by gain group, "
+                f"e.g. {{ arms = [150.0, 3.0] }}, got {value!r}",
+            )  # fmt: skip
+        out = []
+        for k, v in value.items():
+            if not isinstance(v, list) or len(v) != 2:
+                raise ScenarioError(path, f"{field_name}.{k}", f"must be [kp, kd], got {v!r}")
+            kp, kd = (_number(x, f"{field_name}.{k}", path) for x in v)
+            out.append((str(k), kp, kd))
+        return tuple(out)
+    if kind == _NAMES:
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise ScenarioError(path, field_name, f"must be a list of joint names, got {value!r}")
         return tuple(value)
     if isinstance(current, bool):
         if not isinstance(value, bool):

@@ -110,3 +110,54 @@ def test_imu_state_matches_simulator(sim):
     R = np.empty(9)
     mujoco.mju_quat2Mat(R, quat_mj)
     np.testing.assert_allclose(R.reshape(3, 3) @ v[:3], d.qvel[:3], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", models.list_robots())
+def test_every_joint_gets_its_groups_gains(name):
+    """A controller built for each robot in models/: every actuated joint's PD gains are those
+    of its gain group in the robot's description (the ankles their own), its IK acceleration
+    limit that of its joint group, the robot's locked joints held; and the description gives
+    gains to every group it has."""
+    from control.controller import SoleRegion, WholeBodyController
+
+    robot = models.get_robot(name)
+    model = models.build_pinocchio(robot)
+    q0 = models.reference_configuration(robot, model)
+    ctrl = WholeBodyController(
+        model, robot, q0, SoleRegion(-0.04, 0.04, 0.03), model.effortLimit[6:].copy()
+    )
+    assert set(robot.gain_groups) <= set(robot.pd_gains)
+    names = list(model.names[2:])
+    assert sorted(names) == sorted(robot.actuated_joints)
+    ankles = {j for f in robot.feet for j in f.ankle_joints}
+    assert len(ankles) == 4 and ankles <= set(robot.legs)
+    for i, joint in enumerate(names):
+        group = "ankles" if joint in ankles else robot.joint_group(joint)
+        g = robot.pd_gains[group]
+        assert (ctrl.gains.kp[i], ctrl.gains.kd[i]) == (g.kp, g.kd), joint
+        acc = robot.acc_limits.get(robot.joint_group(joint), np.inf)
+        assert ctrl.ik._acc_j[i] == acc, joint
+    locked_v = {model.joints[model.getJointId(j)].idx_v for j in robot.ik_locked}
+    assert set(ctrl.ik.locked.tolist()) == locked_v
+    assert np.all(ctrl.ik.v_max[sorted(locked_v)] == 0.0)
+
+
+def test_scenario_gains_replace_the_robots_for_one_group():
+    from dataclasses import replace
+
+    from control.controller import ControllerParams, SoleRegion, WholeBodyController
+    from planner.errors import HeeltoeError
+
+    robot = models.get_robot("talos")
+    model = models.build_pinocchio(robot)
+    q0 = models.reference_configuration(robot, model)
+    lim = model.effortLimit[6:].copy()
+    cp = replace(ControllerParams(), pd_gains=(("arms", 99.0, 1.5),))
+    ctrl = WholeBodyController(model, robot, q0, SoleRegion(-0.04, 0.04, 0.03), lim, params=cp)
+    for i, joint in enumerate(model.names[2:]):
+        g = robot.pd_gains[robot.gain_group(joint)]
+        want = (99.0, 1.5) if joint in robot.arms else (g.kp, g.kd)
+        assert (ctrl.gains.kp[i], ctrl.gains.kd[i]) == want, joint
+    bad = replace(ControllerParams(), pd_gains=(("hands", 1.0, 1.0),))
+    with pytest.raises(HeeltoeError, match="controller.pd_gains.hands: .*allowed: ankles, arms"):
+        WholeBodyController(model, robot, q0, SoleRegion(-0.04, 0.04, 0.03), lim, params=bad)

@@ -24,25 +24,25 @@ def with_controller(table: str) -> str:
 def test_overrides_nested_and_top_level_fields():
     sc = parse_scenario(
         with_controller(
-            '[controller]\nlocked_prefixes = ["gripper_", "head_"]\n'
-            "[controller.pd]\nkp_arm = 100\n[controller.contact]\nearly_touchdown = false\n"
-            "[controller.ik]\nw_am = 0.01\nacc_limit_by_prefix = { arm_ = 50.0, torso_ = 80 }\n"
+            "[controller]\npd_gains = { arms = [100, 3.5] }\n"
+            "[controller.contact]\nearly_touchdown = false\n"
+            "[controller.ik]\nw_am = 0.01\nacc_limits = { arms = 50.0, torso = 80 }\n"
+            'locked_joints = ["head_1_joint", "head_2_joint"]\n'
         ),
         "inline.toml",
     )
     cp = scenario_controller(sc)
     default = ControllerParams()
-    assert cp.pd.kp_arm == 100.0 and cp.contact.early_touchdown is False
-    assert cp.locked_prefixes == ("gripper_", "head_")
+    assert cp.pd_gains == (("arms", 100.0, 3.5),) and cp.contact.early_touchdown is False
+    assert cp.ik.locked_joints == ("head_1_joint", "head_2_joint")
     assert cp.ik.w_am == 0.01
-    assert cp.ik.acc_limit_by_prefix == (("arm_", 50.0), ("torso_", 80.0))
+    assert cp.ik.acc_limits == (("arms", 50.0), ("torso", 80.0))
     # everything else keeps its default
-    changed = {"pd", "contact", "locked_prefixes", "ik"}
+    changed = {"pd_gains", "contact", "ik"}
     for f in fields(ControllerParams):
         if f.name not in changed:
             assert getattr(cp, f.name) == getattr(default, f.name), f.name
     assert cp.ik.w_com == default.ik.w_com and cp.qp == default.qp
-    assert cp.pd.kd_arm == default.pd.kd_arm
     assert cp.contact.rolling_pitch_rad == default.contact.rolling_pitch_rad
 
 
@@ -54,18 +54,24 @@ def test_no_table_gives_the_defaults():
     ("table", "field_name", "allowed"),
     [
         ("[controller]\nkp_arm = 1\n", "controller.kp_arm", "accel, balance, com"),
-        ("[controller.pd]\nkp_arms = 1\n", "controller.pd.kp_arms", "kp_arm"),
+        ("[controller]\npd_gains = { arm = [1, 2] }\n", "controller.pd_gains.arm",
+         "allowed: ankles, arms, grippers, head, legs, torso"),
+        ("[controller]\npd_gains = { arms = [1] }\n", "controller.pd_gains.arms", "[kp, kd]"),
+        ("[controller]\npd_gains = { arms = [1, -2] }\n", "controller.pd_gains.arms", ">= 0"),
+        ("[controller.ik]\nacc_limits = { ankles = 3 }\n", "controller.ik.acc_limits.ankles",
+         "allowed: arms, grippers, head, legs, torso"),
+        ("[controller.ik]\nlocked_joints = [\"neck\"]\n", "controller.ik.locked_joints",
+         "no joint 'neck'"),
         ("[controller.ik]\nw_angular = 1\n", "controller.ik.w_angular", "w_am"),
         ("[controller.ik]\nw_am = -0.1\n", "controller.ik.w_am", ">= 0"),
         ('[controller.ik]\nw_am = "low"\n', "controller.ik.w_am", ">= 0"),
         ("[controller.balance]\nk_yaw = true\n", "controller.balance.k_yaw", ">= 0"),
         ("[controller]\nik = 3\n", "controller.ik", "table"),
-        ("[controller.ik]\nacc_limit_by_prefix = 50\n", "controller.ik.acc_limit_by_prefix",
-         "by joint-name prefix"),
-        ("[controller.ik]\nacc_limit_by_prefix = { arm_ = inf }\n",
-         "controller.ik.acc_limit_by_prefix.arm_", ">= 0"),
-        ("[controller]\nlocked_prefixes = \"head_\"\n", "controller.locked_prefixes",
-         "list of joint-name prefixes"),
+        ("[controller.ik]\nacc_limits = 50\n", "controller.ik.acc_limits", "by joint group"),
+        ("[controller.ik]\nacc_limits = { arms = inf }\n", "controller.ik.acc_limits.arms",
+         ">= 0"),
+        ("[controller.ik]\nlocked_joints = \"head_1_joint\"\n", "controller.ik.locked_joints",
+         "list of joint names"),
         ("[controller.contact]\nearly_touchdown = 1\n", "controller.contact.early_touchdown",
          "true or false"),
         ("[controller]\nqp_backend = 3\n", "controller.qp_backend", "string"),

@@ -13,7 +13,7 @@ from scipy.linalg import solve_banded
 from scipy.ndimage import uniform_filter1d
 
 import models
-from control.controller import ControllerParams, locked_joints
+from control.controller import ControllerParams
 from control.dynamics_filter import (
     DynamicsFilterParams,
     filter_plan,
@@ -21,7 +21,7 @@ from control.dynamics_filter import (
     multibody_zmp,
     replay,
 )
-from control.ik import WholeBodyIk
+from control.joints import robot_ik
 from planner.plan import ComOffset
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario
@@ -132,12 +132,10 @@ def test_filter_brings_the_whole_body_zmp_to_the_plan(talos):
     sc = load_scenario(ROOT / "scenarios" / "talos_short_heeltoe.toml")
     pl = make_plan(sc)
     q0 = models.reference_configuration(robot, model)
-    feet = tuple(f.sole_frame for f in robot.feet)
     cp = ControllerParams()
-    locked = locked_joints(model, cp)
 
     def make_ik():
-        return WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, cp.ik, locked)
+        return robot_ik(model, robot, q0, 1e-3, cp)
 
     filtered, rms = filter_plan(pl, make_ik, DynamicsFilterParams(iterations=3))
     assert rms[-1] < 0.5 * rms[0]

@@ -84,18 +84,18 @@ def test_ik_reproduces_plan(talos, which):
         assert max_pitch > np.radians(10.0)  # the plan really pitches the soles
 
 
-def arm_accelerations(robot, model, q0, pl, params=None):
+def arm_accelerations(robot, model, q0, pl, a_max=None):
     """Largest finite-difference acceleration (rad/s^2) of the arm joints over the IK's replay
-    of ``pl``, and the worst CoM and sole position errors (m) against the plan."""
-    from control.ik import IkParams
-
+    of ``pl`` (arms limited to ``a_max``, None: no limit), and the worst CoM and sole position
+    errors (m) against the plan."""
     feet = tuple(f.sole_frame for f in robot.feet)
     locked = tuple(n for n in model.names[2:] if n.startswith(LOCKED))
-    ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, params or IkParams(), locked)
+    acc = np.array([a_max if n in robot.arms and a_max else np.inf for n in model.names[2:]])
+    ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, locked=locked, acc_limit=acc)
     ik.reset(q0)
     ik.converge(pl.sample(0.0), 300)
     arms = [model.joints[j].idx_v for j in range(2, model.njoints)
-            if model.names[j].startswith("arm_")]  # fmt: skip
+            if model.names[j] in robot.arms]  # fmt: skip
     data = model.createData()
     fids = [model.getFrameId(f) for f in feet]
     v_prev, acc, err = ik.v[arms].copy(), 0.0, 0.0
@@ -112,18 +112,14 @@ def arm_accelerations(robot, model, q0, pl, params=None):
 
 
 def test_ik_acceleration_limit_bounds_the_arms(talos):
-    """With ``acc_limit_by_prefix`` the arms' velocity changes by at most a_max dt per tick
+    """With an acceleration limit the arms' velocity changes by at most a_max dt per tick
     (measured on the returned velocities), while the legs still track CoM and soles within
     1 mm; without any limit the same plan moves them faster (the limit is really active)."""
-    from control.ik import IkParams
-
     robot, model, q0 = talos
     pl = make_plan(parse_scenario(HEELTOE, "heeltoe-test"))
     a_max = 20.0
-    free, _ = arm_accelerations(robot, model, q0, pl, IkParams(acc_limit_by_prefix=()))
-    limited, err = arm_accelerations(
-        robot, model, q0, pl, IkParams(acc_limit_by_prefix=(("arm_", a_max),))
-    )
+    free, _ = arm_accelerations(robot, model, q0, pl)
+    limited, err = arm_accelerations(robot, model, q0, pl, a_max)
     assert free > 2.0 * a_max
     assert limited <= a_max * (1.0 + 1e-9)
     assert err < 1e-3, f"tracking error {err * 1e3:.2f} mm"

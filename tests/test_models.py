@@ -59,12 +59,20 @@ def test_joint_groups_cover_urdf_actuated_joints(name, n_joints):
     robot = models.get_robot(name)
     root = _urdf_root(robot)
     movable = {j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"}
-    grouped = robot.legs + robot.torso + robot.arms + robot.head
+    grouped = robot.legs + robot.torso + robot.arms + robot.grippers + robot.head
     assert len(grouped) == len(set(grouped)) == n_joints
     assert set(grouped) == movable
+    assert robot.actuated_joints == grouped
     for f in robot.feet:
         assert set(f.leg_joints) <= set(robot.legs)
+        assert set(f.ankle_joints) <= set(f.leg_joints) and len(f.ankle_joints) == 2
         assert f.side in f.sole_link and f.side in f.sole_frame
+    # the gain groups partition the joints too, the ankles in their own
+    gain = [j for joints in robot.gain_groups.values() for j in joints]
+    assert sorted(gain) == sorted(grouped)
+    assert set(robot.gain_groups["ankles"]) == set(robot.ankle_joints)
+    assert set(robot.ik_locked) <= movable
+    assert set(robot.acc_limits) <= set(robot.joint_groups)
 
 
 def test_pinocchio_model_matches_urdf(robot, pin_model):

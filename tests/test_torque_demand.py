@@ -17,9 +17,9 @@ from scipy.ndimage import uniform_filter1d
 from test_cli_plan import heeltoe
 
 import models
-from control.controller import ControllerParams, locked_joints
+from control.controller import ControllerParams
 from control.dynamics_filter import ReplayResult, replay
-from control.ik import WholeBodyIk
+from control.joints import robot_ik
 from control.torque_demand import single_support_torques
 from planner.plan import plan as make_plan
 from planner.scenario import load_scenario
@@ -75,7 +75,7 @@ def test_stance_force_is_newtons_law_on_the_replayed_com(talos):
     pl = make_plan(sc)
     q0 = models.reference_configuration(robot, model)
     cp = ControllerParams()
-    ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, cp.ik, locked_joints(model, cp))
+    ik = robot_ik(model, robot, q0, 1e-3, cp)
     rep = replay(ik, pl, 1e-3)
 
     def contacts(t):
