@@ -106,16 +106,7 @@ class Simulation:
         q_ref = models.reference_configuration(robot, self.pin_model)
         region = SoleRegion(-sole.l_heel, sole.l_toe, 0.5 * sole.width)
         self.controller = WholeBodyController(
-            self.pin_model,
-            feet,
-            robot.base_link,
-            q_ref,
-            region,
-            tau_limit,
-            self.dt,
-            opt.controller,
-            ankle_joints=tuple(j for f in robot.feet for j in f.leg_joints[-2:]),
-            sole_profile=sole,
+            self.pin_model, robot, q_ref, region, tau_limit, self.dt, opt.controller
         )
         # the plan's CoM corrected for the whole-body dynamics of the IK's motion
         self.plan, self.dynamics_filter_rms_m = filter_plan(
