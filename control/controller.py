@@ -26,7 +26,7 @@ from control.ik import IkParams, frame_chain
 from control.joints import joint_setup, robot_ik
 from control.kernels import log3_mul_t, quat_matrix, rotation_yaw, yaw_rotation
 from control.pd import pd_torque_from_errors
-from control.qp_backends import DEFAULT_BACKEND, make_backend
+from control.qp import DEFAULT_BACKEND, make_backend
 from control.wrench import (
     GRAVITY,
     cop_in_sole,
@@ -98,7 +98,7 @@ class ControllerParams:
     regions; ``qp``: the ID QP's weights and contact model; ``pd_gains``: (gain group, kp
     (N m/rad), kd (N m s/rad)) replacing the robot's PD gains of that group
     (``models.RobotDescription.pd_gains``); ``qp_backend``: the QP back end
-    (:func:`control.qp_backends.make_backend`)."""
+    (:func:`control.qp.make_backend`)."""
 
     ik: IkParams = field(default_factory=IkParams)
     accel: AccelerationParams = field(default_factory=AccelerationParams)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from control.qp_backends import QpResult
+from control.qp import QpBackend, QpProblem, QpSolution
 
 
 @dataclass(frozen=True)
@@ -218,7 +218,7 @@ class IdQp:
     def __init__(
         self,
         nv: int,
-        backend,
+        backend: QpBackend,
         params: IdQpParams | None = None,
         leg_dofs: tuple[np.ndarray, np.ndarray] | None = None,
         tau_limit: np.ndarray | None = None,
@@ -244,9 +244,8 @@ class IdQp:
         self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
-        self.last_result: QpResult | None = None
-        if hasattr(backend, "set_pattern"):
-            backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
+        self.last_result: QpSolution | None = None
+        backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
 
     @property
     def params(self) -> IdQpParams:
@@ -290,6 +289,7 @@ class IdQp:
         self._lb, self._lo = self._lower[:n], self._lower[n:]
         self._ub, self._hi = self._upper[:n], self._upper[n:]
         self._loaded_prev: list[bool | None] = [None, None]
+        self._problem = QpProblem(self._P, self._q, self._C, self._lower, self._upper)
 
     def build(self, inp: IdQpInput):
         """(P, q, C, lo, hi, lb, ub) of the QP for ``inp``.
@@ -349,13 +349,10 @@ class IdQp:
             np.subtract(self.tau_limit, inp.h[6:], out=hi[tau_rows:])
         return P, q, C, lo, hi, lb, ub
 
-    def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpResult]:
+    def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpSolution]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution."""
-        P, q, C, lo, hi, lb, ub = self.build(inp)
-        if hasattr(self.backend, "solve_stacked"):
-            res = self.backend.solve_stacked(P, q, C, self._lower, self._upper)
-        else:
-            res = self.backend.solve(P, q, C, lo, hi, lb, ub)
+        self.build(inp)
+        res = self.backend.solve(self._problem)
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from control.kernels import ik_velocity
-from control.qp_backends import solve_box_qp
+from control.qp.daqp import solve_box_qp
 
 
 @dataclass(frozen=True)

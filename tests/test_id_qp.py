@@ -19,7 +19,8 @@ import pytest
 import models
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.kernels import rotation_yaw, yaw_rotation
-from control.qp_backends import DaqpBackend, QpBackendError, make_backend
+from control.qp import QpBackendError, QpProblem, make_backend
+from control.qp.daqp import DaqpBackend
 from sim.contact import cop_on_plane
 
 X_MIN, X_MAX, HALF_W = -0.04, 0.04, 0.065
@@ -208,13 +209,28 @@ def test_backend_errors():
     # a malformed problem (C has 5 columns for 3 variables) is a status, not an exception
     for name in ("daqp", "osqp", "qpsolvers:proxqp"):
         b = make_backend(name)
-        res = b.solve(
-            np.eye(3),
-            np.zeros(3),
-            np.ones((2, 5)),
-            np.zeros(2),
-            np.ones(2),
-            -np.ones(3),
-            np.ones(3),
+        ones = np.ones(3)
+        bad = QpProblem.from_parts(
+            np.eye(3), 0 * ones, np.ones((2, 5)), np.zeros(2), np.ones(2), -ones, ones
         )
-        assert res.status in ("error", "infeasible") and res.x is None, name
+        res = b.solve(bad)
+        assert res.status == "error" and res.x is None and "shapes" in res.message, name
+
+
+def test_a_raising_solver_is_an_error_solution():
+    """Whatever a back end's solver raises comes back as an "error" solution naming the back
+    end and the exception (the loop counts it as a failed tick instead of crashing)."""
+    from control.qp import QpBackend, QpSolution
+
+    class Broken(QpBackend):
+        name = "broken"
+
+        def _solve(self, problem: QpProblem) -> QpSolution:
+            raise ArithmeticError("pivot 0")
+
+    ones, one = np.ones(2), np.ones(1)
+    res = Broken().solve(
+        QpProblem.from_parts(np.eye(2), ones, np.ones((1, 2)), -one, one, -ones, ones)
+    )
+    assert res.status == "error" and res.x is None
+    assert res.message == "broken: ArithmeticError: pivot 0"
