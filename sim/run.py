@@ -62,7 +62,7 @@ def run_scenario(
     """
     from dataclasses import replace
 
-    from control.qp_backends import make_backend
+    from control.qp import make_backend
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.controller_config import scenario_controller
