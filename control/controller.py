@@ -37,6 +37,7 @@ from control.wrench import (
     plan_force,
 )
 from models.description import RobotDescription
+from planner.plan import PlanSample
 
 _G = -float(GRAVITY[2])  # m/s^2
 _ZERO3 = np.zeros(3)
@@ -348,7 +349,7 @@ class WholeBodyController:
         ]
         return out[0], out[1]
 
-    def reset(self, q_init: np.ndarray, sample, iterations: int = 300) -> np.ndarray:
+    def reset(self, q_init: np.ndarray, sample: PlanSample, iterations: int = 300) -> np.ndarray:
         """Initialise the IK on ``q_init`` and converge it on ``sample``; returns q (nq,)."""
         self.ik.reset(q_init)
         self.ik.converge(sample, iterations)
@@ -392,7 +393,7 @@ class WholeBodyController:
     # ------------------------------------------------------------------ the loop's stages
     def step(
         self,
-        sample,
+        sample: PlanSample,
         q: np.ndarray,
         v: np.ndarray,
         gyro: np.ndarray,
@@ -473,7 +474,17 @@ class WholeBodyController:
             (M_feet[0].rotation, M_feet[1].rotation),
         )
 
-    def _wrench_targets(self, sample, q, v, gyro, meas: _Measured, q_des, v_des, a_ff) -> _Targets:
+    def _wrench_targets(
+        self,
+        sample: PlanSample,
+        q: np.ndarray,
+        v: np.ndarray,
+        gyro: np.ndarray,
+        meas: _Measured,
+        q_des: np.ndarray,
+        v_des: np.ndarray,
+        a_ff: np.ndarray,
+    ) -> _Targets:
         """The targets between the IK and the ID QP (:func:`centroidal_targets`): desired
         accelerations (joint PD towards the IK, base orientation towards the IK's upright
         base), the balance moment, the total contact force and the DCM shift of the ZMP; the
@@ -516,7 +527,7 @@ class WholeBodyController:
 
     def _foot_targets(
         self,
-        sample,
+        sample: PlanSample,
         v: np.ndarray,
         meas: _Measured,
         tg: _Targets,

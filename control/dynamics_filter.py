@@ -27,8 +27,8 @@ of Kajita et al. / Takenaka et al., in the offline form the continuous-time plan
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -37,7 +37,7 @@ from scipy.signal import lfilter
 
 from control.ik import WholeBodyIk
 from control.wrench import GRAVITY
-from planner.plan import ComOffset
+from planner.plan import ComOffset, Plan
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,7 @@ class ReplayResult:
         return self.zmp_mb - self.zmp_ref[:, :2]
 
 
-def replay(ik: WholeBodyIk, plan: Any, dt: float, converge_iterations: int = 300) -> ReplayResult:
+def replay(ik: WholeBodyIk, plan: Plan, dt: float, converge_iterations: int = 300) -> ReplayResult:
     """Run ``ik`` on ``plan`` every ``dt`` from 0 to the end (kinematics only).
 
     The centroidal momentum h_g(q_k, v_k) of each tick is differentiated by central
@@ -152,18 +152,18 @@ def replay(ik: WholeBodyIk, plan: Any, dt: float, converge_iterations: int = 300
         lin[k] = data.hg.linear
         ang[k] = data.hg.angular
         zmp[k] = s.zmp
-    com_acc = np.gradient(lin / mass, dt, axis=0)
-    ang_rate = np.gradient(ang, dt, axis=0)
+    com_acc = np.asarray(np.gradient(lin / mass, dt, axis=0))
+    ang_rate = np.asarray(np.gradient(ang, dt, axis=0))
     zmp_mb = multibody_zmp(com, com_acc, ang_rate, mass, zmp[:, 2])
     return ReplayResult(np.arange(n) * dt, com, zmp, zmp_mb, qs, vs)
 
 
 def filter_plan(
-    plan: Any,
-    make_ik,
+    plan: Plan,
+    make_ik: Callable[[], WholeBodyIk],
     params: DynamicsFilterParams | None = None,
     dt: float = 1e-3,
-) -> tuple[Any, list[float]]:
+) -> tuple[Plan, list[float]]:
     """The plan with its CoM corrected so that the IK's whole-body motion has the plan's ZMP.
 
     Args:
@@ -195,7 +195,7 @@ def filter_plan(
         if it == p.iterations:
             break
         dc[:, :2] -= lipm_offset(e, omega, dt)
-        dc_vel = np.gradient(dc, dt, axis=0)
-        dc_acc = np.gradient(dc_vel, dt, axis=0)
+        dc_vel = np.asarray(np.gradient(dc, dt, axis=0))
+        dc_acc = np.asarray(np.gradient(dc_vel, dt, axis=0))
         current = plan.with_com_offset(ComOffset(dt, dc.copy(), dc_vel, dc_acc))
     return current, rms

@@ -335,10 +335,11 @@ class IdQp:
                 C, lo, hi, q, inp.J[i], inp.Jdv[i], inp.a_des[i], inp.w_des[i], self._neg_wf, nv, i
             )
             g = inp.geom[i]
+            assert g is not None, "a loaded foot needs its contact geometry"
             cone = C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6]
             write_cone_rows(cone, self._cone_S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
             hi[r0] = -p.f_min
-        if self.n_tau:
+        if self.tau_limit is not None:
             # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
             C[tau_rows:, :nv] = inp.M[6:]
             for i in range(2):

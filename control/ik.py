@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from control.kernels import ik_velocity
 from control.qp.daqp import solve_box_qp
+from planner.plan import PlanSample
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,7 @@ class WholeBodyIk:
         e[3:] = pin.log3(rot @ oMf.rotation.T)
         return e
 
-    def errors(self, sample) -> dict[str, np.ndarray]:
+    def errors(self, sample: PlanSample) -> dict[str, np.ndarray]:
         """Task errors of the current internal configuration against ``sample`` (after a step)."""
         pin.framesForwardKinematics(self.model, self.data, self.q)
         com = pin.centerOfMass(self.model, self.data, self.q, False)
@@ -183,7 +184,7 @@ class WholeBodyIk:
             "foot_l": self._foot_error(self.foot_ids[1], sample.foot_l_pos, sample.foot_l_rot),
         }
 
-    def solve_velocity(self, sample) -> np.ndarray:
+    def solve_velocity(self, sample: PlanSample) -> np.ndarray:
         """(nv,) generalized velocity of the weighted least-squares problem at the current q."""
         model, data, q = self.model, self.data, self.q
         if self._am:
@@ -274,7 +275,7 @@ class WholeBodyIk:
         H[np.diag_indices_from(H)] += self._h_diag
         return H
 
-    def step(self, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(self, sample: PlanSample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired state at the sample's time, then advance the configuration one period.
 
         The internal configuration q_k (integrated at the previous tick) is the IK's pose at
@@ -293,7 +294,7 @@ class WholeBodyIk:
         self.v = v
         return q_k, v, self.a_ff
 
-    def converge(self, sample, iterations: int = 200) -> np.ndarray:
+    def converge(self, sample: PlanSample, iterations: int = 200) -> np.ndarray:
         """Solve the IK for a fixed ``sample`` to convergence (initialisation); returns q."""
         for _ in range(iterations):
             self.step(sample)

@@ -80,8 +80,8 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
         key, problem = problems[0]
         raise HeeltoeError(f"controller.{key}: {problem}")
     gains = dict(robot.pd_gains)
-    for group, kp, kd in params.pd_gains:
-        gains[group] = JointGains(kp, kd)
+    for group, kp_group, kd_group in params.pd_gains:
+        gains[group] = JointGains(kp_group, kd_group)
     acc = dict(robot.acc_limits)
     acc.update(params.ik.acc_limits)
     names = tuple(model.names[2:])

@@ -19,8 +19,8 @@ unsmoothed reads as ~1000 rad/s^2 for one tick.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -74,7 +74,7 @@ class TorqueDemand:
 def single_support_torques(
     model: pin.Model,
     replay: ReplayResult,
-    contacts: Any,
+    contacts: Callable[[float], tuple[bool, bool]],
     foot_frames: tuple[str, str],
     smooth_s: float = 0.01,
     stride: int = 1,

@@ -15,11 +15,14 @@ from __future__ import annotations
 import importlib.metadata
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planner.errors import HeeltoeError
+
+if TYPE_CHECKING:
+    from planner.sole import SoleProfile
 
 #: Distribution that ships the robot files, and where they sit inside it.
 ERD_DISTRIBUTION = "example-robot-data"
@@ -243,7 +246,7 @@ class RobotDescription:
         """(3,) sole frame origin in the sole link."""
         return np.asarray(self.sole_offset, dtype=float)
 
-    def default_sole(self, kind: str, **overrides: Any):
+    def default_sole(self, kind: str, **overrides: float) -> SoleProfile:
         """``planner.sole.make_sole(kind, **(sole_params[kind] | overrides))``."""
         from planner.sole import make_sole
 

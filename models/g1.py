@@ -111,6 +111,18 @@ STANDING = {
 }
 
 
+def _foot(side: str) -> FootDescription:
+    return FootDescription(
+        side=side,
+        sole_link=f"{side}_ankle_roll_link",
+        sole_frame=f"{side}_sole_frame",
+        ankle_link=f"{side}_ankle_roll_link",
+        ft_site=f"{side}_ankle_ft",
+        leg_joints=_leg(side),
+        ankle_joints=_leg(side)[4:],
+    )
+
+
 def describe(robots_dir: str | Path | None = None) -> RobotDescription:
     """The G1 description, with file paths resolved now."""
     base = Path(robots_dir) if robots_dir is not None else erd_robots_dir()
@@ -130,18 +142,7 @@ def describe(robots_dir: str | Path | None = None) -> RobotDescription:
         torso=("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"),
         arms=_arm("left") + _arm("right"),
         head=(),
-        feet=tuple(
-            FootDescription(
-                side=side,
-                sole_link=f"{side}_ankle_roll_link",
-                sole_frame=f"{side}_sole_frame",
-                ankle_link=f"{side}_ankle_roll_link",
-                ft_site=f"{side}_ankle_ft",
-                leg_joints=_leg(side),
-                ankle_joints=_leg(side)[4:],
-            )
-            for side in ("right", "left")
-        ),
+        feet=(_foot("right"), _foot("left")),
         foot_length_m=0.205,
         foot_width_m=0.075,
         sole_offset=(0.038, 0.0, -0.0354),

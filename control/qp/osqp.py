@@ -4,6 +4,7 @@ updates the matrix values and vectors in place and warm-starts from the previous
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -76,8 +77,8 @@ class OsqpBackend(QpBackend):
             adaptive_rho_interval=adaptive_rho_interval,
             check_termination=check_termination,
         )
-        self._solver = None
-        self._raw = None
+        self._solver: Any = None
+        self._raw: Any = None
         self._shape: tuple[int, int] | None = None
         self._P_mask: np.ndarray | None = None
         self._C_mask: np.ndarray | None = None
