@@ -2,7 +2,7 @@
 
 A scenario holds the planner parameters, the sole profile and the walk, either as explicit
 footsteps or as a straight-walk generator. The format (every key, unit and default) is
-documented in README.md, section "Scenario files"; in short::
+documented in docs/scenarios.md; in short::
 
     description = "..."                 # optional
     [planner]  com_height, l_flat, k_heel_deg_per_m, k_toe_deg_per_m, h_lift,
@@ -366,7 +366,7 @@ class _Validator:
                     self.fail(fname, f"must be an integer >= 1, got {_show(t[key])}")
                 cost.append((key, t[key]))
             else:
-                cost.append((key, self.number(t[key], fname, "see README", ge=0.0)))
+                cost.append((key, self.number(t[key], fname, "see docs/scenarios.md", ge=0.0)))
         return PlannerSettings(
             **vals,
             swing_pitch_order=int(order),

@@ -193,7 +193,7 @@ def test_missing_file(tmp_path):
     assert str(exc.value).endswith("nope.toml: file: not found")
 
 
-def test_readme_documents_every_key_and_default():
+def test_docs_document_every_key_and_default():
     from planner.scenario import (
         FOOTSTEP_KEYS,
         PLANNER_REQUIRED,
@@ -206,7 +206,7 @@ def test_readme_documents_every_key_and_default():
         cost_keys,
     )
 
-    readme = (SCENARIOS.parent / "README.md").read_text()
+    readme = (SCENARIOS.parent / "docs" / "scenarios.md").read_text()
     keys = [*PLANNER_REQUIRED, "swing_pitch_order", "swing_ramp_fraction", *SOLE_COMMON_REQUIRED,
             *SOLE_OPTIONAL, *WALK_KEYS, *TIMING_KEYS, *FOOTSTEP_KEYS, "description",
             "kind"]  # fmt: skip

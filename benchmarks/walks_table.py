@@ -1,0 +1,91 @@
+"""What Talos walks: runs shipped scenarios through ``heeltoe run`` and prints a Markdown table.
+
+    python -W ignore benchmarks/walks_table.py [NAME ...] [--workers 2] [--update README.md]
+
+Each scenario runs exactly as ``heeltoe run NAME`` runs it (:func:`sim.run.run_scenario`),
+in a process of its own (``--workers`` at a time). The table has, per scenario: how the run
+ended, the longest step, the peak and mean speed, the support-foot ZMP RMS error in the sole
+frame and in the world, and the weight RMS error. ``--update FILE`` replaces the table between
+the ``<!-- walks-table:start -->`` and ``<!-- walks-table:end -->`` lines of FILE (the
+README's "What Talos walks" section), together with the command line that made it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import scenarios
+
+#: The README's walks, shortest first.
+DEFAULT = (
+    "talos_flat",
+    "talos_flat_06",
+    "talos_heeltoe_06",
+    "talos_heeltoe",
+    "talos_heeltoe_075",
+    "talos_fast",
+    "talos_fast_hold",
+)
+START, END = "<!-- walks-table:start -->", "<!-- walks-table:end -->"
+
+
+def walk(name: str) -> dict[str, Any]:
+    """The run summary of shipped scenario ``name``."""
+    from sim.run import run_scenario
+
+    return run_scenario(str(scenarios.path(name)), progress=False)
+
+
+def row(name: str, s: dict[str, Any]) -> str:
+    ended = "walks" if s["ended"] == "completed" else f"falls at {s['fall_time_s']:.2f} s"
+    return (
+        f"| `{name}` | {ended} | {s['longest_step_m']:.2f} m "
+        f"| {s['peak_speed_kmh']:.2f} / {s['mean_speed_kmh']:.2f} "
+        f"| {s['zmp_rms_mm']['all']:.1f} ({s['zmp_world_rms_mm']['all']:.1f}) "
+        f"| {s['weight_rms']:.3f} |"
+    )
+
+
+def table(names: tuple[str, ...], workers: int) -> list[str]:
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        summaries = list(pool.map(walk, names))
+    return [
+        "| scenario | result | longest step | peak / mean km/h | ZMP RMS mm, sole (world) "
+        "| weight RMS |",
+        "| --- | --- | --- | --- | --- | --- |",
+        *(row(n, s) for n, s in zip(names, summaries, strict=True)),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", default=list(DEFAULT), help="shipped scenario names")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--update", metavar="FILE", help="replace the table in this Markdown file")
+    args = ap.parse_args(argv)
+    names = tuple(args.names)
+    for n in names:
+        scenarios.path(n)  # an unknown name fails before anything runs
+    lines = table(names, args.workers)
+    print("\n".join(lines))
+    if args.update:
+        path = Path(args.update)
+        text = path.read_text(encoding="utf-8")
+        if START not in text or END not in text:
+            print(f"{path}: no {START} ... {END} block", file=sys.stderr)
+            return 2
+        head, rest = text.split(START, 1)
+        _, tail = rest.split(END, 1)
+        given = sys.argv[1:] if argv is None else argv
+        cmd = " ".join(["python -W ignore benchmarks/walks_table.py", *given])
+        block = "\n".join([START, *lines, "", f"(`{cmd}`)", END])
+        path.write_text(head + block + tail, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
