@@ -19,6 +19,11 @@ def build_parser() -> argparse.ArgumentParser:
         prog="heeltoe",
         description="Heel-to-toe walking testbench (Tazaki et al. 2023) on MuJoCo and Pinocchio.",
     )
+    parser.add_argument(
+        "--version",
+        action="store_true",
+        help="print the versions of heeltoe, Python and the libraries it runs on, and exit",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         modname = f"sim.cli.{name}"
@@ -31,6 +36,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.version:
+        from sim.versions import versions
+
+        for name, v in versions().items():
+            print(f"{name:<20} {v}")
+        return 0
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -35,7 +35,6 @@ import contextlib
 import json
 import math
 import os
-import platform
 import signal
 import subprocess
 import sys
@@ -68,6 +67,7 @@ from sim.log.mcap_writer import MARKERS_TOPIC as MARKERS_TOPIC
 from sim.log.mcap_writer import PHASES as PHASES
 from sim.log.mcap_writer import SCENE_TOPIC as SCENE_TOPIC
 from sim.record import TickRecord
+from sim.versions import git_info, versions
 
 if TYPE_CHECKING:
     import mujoco
@@ -104,43 +104,6 @@ def deferred_sigint() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
         if caught:
             signal.raise_signal(signal.SIGINT)
-
-
-#: Distributions whose versions the ``versions`` record holds (the QP back ends included).
-VERSIONED = ("mujoco", "pin", "qpsolvers", "daqp", "osqp", "proxsuite", "clarabel", "numpy",
-             "scipy", "mcap", "example-robot-data", "heeltoe")  # fmt: skip
-
-
-def _versions() -> dict[str, str]:
-    """Python and package versions (from the installed distributions' metadata)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for dist in VERSIONED:
-        try:
-            out[dist] = version(dist)
-        except PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
-
-
-def _git_info() -> dict[str, str]:
-    repo = Path(__file__).resolve().parent.parent
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-        if commit.returncode != 0:
-            return {"commit": "unavailable"}
-        dirty = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return {"commit": commit.stdout.strip(), "dirty": str(bool(dirty.stdout.strip())).lower()}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": "unavailable"}
 
 
 def _json_values(d: dict[str, Any]) -> dict[str, str]:
@@ -275,8 +238,8 @@ class McapLogger:
             "nv": int(mj_model.nv),
             "metadata": {
                 "scenario": {"path": str(scenario_path), "text": str(scenario_text)},
-                "versions": _versions(),
-                "git": _git_info(),
+                "versions": versions(),
+                "git": git_info(),
                 "run": _json_values(run),
             },
         }
