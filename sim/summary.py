@@ -2,12 +2,18 @@
 
 Definitions:
 
-- ``distance_m``: forward (world x) displacement of the base from the start to the end.
-- ``mean_speed_kmh``: base forward distance from the first lift-off to the last touch-down of
-  the PLAN (reference contacts), over that time (up to the fall if the robot fell).
-- ``peak_speed_kmh``: the highest forward CoM speed averaged over one step period
-  (ssp + dsp): max over t of (c_x(t + T) - c_x(t)) / T, measured CoM; after a fall only
-  windows that end at least one step period before the fall count.
+- The walking direction: the direction in which the midpoint of the two REFERENCE feet moves,
+  averaged over one stride (two step periods of ssp + dsp; the record is extended by its end
+  values), so it follows a walk that turns. A body's distance walked sums each tick's
+  displacement projected on that direction (:func:`walked_distance`): the lateral sway does
+  not count, and on a straight walk along x it is the x displacement while the feet walk.
+- ``distance_m``: the base's distance walked from the start to the end.
+- ``mean_speed_kmh``: the base's distance walked from the first lift-off to the last
+  touch-down of the PLAN (reference contacts), over that time (up to the fall if the robot
+  fell).
+- ``peak_speed_kmh``: the highest CoM speed along the walk averaged over one step period T:
+  max over t of (s(t + T) - s(t)) / T, s the measured CoM's distance walked; after a fall
+  only windows that end at least one step period before the fall count.
 - ZMP tracking (``zmp_rms_mm``, ``zmp_peak_mm``): a foot is a SUPPORT foot at a tick when its
   reference contact is on, its reference weight is at least ``SUPPORT_WEIGHT`` and it is
   measured in contact; the error is the x-y distance between its measured ZMP expressed in
@@ -44,6 +50,7 @@ class RunTrace:
     t: np.ndarray
     base: np.ndarray  # (n, 3)
     com: np.ndarray  # (n, 3)
+    feet_mid: np.ndarray  # (n, 2) midpoint of the reference sole frames, x-y
     contact_ref: np.ndarray  # (n, 2) bool, right, left
     w_ref: np.ndarray  # (n, 2)
     w_meas: np.ndarray  # (n, 2)
@@ -58,6 +65,7 @@ class RunTrace:
             t=np.zeros(n),
             base=np.zeros((n, 3)),
             com=np.zeros((n, 3)),
+            feet_mid=np.zeros((n, 2)),
             contact_ref=np.zeros((n, 2), bool),
             w_ref=np.zeros((n, 2)),
             w_meas=np.zeros((n, 2)),
@@ -91,6 +99,8 @@ class RunTrace:
         self.t[k] = t
         self.base[k] = base
         self.com[k] = com
+        fr, fl = s.foot_r_pos, s.foot_l_pos
+        self.feet_mid[k, 0], self.feet_mid[k, 1] = 0.5 * (fr[0] + fl[0]), 0.5 * (fr[1] + fl[1])
         cr_ref, cl_ref, wr_ref, wl_ref = s.contact_r, s.contact_l, s.w_r, s.w_l
         cref, wref, wmeas, cmeas = self.contact_ref, self.w_ref, self.w_meas, self.contact_meas
         cref[k, 0], cref[k, 1] = cr_ref, cl_ref
@@ -134,15 +144,56 @@ def walking_window(contact_ref: np.ndarray) -> tuple[int | None, int | None]:
     return first, min(last, contact_ref.shape[0] - 1)
 
 
-def peak_window_speed(t: np.ndarray, x: np.ndarray, window_s: float) -> float:
-    """max over t of (x(t + T) - x(t)) / T (m/s); 0 when the record is shorter than T."""
-    if t.size < 2 or window_s <= 0.0:
+def walked_path(xy: np.ndarray, window: int) -> np.ndarray:
+    """The horizontal positions ``xy`` (n, 2) averaged over ``window`` samples centred on each
+    sample, the record extended by its first and last values (n, 2)."""
+    if window < 2 or xy.shape[0] < 2:
+        return xy.copy()
+    half = window // 2
+    padded = np.concatenate([np.repeat(xy[:1], half, 0), xy, np.repeat(xy[-1:], half, 0)])
+    c = np.concatenate([np.zeros((1, 2)), np.cumsum(padded, axis=0)])
+    w = 2 * half + 1
+    return (c[w:] - c[:-w]) / w
+
+
+def walk_direction(feet_mid: np.ndarray, window: int) -> np.ndarray:
+    """The walking direction at each sample (n, 2), unit vectors: the direction in which the
+    midpoint of the reference feet ``feet_mid`` (n, 2), averaged over ``window`` samples
+    (:func:`walked_path`), moves; zero while it does not move (standing)."""
+    tangent = (
+        np.gradient(walked_path(feet_mid, window), axis=0)
+        if feet_mid.shape[0] > 1
+        else (np.zeros_like(feet_mid))
+    )
+    norm = np.hypot(tangent[:, 0], tangent[:, 1])
+    return tangent / np.where(norm > 1e-12, norm, np.inf)[:, None]
+
+
+def walked_distance(xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """How far each sample of ``xy`` (n, 2) has walked from the first (n,) m: the sum of the
+    displacements between samples projected on the walking ``direction`` (n, 2) there
+    (:func:`walk_direction`). The sway, across the walk, does not count; on a straight walk
+    along x this is x - x[0] while the feet walk."""
+    if xy.shape[0] < 2:
+        return np.zeros(xy.shape[0])
+    step = np.sum(np.diff(xy, axis=0) * 0.5 * (direction[1:] + direction[:-1]), axis=1)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
+def peak_window_speed(
+    t: np.ndarray, xy: np.ndarray, feet_mid: np.ndarray, step_period_s: float
+) -> float:
+    """The highest speed of ``xy`` (n, 2) along the walk averaged over one step period T
+    (m/s): max over t of (s(t + T) - s(t)) / T, s its distance walked in the direction of the
+    reference feet's midpoint ``feet_mid`` (n, 2); 0 when the record is shorter than T."""
+    if t.size < 2 or step_period_s <= 0.0:
         return 0.0
     dt = float(t[1] - t[0])
-    n = int(round(window_s / dt))
-    if n < 1 or n >= x.size:
+    n = int(round(step_period_s / dt))
+    if n < 1 or n >= xy.shape[0]:
         return 0.0
-    return float(np.max((x[n:] - x[:-n]) / (n * dt)))
+    s = walked_distance(xy, walk_direction(feet_mid, 2 * n))
+    return float(np.max((s[n:] - s[:-n]) / (n * dt)))
 
 
 def summarize(
@@ -164,16 +215,21 @@ def summarize(
     t = trace.t[:n]
     base = trace.base[:n]
     com = trace.com[:n]
+    stride = int(round(2.0 * step_period_s / dt)) if step_period_s else 1
+    direction = walk_direction(trace.feet_mid[:n], stride)
+    walked = walked_distance(base[:, :2], direction)
     first, last = walking_window(trace.contact_ref[:n])
     if first is not None and last is not None and last > first:
-        mean_speed = (base[last, 0] - base[first, 0]) / (t[last] - t[first])
+        mean_speed = (walked[last] - walked[first]) / (t[last] - t[first])
     else:
         mean_speed = 0.0
     n_peak = n
     if fell and step_period_s:
         # a falling body speeds up: only windows that end one step period before the fall
         n_peak = max(int(n - round(step_period_s / dt)), 1)
-    peak = peak_window_speed(t[:n_peak], com[:n_peak, 0], step_period_s or 0.0)
+    peak = peak_window_speed(
+        t[:n_peak], com[:n_peak, :2], trace.feet_mid[:n_peak], step_period_s or 0.0
+    )
     err = trace.zmp_err_mm[:n]
     werr_zmp = trace.zmp_world_err_mm[:n]
     werr = trace.w_meas[:n, 0] - trace.w_ref[:n, 0]
@@ -183,7 +239,7 @@ def summarize(
         "fall_time_s": fall_time_s,
         "fall_reason": fall_reason,
         "duration_s": float(n * dt),
-        "distance_m": float(base[-1, 0] - base[0, 0]),
+        "distance_m": float(walked[-1]),
         "mean_speed_kmh": float(KMH_PER_MPS * mean_speed),
         "peak_speed_kmh": float(KMH_PER_MPS * peak),
         "zmp_rms_mm": {"right": _rms(err[:, 0]), "left": _rms(err[:, 1]), "all": _rms(err.ravel())},
@@ -213,6 +269,7 @@ def summary_from_log(log: RunLog, step_period_s: float | None = None) -> dict[st
         s = types.SimpleNamespace(
             contact_r=bool(ts["contact_r_ref"][k]), contact_l=bool(ts["contact_l_ref"][k]),
             w_r=float(ts["w_r_ref"][k]), w_l=float(ts["w_l_ref"][k]),
+            foot_r_pos=ts["foot_r_pos_ref"][k], foot_l_pos=ts["foot_l_pos_ref"][k],
         )  # fmt: skip
         trace.add(
             k, ts["t"][k], s, ts["base_pos"][k], ts["com_meas"][k],

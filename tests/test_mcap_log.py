@@ -396,15 +396,35 @@ def test_walk_log_recomputes_the_run_summary():
     t, base, com = ts["t"], ts["base_pos"], ts["com_meas"]
     assert len(t) == summary_ticks(summary)
     close = {"rel": 1e-7, "abs": 1e-9}
-    assert base[-1, 0] - base[0, 0] == pytest.approx(summary["distance_m"], **close)
-    # mean speed: base x from the plan's first lift-off to its last touch-down
+    # distance walked: each tick's displacement projected on the walking direction, the
+    # direction in which the reference feet's midpoint, averaged over one stride
+    # (2 x (ssp + dsp) = 1.6 s in talos_short, the record extended by its end values; a
+    # convolution here), moves (central differences)
+    w = round(0.8 / 1e-3)
+    mid = 0.5 * (ts["foot_r_pos_ref"][:, :2] + ts["foot_l_pos_ref"][:, :2])
+    padded = np.pad(mid, ((w, w), (0, 0)), mode="edge")
+    kernel = np.ones(2 * w + 1) / (2 * w + 1)
+    path = np.stack([np.convolve(padded[:, i], kernel, "valid") for i in (0, 1)], axis=1)
+    tan = np.vstack([path[1] - path[0], (path[2:] - path[:-2]) / 2, path[-1] - path[-2]])
+    norm = np.linalg.norm(tan, axis=1, keepdims=True)
+    tan = np.divide(tan, norm, out=np.zeros_like(tan), where=norm > 1e-12)
+
+    def along(xy):
+        d = np.diff(xy[:, :2], axis=0)
+        return np.r_[0.0, np.cumsum(np.sum(d * (tan[1:] + tan[:-1]) / 2, axis=1))]
+
+    s_base = along(base)
+    assert s_base[-1] == pytest.approx(summary["distance_m"], **close)
+    # a straight walk: the x displacement while the feet walk
+    assert s_base[-1] == pytest.approx(base[-1, 0] - base[0, 0], abs=0.01)
+    # mean speed: from the plan's first lift-off to its last touch-down
     single = ~(ts["contact_r_ref"] & ts["contact_l_ref"])
     first, last = np.flatnonzero(single)[0], min(np.flatnonzero(single)[-1] + 1, len(t) - 1)
-    v_mean = (base[last, 0] - base[first, 0]) / (t[last] - t[first])
+    v_mean = (s_base[last] - s_base[first]) / (t[last] - t[first])
     assert 3.6 * v_mean == pytest.approx(summary["mean_speed_kmh"], **close)
-    # peak speed: CoM x over one step period (ssp + dsp = 0.8 s in talos_short)
-    w = round(0.8 / 1e-3)
-    v_peak = np.max((com[w:, 0] - com[:-w, 0]) / (w * 1e-3))
+    # peak speed: the CoM's distance along its walk over one step period
+    s_com = along(com)
+    v_peak = np.max((s_com[w:] - s_com[:-w]) / (w * 1e-3))
     assert 3.6 * v_peak == pytest.approx(summary["peak_speed_kmh"], **close)
     # ZMP tracking of each support foot: measured ZMP in the measured sole frame against the
     # reference ZMP in the reference sole frame (mm); also in world coordinates

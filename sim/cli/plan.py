@@ -69,11 +69,14 @@ def summary_lines(p) -> list[str]:  # noqa: ANN001 (planner.plan.Plan)
     """The summary that ``heeltoe plan`` prints."""
     a = p.to_arrays(1e-3)
     n = len(p.footsteps)
+    xy = np.array([[f.x, f.y] for f in p.footsteps])
+    mid = 0.5 * (xy[1:] + xy[:-1])  # the stance midpoints: the walk without the sway
+    walked = float(np.sum(np.linalg.norm(np.diff(mid, axis=0), axis=1)))
     lines = [
         f"scenario   {p.scenario.path} ({p.sole.kind} sole, {p.scenario.planner.com_height:g} m "
         f"CoM height)",
         f"duration   {p.duration:.3f} s, {len(p.phases)} phases, {n} footsteps "
-        f"({n - 2} steps), {p.footsteps[-1].x - p.footsteps[0].x:.3f} m forward",
+        f"({n - 2} steps), {walked:.3f} m walked",
     ]
     for foot, s in (("right", "r"), ("left", "l")):
         pitch = np.degrees(a[f"pitch_{s}"])

@@ -65,6 +65,8 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
 
     demand = single_support_torques(sim.pin_model, res, contacts, feet)
     period = sc.timing.ssp + sc.timing.dsp
+    ref = sim.plan.evaluate(res.t)
+    mid = 0.5 * (ref["foot_r_pos"][:, :2] + ref["foot_l_pos"][:, :2])
     joints: list[dict[str, Any]] = []
 
     def add(name: str, role: str, limit: float, r: np.ndarray) -> None:
@@ -89,7 +91,7 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
         "scenario": sc.path,
         "robot": robot.name,
         "dynamics_filter_mm": sim.dynamics_filter_mm,
-        "plan_peak_speed_kmh": KMH_PER_MPS * peak_window_speed(res.t, res.com[:, 0], period),
+        "plan_peak_speed_kmh": KMH_PER_MPS * peak_window_speed(res.t, res.com[:, :2], mid, period),
         "single_support_ticks": int(demand.t.size),
         "joints": joints,
     }
