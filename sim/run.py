@@ -67,6 +67,7 @@ def run_scenario(
     from planner.scenario import load_scenario
     from sim.controller_config import scenario_controller
     from sim.log.mcap_log import MIN_RATE_HZ, LogError
+    from sim.progress import Progress
     from sim.runner import RunOptions, Simulation
 
     dyn = dynamics_filter_params(filter_passes)  # before planning
@@ -81,9 +82,12 @@ def run_scenario(
         controller = replace(controller, qp_backend=qp)
     backend = controller.qp_backend
     make_backend(backend)  # unknown name: one-line error before planning
+    bar = Progress() if progress else None
+    if bar is not None:
+        bar.stage(f"planning {sc.name} ({len(sc.footsteps)} footsteps)")
     pl = make_plan(sc)
     options = RunOptions(controller=controller, dynamics_filter=dyn)
-    sim = Simulation(pl, robot, sc.sole, options)
+    sim = Simulation(pl, robot, sc.sole, options, status=bar.stage if bar else None)
     logger = None
     if log:
         from sim.log.mcap_log import McapLogger
@@ -102,7 +106,7 @@ def run_scenario(
     try:
         res = sim.run(
             logger=logger,
-            progress=progress,
+            progress=bar or False,
             step_period_s=sc.timing.ssp + sc.timing.dsp,
         )
         summary.update(res)

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import math
 import signal
-import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,6 +40,7 @@ from planner.errors import HeeltoeError
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
 from sim.mjmodel import build_mujoco_model
+from sim.progress import Progress
 from sim.record import TickRecord
 from sim.summary import RunTrace, summarize
 
@@ -85,11 +86,20 @@ class Simulation:
         options: run options.
     """
 
-    def __init__(self, plan: Any, robot: Any, sole: Any, options: RunOptions | None = None):
+    def __init__(
+        self,
+        plan: Any,
+        robot: Any,
+        sole: Any,
+        options: RunOptions | None = None,
+        status: Callable[[str], None] | None = None,
+    ):
         self.plan = plan
         self.robot = robot
         self.sole = sole
         self.options = opt = options or RunOptions()
+        say = status or (lambda _text: None)
+        say(f"building the {robot.name} models (Pinocchio, MuJoCo with the {sole.kind} soles)")
         self.pin_model = models.build_pinocchio(robot)
         self.mj_model = build_mujoco_model(robot, sole)
         self.mj_data = mujoco.MjData(self.mj_model)
@@ -104,6 +114,7 @@ class Simulation:
         if self.foot_sides != ("right", "left"):
             raise HeeltoeError(f"robot {robot.name}: feet must be (right, left)")
         q_ref = models.reference_configuration(robot, self.pin_model)
+        say("setting up the controller (its kernels compile on the first run, about 15 s)")
         region = SoleRegion(-sole.l_heel, sole.l_toe, 0.5 * sole.width)
         self.controller = WholeBodyController(
             self.pin_model,
@@ -118,6 +129,9 @@ class Simulation:
             sole_profile=sole,
         )
         # the plan's CoM corrected for the whole-body dynamics of the IK's motion
+        passes = opt.dynamics_filter.iterations
+        if passes:
+            say(f"dynamics filter: {passes} passes of the plan through the IK")
         self.plan, self.dynamics_filter_rms_m = filter_plan(
             plan, self.controller.ik.fresh, opt.dynamics_filter, self.dt
         )
@@ -188,6 +202,7 @@ class Simulation:
         self.n_ticks = n_ticks
         self.trace = RunTrace.allocate(n_ticks)
         self.records: list[TickRecord] = []
+        say("the robot settles on its soles")
         self._init_state()
 
     # ------------------------------------------------------------------ setup
@@ -392,13 +407,20 @@ class Simulation:
 
     # ------------------------------------------------------------------ whole run
     def run(
-        self, logger: Any = None, progress: bool = False, step_period_s: float | None = None
+        self,
+        logger: Any = None,
+        progress: Progress | bool = False,
+        step_period_s: float | None = None,
     ) -> dict[str, Any]:
         """Simulate the whole plan (plus ``settle_s``); returns the summary fields that the
-        loop measures (see :func:`sim.summary.summarize`). ``step_period_s`` (ssp + dsp) is
-        the averaging window of the peak speed."""
+        loop measures (see :func:`sim.summary.summarize`). ``progress``: a
+        :class:`sim.progress.Progress` to report to (True: a new one on stderr).
+        ``step_period_s`` (ssp + dsp) is the averaging window of the peak speed."""
         self.logger = logger
-        bar = ProgressBar(self.n_ticks) if progress else None
+        bar = Progress() if progress is True else (progress or None)
+        if bar is not None:
+            bar.stage(f"simulating {self.n_ticks * self.dt:.2f} s")
+            bar.start(self.n_ticks)
         ended = "completed"
         # Ctrl-C stops the loop at a tick boundary (every simulated tick is also logged)
         stop = []
@@ -427,7 +449,7 @@ class Simulation:
                 signal.signal(signal.SIGINT, previous)
         wall = time.perf_counter() - t0
         if bar is not None:
-            bar.finish(self.k * self.dt)
+            bar.finish(self.k, self.k * self.dt)
         return summarize(
             self.trace,
             self.k,
@@ -440,28 +462,3 @@ class Simulation:
             qp_failures=self.controller.qp.failures,
             step_period_s=step_period_s,
         )
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr."""
-
-    def __init__(self, total: int, width: int = 40) -> None:
-        self.total = max(total, 1)
-        self.width = width
-        self.t0 = time.perf_counter()
-
-    def update(self, k: int, t_sim: float) -> None:
-        frac = min(k / self.total, 1.0)
-        n = int(frac * self.width)
-        wall = time.perf_counter() - self.t0
-        rtf = t_sim / wall if wall > 0 else 0.0
-        sys.stderr.write(
-            f"\r[{'#' * n}{'.' * (self.width - n)}] {100 * frac:5.1f}% "
-            f"t = {t_sim:6.3f} s  x{rtf:4.2f} real time"
-        )
-        sys.stderr.flush()
-
-    def finish(self, t_sim: float) -> None:
-        self.update(self.total if t_sim > 0 else 0, t_sim)
-        sys.stderr.write("\n")
-        sys.stderr.flush()

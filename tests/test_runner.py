@@ -9,6 +9,8 @@ against ``sim.contact`` (MuJoCo contact forces); falls and infeasible QPs are re
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -52,9 +54,11 @@ SUMMARY_KEYS = (
 def short_run(tmp_path_factory):
     """The CLI on the short walk (summary file), plus the same walk with records kept."""
     out = tmp_path_factory.mktemp("run") / "summary.json"
-    code = cli_main(["run", str(SHORT), "--summary", str(out), "--no-progress"])
+    err = io.StringIO()  # not a terminal: progress as plain lines
+    with contextlib.redirect_stderr(err):
+        code = cli_main(["run", str(SHORT), "--summary", str(out)])
     summary = json.loads(out.read_text())
-    return code, summary
+    return code, summary, err.getvalue()
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +69,20 @@ def recorded():
     return sc, sim, res
 
 
+def test_progress_names_each_stage_in_plain_lines(short_run):
+    err = short_run[2]
+    assert "\r" not in err
+    lines = err.splitlines()
+    stages = ("planning talos_short", "building the talos models", "setting up the controller",
+              "dynamics filter: 3 passes", "the robot settles", "simulating")  # fmt: skip
+    at = [next(i for i, line in enumerate(lines) if s in line) for s in stages]
+    assert at == sorted(at)  # in the order they happen
+    assert "simulated" in lines[-1] and "100.0%" in lines[-1]
+    assert all(line.startswith("heeltoe: ") for line in lines)
+
+
 def test_short_walk_completes_with_tracking_bounds(short_run):
-    code, s = short_run
+    code, s, _ = short_run
     assert code == 0
     assert tuple(s) == SUMMARY_KEYS
     assert s["ended"] == "completed" and not s["fell"]
@@ -99,12 +115,15 @@ def test_summary_matches_records(recorded):
     both = np.array([r.ref.contact_r and r.ref.contact_l for r in recs])
     lift = next(i for i, b in enumerate(both) if not b)
     land = max(i for i, b in enumerate(both) if not b) + 1
+    # a straight walk: the walked path's length is the forward displacement (the stride
+    # average removes the sway), so plain x differences give the speeds within 1 %
     mean = (base_x[land] - base_x[lift]) / (t[land] - t[lift]) * 3.6
-    assert res["mean_speed_kmh"] == pytest.approx(mean, rel=1e-9)
+    assert res["mean_speed_kmh"] == pytest.approx(mean, rel=0.01)
+    assert res["distance_m"] == pytest.approx(base_x[-1] - base_x[0], rel=0.01)
     # peak: a plain loop over windows of one step period
     n = int(round((sc.timing.ssp + sc.timing.dsp) / 1e-3))
     peak = max((com_x[i + n] - com_x[i]) / (t[i + n] - t[i]) for i in range(len(t) - n)) * 3.6
-    assert res["peak_speed_kmh"] == pytest.approx(peak, rel=1e-6)
+    assert res["peak_speed_kmh"] == pytest.approx(peak, rel=1e-3)
     # the plan's own CoM speed over the same window bounds what the robot did
     plan_com = np.array([r.ref.com[0] for r in recs])
     plan_mean = (plan_com[land] - plan_com[lift]) / (t[land] - t[lift]) * 3.6
