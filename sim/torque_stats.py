@@ -1,0 +1,116 @@
+"""Torque figures of a run per joint group: saturation, peak demand, high-frequency share.
+
+Summary fields (each a table ``{"legs": ..., "torso": ..., "arms": ...}``; the legs include
+the ankles, the arms the grippers), over the ticks from ``SKIP_S`` on (the standing start
+excluded):
+
+- ``torque_saturation_pct``: share of ticks (%) in which some joint of the group applies its
+  motor limit: the PD drive's clip acts there (the ID QP's own torques are within the
+  limits, see ``control.id_qp``).
+- ``torque_demand_peak``: the largest |tau_des| / limit over the group's joints and ticks,
+  tau_des the ID QP's torque (before the PD feedback).
+- ``torque_hf_share``: the share of the applied torques' variance above ``HF_CUT_HZ``: per
+  joint the power spectrum of its mean-removed torque (numpy FFT of the whole record), the
+  group's power above the cut over its total, pooled over its joints (Parseval: the total is
+  the variance times the record length).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: the groups reported, and the description's joint groups each pools
+GROUPS: dict[str, tuple[str, ...]] = {
+    "legs": ("legs",),
+    "torso": ("torso",),
+    "arms": ("arms", "grippers"),
+}
+#: start of the evaluated ticks (s): the standing start settles in the first half second
+SKIP_S = 0.5
+#: frequency above which a torque's variance counts as high-frequency (Hz)
+HF_CUT_HZ = 20.0
+
+
+def group_columns(
+    joint_groups: dict[str, tuple[str, ...]], joint_names: tuple[str, ...]
+) -> dict[str, np.ndarray]:
+    """Column indices (into per-joint arrays ordered as ``joint_names``) of each reported
+    group, from a robot's ``joint_groups`` (``models.RobotDescription.joint_groups``); groups
+    without joints are left out."""
+    out = {}
+    for name, parts in GROUPS.items():
+        members = {j for p in parts for j in joint_groups.get(p, ())}
+        cols = np.array([i for i, n in enumerate(joint_names) if n in members], dtype=int)
+        if cols.size:
+            out[name] = cols
+    return out
+
+
+def saturation_pct(tau: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
+    """% of the rows of ``tau`` (n, n_joints) in which some joint of ``cols`` is at its
+    ``limit`` (n_joints,) (within 1e-9 relative)."""
+    if tau.shape[0] == 0:
+        return 0.0
+    at = np.abs(tau[:, cols]) >= limit[cols] * (1.0 - 1e-9)
+    return float(100.0 * np.mean(np.any(at, axis=1)))
+
+
+def demand_peak(tau_des: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
+    """max |tau_des| / limit over the rows of ``tau_des`` (n, n_joints) and the joints
+    ``cols``."""
+    if tau_des.shape[0] == 0:
+        return 0.0
+    return float(np.max(np.abs(tau_des[:, cols]) / limit[cols]))
+
+
+def hf_share(tau: np.ndarray, dt: float, cols: np.ndarray, cut_hz: float = HF_CUT_HZ) -> float:
+    """Share (0..1) of the variance of the torques ``tau[:, cols]`` (n, n_joints; period
+    ``dt`` s) at frequencies above ``cut_hz``, pooled over the joints; 0 for constant
+    torques."""
+    x = tau[:, cols]
+    if x.shape[0] < 2:
+        return 0.0
+    x = x - x.mean(axis=0)
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    f = np.fft.rfftfreq(x.shape[0], dt)
+    # one-sided spectrum: the bins other than 0 and Nyquist stand for two
+    weight = np.full(f.shape, 2.0)
+    weight[0] = 1.0
+    if x.shape[0] % 2 == 0:
+        weight[-1] = 1.0
+    total = float(np.sum(weight[:, None] * power))
+    if total <= 0.0:
+        return 0.0
+    return float(np.sum((weight[:, None] * power)[f > cut_hz]) / total)
+
+
+@dataclass
+class TorqueTrace:
+    """Per-tick joint torques of a run (preallocated, filled by the run loop): ``tau_des``
+    (the ID QP's) and ``tau_applied`` (what the motors applied), (n, n_joints) each."""
+
+    tau_des: np.ndarray
+    tau_applied: np.ndarray
+
+    @classmethod
+    def allocate(cls, n: int, n_joints: int) -> TorqueTrace:
+        return cls(np.zeros((n, n_joints)), np.zeros((n, n_joints)))
+
+    def add(self, k: int, tau_des: np.ndarray, tau_applied: np.ndarray) -> None:
+        self.tau_des[k] = tau_des
+        self.tau_applied[k] = tau_applied
+
+    def summary(
+        self, n: int, dt: float, limit: np.ndarray, columns: dict[str, np.ndarray]
+    ) -> dict[str, dict[str, float]]:
+        """The three summary fields (module docstring) of the first ``n`` ticks; ``limit``
+        (n_joints,) the motor limits (N m), ``columns`` from :func:`group_columns`."""
+        k0 = min(int(round(SKIP_S / dt)), n)
+        des, app = self.tau_des[k0:n], self.tau_applied[k0:n]
+        return {
+            "torque_saturation_pct": {g: saturation_pct(app, limit, c) for g, c in columns.items()},
+            "torque_demand_peak": {g: demand_peak(des, limit, c) for g, c in columns.items()},
+            "torque_hf_share": {g: hf_share(app, dt, c) for g, c in columns.items()},
+        }

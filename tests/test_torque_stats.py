@@ -1,0 +1,91 @@
+"""The run summary's torque figures on synthetic torque traces whose answers are known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.torque_stats import (
+    TorqueTrace,
+    demand_peak,
+    group_columns,
+    hf_share,
+    saturation_pct,
+)
+
+DT = 1e-3
+
+
+def test_saturation_counts_ticks_with_any_joint_of_the_group_at_its_limit():
+    limit = np.array([10.0, 5.0, 1.0])
+    tau = np.zeros((200, 3))
+    tau[0:50, 0] = 10.0  # joint 0 at +limit for 50 ticks
+    tau[40:90, 1] = -5.0  # joint 1 at -limit for 50 ticks, 10 of them with joint 0
+    tau[:, 2] = 0.999  # joint 2 just inside: never at its limit
+    tau[100:110, 0] = 9.99
+    assert saturation_pct(tau, limit, np.array([0, 1])) == pytest.approx(100.0 * 90 / 200)
+    assert saturation_pct(tau, limit, np.array([0])) == pytest.approx(25.0)
+    assert saturation_pct(tau, limit, np.array([2])) == 0.0
+
+
+def test_demand_peak_is_the_largest_ratio_to_the_limit():
+    limit = np.array([10.0, 2.0])
+    tau = np.zeros((50, 2))
+    tau[7, 0] = -15.0  # 1.5
+    tau[30, 1] = 4.0  # 2.0
+    assert demand_peak(tau, limit, np.array([0, 1])) == pytest.approx(2.0)
+    assert demand_peak(tau, limit, np.array([0])) == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("n", [2000, 2001])
+def test_hf_share_of_two_sines_is_their_variance_ratio(n):
+    """5 Hz of amplitude 3 plus 50 Hz of amplitude 1 on a mean of 7: the share above 20 Hz
+    is 1 / (9 + 1) (each sine's variance is half its squared amplitude) for a record of whole
+    periods; an odd length (whole periods missing by one tick) stays within 1e-3."""
+    t = np.arange(n) * DT
+    tau = np.stack([7.0 + 3.0 * np.sin(2 * np.pi * 5 * t) + np.sin(2 * np.pi * 50 * t)], axis=1)
+    tol = 1e-9 if n == 2000 else 1e-3
+    assert hf_share(tau, DT, np.array([0])) == pytest.approx(0.1, abs=tol)
+    # pooled over joints: a second joint with only the slow sine of amplitude 3 adds 4.5
+    both = np.hstack([tau, 3.0 * np.sin(2 * np.pi * 5 * t)[:, None]])
+    assert hf_share(both, DT, np.array([0, 1])) == pytest.approx(0.5 / 9.5, abs=tol)
+    assert hf_share(np.full((n, 1), 3.0), DT, np.array([0])) == 0.0
+
+
+def test_hf_share_of_a_switching_torque():
+    """A torque switching between +-1 every tick (500 Hz) is all high frequency; one
+    switching every 100 ms (a 5 Hz square wave) has the odd harmonics above 20 Hz: 5, 25, 35
+    ... Hz, power 1/k^2, so 1 - 8/pi^2 (1 + 1/9) = 0.0994 of it is above 20 Hz (the
+    harmonics 25 Hz and up)."""
+    n = 4000
+    fast = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)[:, None]
+    assert hf_share(fast, DT, np.array([0])) == pytest.approx(1.0)
+    square = np.where((np.arange(n) // 100) % 2 == 0, 1.0, -1.0)[:, None]
+    expected = 1.0 - 8.0 / np.pi**2 * (1.0 + 1.0 / 9.0)
+    assert hf_share(square, DT, np.array([0])) == pytest.approx(expected, abs=2e-3)
+
+
+def test_group_columns_and_trace_summary_skip_the_standing_start():
+    groups = {"legs": ("l1", "l2"), "torso": ("t1",), "arms": ("a1",), "grippers": ("g1",),
+              "head": ("h1",)}  # fmt: skip
+    names = ("a1", "l1", "h1", "t1", "g1", "l2")
+    cols = group_columns(groups, names)
+    assert {k: v.tolist() for k, v in cols.items()} == {
+        "legs": [1, 5],
+        "torso": [3],
+        "arms": [0, 4],
+    }
+    limit = np.full(6, 10.0)
+    tr = TorqueTrace.allocate(1500, 6)
+    for k in range(1500):
+        des = np.zeros(6)
+        des[1] = 30.0 if k < 500 else 8.0  # over its limit only in the first 0.5 s
+        applied = np.clip(des, -limit, limit)
+        applied[3] = 10.0 if k % 4 == 0 else 0.0  # torso at its limit in 1 tick of 4
+        tr.add(k, des, applied)
+    s = tr.summary(1500, DT, limit, cols)
+    assert s["torque_demand_peak"] == {"legs": 0.8, "torso": 0.0, "arms": 0.0}
+    assert s["torque_saturation_pct"] == {"legs": 0.0, "torso": 25.0, "arms": 0.0}
+    # a 250 Hz pulse train: its fundamental and harmonics are all above 20 Hz
+    assert s["torque_hf_share"]["torso"] == pytest.approx(1.0)
+    assert s["torque_hf_share"]["legs"] == 0.0
