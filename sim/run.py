@@ -138,6 +138,9 @@ def run_scenario(
         "qp_failures",
         "dynamics_filter_mm",
         "real_time_factor",
+        "torque_saturation_pct",
+        "torque_demand_peak",
+        "torque_hf_share",
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:

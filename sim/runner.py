@@ -43,6 +43,7 @@ from sim.mjmodel import build_mujoco_model
 from sim.progress import Progress
 from sim.record import TickRecord
 from sim.summary import RunTrace, summarize
+from sim.torque_stats import TorqueTrace, group_columns
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,8 @@ class Simulation:
         n_ticks = int(round((plan.duration + opt.settle_s) / self.dt)) + 1
         self.n_ticks = n_ticks
         self.trace = RunTrace.allocate(n_ticks)
+        self.torques = TorqueTrace.allocate(n_ticks, self.jmap.n_joints)
+        self._torque_columns = group_columns(robot.joint_groups, tuple(self.pin_model.names[2:]))
         self.records: list[TickRecord] = []
         say("the robot settles on its soles")
         self._init_state()
@@ -275,6 +278,7 @@ class Simulation:
         self.last_applied = applied
         meas = self.contact.body_contacts(d)
         self._contact_meas = (meas[0].in_contact, meas[1].in_contact)
+        self.torques.add(self.k, out.tau_des, applied)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1
@@ -441,7 +445,7 @@ class Simulation:
         wall = time.perf_counter() - t0
         if bar is not None:
             bar.finish(self.k, self.k * self.dt)
-        return summarize(
+        summary = summarize(
             self.trace,
             self.k,
             self.dt,
@@ -453,3 +457,5 @@ class Simulation:
             qp_failures=self.controller.qp.failures,
             step_period_s=step_period_s,
         )
+        summary.update(self.torques.summary(self.k, self.dt, self.tau_limit, self._torque_columns))
+        return summary
