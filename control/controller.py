@@ -108,6 +108,8 @@ class ControllerParams:
     contact: ContactParams = field(default_factory=ContactParams)
     qp: IdQpParams = field(default_factory=IdQpParams)
     pd_gains: tuple[tuple[str, float, float], ...] = ()
+    #: joint groups whose torques the ID QP bounds (``IdQpParams.torque_fraction``)
+    qp_torque_groups: tuple[str, ...] = ("legs", "torso", "arms", "grippers", "head")
     qp_backend: str = DEFAULT_BACKEND
 
 
@@ -319,7 +321,12 @@ class WholeBodyController:
         base = model.frames[self.ik.base_id]
         at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
         self._base_fid = self.ik.base_id if at_root else None
-        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs())
+        lim = np.asarray(tau_limit, dtype=float)
+        bounded = np.array([robot.joint_group(n) in p.qp_torque_groups for n in self.joints.names])
+        qp_tau = None
+        if p.qp.torque_fraction > 0.0 and bounded.any():
+            qp_tau = np.where(bounded, p.qp.torque_fraction * lim, 1e9)
+        self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
         self.mass = float(pin.computeTotalMass(model))
         self._packed_params: ControllerParams | None = None
         self._centroidal = np.empty(9)

@@ -48,6 +48,10 @@ class IdQpParams:
     f_min: float = 0.0  # N, unilateral bound
     cop_margin: float = 0.95  # fraction of the contact region the CoP may use
     line_tolerance_m: float = 0.003  # half-width of the CoP band on a rolling foot's line
+    #: the QP's joint torques stay within this fraction of the motor limits (0: no torque
+    #: rows, the default: with them Talos's fast walks fall, see docs/controller.md); the
+    #: rest of the limit is room for the PD feedback on top
+    torque_fraction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -244,6 +248,9 @@ class IdQp:
         self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
+        #: ticks whose torque bounds conflicted with contact and floating base: solved again
+        #: without them (the PD clip then bounds the torques)
+        self.torque_relaxed = 0
         self.last_result: QpSolution | None = None
         backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
 
@@ -351,9 +358,23 @@ class IdQp:
         return P, q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpSolution]:
-        """Solve; returns (x (n,), result). On failure x is the last feasible solution."""
+        """Solve; returns (x (n,), result). On failure x is the last feasible solution.
+
+        Priorities: the floating-base equations, the loaded soles' contact and their cones
+        are hard; the torque bounds are hard too unless they conflict with them: then the
+        tick is solved again without them (counted in ``torque_relaxed``). The accelerations
+        and wrenches are tracked in the cost, so they give way to the bounds."""
         self.build(inp)
         res = self.backend.solve(self._problem)
+        if res.status != "solved" and self.tau_limit is not None:
+            t = 18 + 2 * N_CONE_ROWS
+            lo, hi = self._lo[t:].copy(), self._hi[t:].copy()
+            self._lo[t:], self._hi[t:] = -np.inf, np.inf
+            relaxed = self.backend.solve(self._problem)
+            self._lo[t:], self._hi[t:] = lo, hi
+            if relaxed.status == "solved":
+                self.torque_relaxed += 1
+                res = relaxed
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x

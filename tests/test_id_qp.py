@@ -234,3 +234,43 @@ def test_a_raising_solver_is_an_error_solution():
     )
     assert res.status == "error" and res.x is None
     assert res.message == "broken: ArithmeticError: pivot 0"
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp"])
+def test_torque_bounds_hold_where_the_unbounded_qp_exceeds_them(talos, backend):
+    """A tick whose unbounded solution needs more than the limits (limits set to 60 % of its
+    largest joint torques): with the torque rows every joint torque is within its limit,
+    and the floating-base equations (RNEA), the contact accelerations and the cones still
+    hold."""
+    model, q0, feet, legs = talos
+    params = IdQpParams()
+    q, v, data, inp = make_input(model, q0, feet, seed=7)
+    free = IdQp(model.nv, make_backend(backend), params, legs)
+    x0, res = free.solve(inp)
+    assert res.status == "solved"
+    tau0 = free.torques(inp, x0)[6:]
+    limit = np.maximum(0.6 * np.abs(tau0), 1.0)
+    assert np.sum(np.abs(tau0) > limit) >= 3  # several joints need more than their limit
+    qp = IdQp(model.nv, make_backend(backend), params, legs, limit)
+    x, res = qp.solve(inp)
+    assert res.status == "solved" and qp.torque_relaxed == 0
+    tol = 3e-5 if backend == "osqp" else 1e-6
+    tau = check_solution(model, q, v, data, inp, x, params, feet, tol)[6:]
+    # OSQP's eps 1e-5 is relative to the rows' scale (M qdd, J^T w: hundreds of N m)
+    tol_tau = 5e-4 if backend == "osqp" else 1e-6
+    assert np.all(np.abs(tau) <= limit + tol_tau * np.abs(tau0).max())
+    np.testing.assert_allclose(qp.torques(inp, x)[6:], tau, atol=1e-6 * np.abs(tau).max())
+
+
+def test_torque_bounds_that_conflict_with_contact_are_relaxed(talos):
+    """Limits no torque can meet together with the contacts (joint torques of 1e-3 N m leave
+    only the contact wrenches that give the soles their accelerations, and those leave the
+    friction pyramid of mu = 0.01): the QP is solved again without the torque bounds instead of
+    failing, and the tick is counted."""
+    model, q0, feet, legs = talos
+    q, v, data, inp = make_input(model, q0, feet, seed=7)
+    params = IdQpParams(mu=0.01)
+    qp = IdQp(model.nv, make_backend("daqp"), params, legs, np.full(model.nv - 6, 1e-3))
+    x, res = qp.solve(inp)
+    assert res.status == "solved" and qp.failures == 0 and qp.torque_relaxed == 1
+    check_solution(model, q, v, data, inp, x, params, feet)

@@ -265,3 +265,34 @@ def test_summary_equals_recomputation_from_records(walks, name):
         assert s["zmp_peak_mm"][key] == pytest.approx(again["zmp_peak_mm"][key], rel=1e-12)
     assert s["weight_rms"] == pytest.approx(again["weight_rms"], rel=1e-9)
     assert s["weight_peak"] == pytest.approx(again["weight_peak"], rel=1e-12)
+
+
+#: talos_short_heeltoe's torque figures (sim.torque_stats; default controller, the ID QP
+#: without torque rows), measured 0.018 / 0 / 2.93 % of ticks at a limit and 0.007 / 0.120 /
+#: 0.052 of the variance above 20 Hz (legs / torso / arms); bounds x 1.3, or + 0.5 % and
+#: + 0.01 where larger
+TORQUE_SATURATION_PCT = {"legs": 0.52, "torso": 0.5, "arms": 3.81}
+TORQUE_HF_SHARE = {"legs": 0.017, "torso": 0.156, "arms": 0.068}
+
+
+def test_heel_to_toe_torques_within_bounds(walks):
+    """The share of ticks with a joint at its motor limit (where the PD clip acts) and the
+    share of torque variance above 20 Hz, per joint group, on the short heel-to-toe walk;
+    the figures are also recomputed here from the records' applied torques."""
+    from sim.torque_stats import SKIP_S
+
+    w = walks["talos_short_heeltoe"]
+    s = w.summary
+    print(f"\n{s['torque_saturation_pct']} {s['torque_hf_share']} {s['torque_demand_peak']}")
+    for g, bound in TORQUE_SATURATION_PCT.items():
+        assert s["torque_saturation_pct"][g] < bound, g
+    for g, bound in TORQUE_HF_SHARE.items():
+        assert s["torque_hf_share"][g] < bound, g
+    robot = models.get_robot("talos")
+    model = models.build_pinocchio(robot)
+    arms = [i for i, n in enumerate(model.names[2:]) if n in robot.arms + robot.grippers]
+    limit = model.effortLimit[6:]  # the URDF's efforts, the MuJoCo actuators' ctrlrange
+    applied = np.array([r.tau_applied for r in w.records if r.t >= SKIP_S - 1e-9])
+    assert np.all(np.abs(applied) <= limit + 1e-9)
+    at_limit = np.any(np.abs(applied[:, arms]) >= limit[arms] * (1.0 - 1e-9), axis=1)
+    assert 100.0 * at_limit.mean() == pytest.approx(s["torque_saturation_pct"]["arms"], abs=1e-9)
