@@ -35,6 +35,8 @@ _GROUP_MAP = "tuple[tuple[str, float], ...]"
 _GAIN_MAP = "tuple[tuple[str, float, float], ...]"
 #: annotation of the joint-name lists (``IkParams.locked_joints``)
 _NAMES = "tuple[str, ...] | None"
+#: annotation of the joint-group lists (``ControllerParams.qp_torque_groups``)
+_GROUP_NAMES = "tuple[str, ...]"
 
 
 def scenario_controller(sc: Any, base: ControllerParams | None = None) -> ControllerParams:
@@ -101,6 +103,10 @@ def _value(value: Any, kind: str, current: Any, field_name: str, path: str) -> A
             kp, kd = (_number(x, f"{field_name}.{k}", path) for x in v)
             out.append((str(k), kp, kd))
         return tuple(out)
+    if kind == _GROUP_NAMES:
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise ScenarioError(path, field_name, f"must be a list of joint groups, got {value!r}")
+        return tuple(value)
     if kind == _NAMES:
         if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
             raise ScenarioError(path, field_name, f"must be a list of joint names, got {value!r}")
