@@ -444,20 +444,27 @@ class _Validator:
     ) -> None:
         """The eq. (19) limits must be reachable by the sole (tip pitch minus the margin)."""
         from planner.bounds import pitch_limits_eq19
+        from planner.footsteps import step_lengths
 
         margin_deg = dict(planner.cost).get("pitch_margin_deg", cost_keys()["pitch_margin_deg"])
         lower, upper = pitch_limits_eq19(
             footsteps, planner.l_flat, planner.k_heel_deg_per_m, planner.k_toe_deg_per_m
         )
-        for side, lim, tip, arc in (
-            ("toe", float(upper.max()), sole.max_pitch_toe, "toe_arc_length"),
-            ("heel", float(-lower.min()), sole.max_pitch_heel, "heel_arc_length"),
-        ):
+        ls = step_lengths(footsteps)
+        i_toe, i_heel = int(upper.argmax()), int(lower.argmin())
+        for side, i, lim, tip, arc, where in (
+            ("toe", i_toe, float(upper[i_toe]), sole.max_pitch_toe, "toe_arc_length",
+             f"its toe-off before the {ls[i_toe]:.2f} m step to footstep {i_toe + 1}"),
+            ("heel", i_heel, float(-lower[i_heel]), sole.max_pitch_heel, "heel_arc_length",
+             f"its heel strike after the {ls[max(i_heel - 1, 0)]:.2f} m step from footstep "
+             f"{i_heel - 1}"),
+        ):  # fmt: skip
             reach = math.degrees(tip) - margin_deg
             if math.degrees(lim) > reach + 1e-9:
                 self.fail(
                     f"planner.k_{side}_deg_per_m",
-                    f"the {side} pitch limit of eq. (19) reaches {math.degrees(lim):.1f} deg but "
+                    f"the {side} pitch limit of eq. (19) reaches {math.degrees(lim):.1f} deg at "
+                    f"footstep {i} ({footsteps[i].foot}: {where}) but "
                     f"the {sole.kind} sole reaches {reach:.1f} deg (tip "
                     f"{math.degrees(tip):.1f} deg minus pitch_margin_deg {margin_deg:g}); "
                     f"lower k_{side}_deg_per_m or raise l_flat or sole.{arc}",

@@ -33,6 +33,21 @@ def scenario_robot(sc: Any) -> Any:
         ) from None
 
 
+def check_scenario(sc: Any) -> list[str]:
+    """Check the tables of scenario ``sc`` that the planner carries untouched: ``[robot]``
+    (when it names a robot) and ``[controller]``; a one-line ScenarioError at the first
+    mistake. Returns what was checked (for ``heeltoe check``)."""
+    from sim.controller_config import scenario_controller
+
+    checked = ["[planner], [sole], the walk (loaded)"]
+    if sc.robot:
+        robot = scenario_robot(sc)
+        checked.append(f"[robot] name = {robot.name!r}")
+    scenario_controller(sc)
+    checked.append(f"[controller] ({len(sc.controller)} overrides)")
+    return checked
+
+
 def dynamics_filter_params(passes: int | None) -> Any:
     """``DynamicsFilterParams`` with ``passes`` iterations (None: the default); a negative
     count is a one-line HeeltoeError naming ``--dynamics-filter``."""

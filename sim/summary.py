@@ -2,6 +2,9 @@
 
 Definitions:
 
+- ``duration_s``: the simulated time. A completed run simulates the plan and then
+  ``RunOptions.settle_s`` (0.5 s) more, standing on the plan's last sample so that the robot
+  comes to rest: its ``duration_s`` is the plan's duration + settle_s + one tick.
 - The walking direction: the direction in which the midpoint of the two REFERENCE feet moves,
   averaged over one stride (two step periods of ssp + dsp; the record is extended by its end
   values), so it follows a walk that turns. A body's distance walked sums each tick's

@@ -109,6 +109,8 @@ def test_summary_matches_records(recorded):
     sc, sim, res = recorded
     recs = sim.records
     assert not res["fell"] and len(recs) == sim.n_ticks
+    # the plan, then settle_s standing on its last sample
+    assert res["duration_s"] == pytest.approx(sim.plan.duration + sim.options.settle_s + sim.dt)
     t = np.array([r.t for r in recs])
     base_x = np.array([r.base_pos[0] for r in recs])
     com_x = np.array([r.com_meas[0] for r in recs])

@@ -223,3 +223,23 @@ def test_docs_document_every_key_and_default():
     }
     for key, default in cost_keys().items():
         assert float(rows[f"`{key}`"][2]) == float(default), key
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field", "at"),
+    [
+        ("k_toe_deg_per_m = 120.0", "k_toe_deg_per_m = 300.0", "planner.k_toe_deg_per_m", 1),
+        ("k_heel_deg_per_m = 40.0", "k_heel_deg_per_m = 300.0", "planner.k_heel_deg_per_m", 2),
+    ],
+)
+def test_unreachable_pitch_names_the_footstep(old, new, field, at):
+    """The eq. (19) limit is largest around the longest step: toe-off at the footstep it
+    starts from, heel strike at the one it lands on."""
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(FIG8.replace(old, new, 1), "fig8.toml")
+    assert e.value.field == field and "\n" not in str(e.value)
+    lengths = load_scenario(SCENARIOS / "paper_fig8.toml").walk.step_lengths
+    j = max(range(len(lengths)), key=lambda i: lengths[i])  # step j: footstep j+1 -> j+2
+    foot = load_scenario(SCENARIOS / "paper_fig8.toml").footsteps[j + at].foot
+    assert f"at footstep {j + at} ({foot}: " in e.value.problem
+    assert f"{lengths[j]:.2f} m step" in e.value.problem

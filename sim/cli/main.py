@@ -11,7 +11,7 @@ import sys
 from planner.errors import HeeltoeError
 
 #: Sub-commands in the order ``heeltoe --help`` lists them.
-COMMANDS = ("scenarios", "plan", "model", "run", "torques", "replay", "plot", "info")
+COMMANDS = ("scenarios", "check", "plan", "model", "run", "torques", "replay", "plot", "info")
 
 
 def build_parser() -> argparse.ArgumentParser:

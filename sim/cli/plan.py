@@ -100,6 +100,7 @@ def summary_lines(p) -> list[str]:  # noqa: ANN001 (planner.plan.Plan)
 def run(args: argparse.Namespace) -> int:
     from planner.plan import plan
     from planner.scenario import load_scenario
+    from sim.run import check_scenario
 
     if not (math.isfinite(args.dt) and args.dt > 0.0):
         raise HeeltoeError(f"--dt: {args.dt!r}; must be a step > 0 s")
@@ -114,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
                 f"--plot {args.plot}: unknown image type; allowed: {', '.join(sorted(kinds))}"
             )
     sc = load_scenario(scenarios.resolve(args.scenario))
+    check_scenario(sc)  # the tables the planner carries untouched, too
     p = plan(sc, solver=args.solver)
     arrays = p.to_arrays(args.dt) if out else None
     for line in summary_lines(p):
