@@ -117,16 +117,7 @@ class Simulation:
         say("setting up the controller (its kernels compile on the first run, about 15 s)")
         region = SoleRegion(-sole.l_heel, sole.l_toe, 0.5 * sole.width)
         self.controller = WholeBodyController(
-            self.pin_model,
-            feet,
-            robot.base_link,
-            q_ref,
-            region,
-            tau_limit,
-            self.dt,
-            opt.controller,
-            ankle_joints=tuple(j for f in robot.feet for j in f.leg_joints[-2:]),
-            sole_profile=sole,
+            self.pin_model, robot, q_ref, region, tau_limit, self.dt, opt.controller
         )
         # the plan's CoM corrected for the whole-body dynamics of the IK's motion
         passes = opt.dynamics_filter.iterations
