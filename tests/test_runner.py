@@ -47,6 +47,9 @@ SUMMARY_KEYS = (
     "qp_failures",
     "dynamics_filter_mm",
     "real_time_factor",
+    "torque_saturation_pct",
+    "torque_demand_peak",
+    "torque_hf_share",
 )
 
 
