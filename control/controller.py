@@ -84,10 +84,13 @@ class ContactParams:
     ``early_touchdown``: a swing foot that the plan lowers and that already touches the
     ground is loaded with a zero desired wrench (see :meth:`WholeBodyController.step`).
     ``rolling_pitch_rad``: above this planned |pitch| a foot's contact region is its contact
-    line instead of the flat rectangle."""
+    line instead of the flat rectangle; ``rolling_blend_rad`` > 0: the region shrinks from the
+    rectangle to the line over this much more pitch (linearly in |pitch|), so that the
+    contact's constraints change continuously instead of switching in one tick."""
 
     early_touchdown: bool = True
     rolling_pitch_rad: float = 0.005
+    rolling_blend_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -108,9 +111,36 @@ class ControllerParams:
     contact: ContactParams = field(default_factory=ContactParams)
     qp: IdQpParams = field(default_factory=IdQpParams)
     pd_gains: tuple[tuple[str, float, float], ...] = ()
-    #: joint groups whose torques the ID QP bounds (``IdQpParams.torque_fraction``)
-    qp_torque_groups: tuple[str, ...] = ("legs", "torso", "arms", "grippers", "head")
+    #: (joint group, share of its motors' limits) replacing ``QP_TORQUE_LIMITS`` group by
+    #: group: the ID QP's torques stay within that share of the limits (0: no bound)
+    qp_torque_limits: tuple[tuple[str, float], ...] = ()
     qp_backend: str = DEFAULT_BACKEND
+
+
+#: the ID QP's torque bounds by joint group, as shares of the motors' limits (groups not
+#: listed: no bound; the drive clips at the limits anyway)
+QP_TORQUE_LIMITS: dict[str, float] = {}
+
+
+def qp_torque_bounds(
+    robot: RobotDescription,
+    names: tuple[str, ...],
+    tau_limit: np.ndarray,
+    params: ControllerParams,
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The ID QP's torque bounds (n_j,) (N m; 1e9 where a joint's group has none) and the PD
+    torque they keep room for (n_j,) (``IdQpParams.pd_share`` of the limits where bounded,
+    0 elsewhere), from ``QP_TORQUE_LIMITS`` with ``params.qp_torque_limits``; (None, None)
+    when no joint is bounded. ``names``: the joints, in the order of ``tau_limit``."""
+    shares = dict(QP_TORQUE_LIMITS)
+    shares.update(params.qp_torque_limits)
+    share = np.array([shares.get(robot.joint_group(n), 0.0) for n in names])
+    bounded = share > 0.0
+    if not bounded.any():
+        return None, None
+    bounds = np.where(bounded, share * tau_limit, 1e9)
+    room = np.where(bounded, params.qp.pd_share * tau_limit, 0.0)
+    return bounds, room
 
 
 @dataclass(frozen=True)
@@ -128,6 +158,7 @@ class ControlOutput:
 
     tau: np.ndarray  # PD + feed-forward, clipped: apply at the NEXT step
     tau_des: np.ndarray  # ID QP torque
+    tau_pd: np.ndarray  # the PD feedback's torque Kp e_q + Kd e_v (before the clip)
     q_des: np.ndarray  # (nq,) IK configuration
     v_des: np.ndarray  # (nv,) IK velocity
     wrench: np.ndarray  # (12,) QP contact wrenches [right; left]
@@ -322,10 +353,7 @@ class WholeBodyController:
         at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
         self._base_fid = self.ik.base_id if at_root else None
         lim = np.asarray(tau_limit, dtype=float)
-        bounded = np.array([robot.joint_group(n) in p.qp_torque_groups for n in self.joints.names])
-        qp_tau = None
-        if p.qp.torque_fraction > 0.0 and bounded.any():
-            qp_tau = np.where(bounded, p.qp.torque_fraction * lim, 1e9)
+        qp_tau, self._pd_room = qp_torque_bounds(robot, self.joints.names, lim, p)
         self.qp = IdQp(model.nv, make_backend(p.qp_backend), p.qp, self._leg_dofs(), qp_tau)
         self.mass = float(pin.computeTotalMass(model))
         self._packed_params: ControllerParams | None = None
@@ -369,12 +397,21 @@ class WholeBodyController:
         ``cop_sole`` (3,) (sole frame). ``R`` (3, 3): the measured sole rotation."""
         rot = yaw_rotation(rotation_yaw(R))
         s, p = self.sole, self.qp.params
+        c = self.params.contact
         hw = s.half_width * p.cop_margin
-        if abs(pitch) > self.params.contact.rolling_pitch_rad:
+        x_lo, x_hi = s.x_min * p.cop_margin, s.x_max * p.cop_margin
+        excess = abs(pitch) - c.rolling_pitch_rad
+        if excess > 0.0:
             r_c = np.array([cop_sole[0], 0.0, cop_sole[2]])
             tol = p.line_tolerance_m
-            return ContactGeometry(rot, np.array(mat_vec(R, r_c)), -tol, tol, -hw, hw)
-        return ContactGeometry(rot, _ZERO3, s.x_min * p.cop_margin, s.x_max * p.cop_margin, -hw, hw)
+            a = 1.0 if c.rolling_blend_rad <= 0.0 else min(excess / c.rolling_blend_rad, 1.0)
+            # about the contact point: from the rectangle (a = 0) to the line (a = 1)
+            lo = (1.0 - a) * (x_lo - cop_sole[0]) - a * tol
+            hi = (1.0 - a) * (x_hi - cop_sole[0]) + a * tol
+            return ContactGeometry(
+                rot, np.array(mat_vec(R, r_c)), min(lo, -tol), max(hi, tol), -hw, hw
+            )
+        return ContactGeometry(rot, _ZERO3, x_lo, x_hi, -hw, hw)
 
     def _pack_params(self) -> None:
         """The parameters of :func:`centroidal_targets` as arrays (again when ``params``
@@ -421,6 +458,9 @@ class WholeBodyController:
         tg = self._wrench_targets(sample, q, v, gyro, meas, q_des, v_des, a_ff)
         inp = self._foot_targets(sample, v, meas, tg, contact_meas)
         t2 = time.perf_counter()
+        tau_pd = pd_feedback(self.gains.kp, self.gains.kd, tg.e_q, tg.e_v)
+        if self._pd_room is not None:  # the torque bounds keep room for the PD torque
+            inp.tau_offset = np.clip(tau_pd, -self._pd_room, self._pd_room)
         x, res = self.qp.solve(inp)
         t3 = time.perf_counter()
         tau_des = self.qp.torques(inp, x)[6:]
@@ -430,9 +470,10 @@ class WholeBodyController:
         return ControlOutput(
             tau=tau,
             tau_des=tau_des,
+            tau_pd=tau_pd,
             q_des=q_des.copy(),
             v_des=v_des.copy(),
-            wrench=x[nv:].copy(),
+            wrench=x[nv : nv + 12].copy(),
             wrench_des=np.concatenate(inp.w_des),
             qp_status=res.status,
             qp_solve_time_s=res.solve_time_s,
@@ -619,3 +660,12 @@ class WholeBodyController:
         """tau = tau_des + Kp e_q + Kd e_v, clipped to the motor limits (applied a tick late
         by the caller)."""
         return pd_torque_from_errors(self.gains, self.tau_limit, tau_des, e_q, e_v)
+
+
+@njit(cache=True)
+def pd_feedback(kp, kd, e_q, e_v) -> np.ndarray:
+    """(n,) the PD drive's feedback torque Kp e_q + Kd e_v (N m) from the joint errors."""
+    out = np.empty(e_q.shape[0])
+    for j in range(out.shape[0]):
+        out[j] = kp[j] * e_q[j] + kd[j] * e_v[j]
+    return out

@@ -2,23 +2,36 @@
 
 Variables x = [qdd (nv,); w_r (6,); w_l (6,)]: generalized accelerations and the contact
 wrenches of both feet (world axes, moment about each measured sole-frame origin, see
-:mod:`control.wrench`). The number of variables is fixed (nv + 12) so that back ends with a
-fixed sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of
-contact is bounded to zero.
+:mod:`control.wrench`), and, with torque bounds, the slacks s_r, s_l (6,) of the feet's
+contact accelerations. The number of variables is fixed so that back ends with a fixed
+sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of contact
+is bounded to zero.
 
-    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2
+    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2 + w_s sum_i |s_i|^2
     s.t. M_b qdd + h_b = sum_i J_i,b^T w_i                (6 floating-base rows)
-         J_i qdd + Jd_i v = a_i,des                         (loaded feet: contact)
+         J_i qdd + Jd_i v = a_i,des (+ s_i)                 (loaded feet: contact)
          per loaded foot, in its contact frame (origin on the ground contact, yaw axes):
          F_z >= f_min, |F_x|, |F_y| <= mu F_z               (unilateral, friction pyramid)
          x_min F_z <= -N_y <= x_max F_z                     (CoP x in the contact region)
          y_min F_z <=  N_x <= y_max F_z                     (CoP y)
          |N_z| <= mu_z F_z                                  (yaw moment)
+         tau_lo <= M_j qdd + h_j - sum_i J_i,j^T w_i <= tau_hi   (with torque bounds)
 
 A flat foot's contact region is the rectangle of the sole's flat section; a foot rolling on
 its heel or toe touches the ground along a LINE (the contact line of the curved sole at
-x = d): its region is x_min = x_max = 0 about that line, within a small tolerance.
+x = d): its region is x_min = x_max = 0 about that line, within a small tolerance (or, blended, a
+band that shrinks from the rectangle to the line as the foot starts to roll).
 Output: tau = (M qdd + h - sum_i J_i^T w_i) on the actuated rows.
+
+Priorities with torque bounds: the floating-base rows, the cones and the torque bounds are
+hard; the contact accelerations are hard too (slacks fixed at 0) unless no torque within the
+bounds meets them: then the tick is solved again with the slacks free at the large weight w_s,
+a problem feasible on every tick (any tau within the bounds and any wrench in the cones, with
+qdd from the equations of motion, satisfies the hard rows); then the balance wrenches and the
+accelerations, by their weights. The bounds are never dropped. They keep room for the PD
+feedback that the drive adds on top: per joint [max(-L, -L - p), min(L, L - p)], L the bound
+and p the PD torque (clipped to a share of the limit by the caller), so that tau + p stays
+within L too.
 """
 
 from __future__ import annotations
@@ -48,10 +61,12 @@ class IdQpParams:
     f_min: float = 0.0  # N, unilateral bound
     cop_margin: float = 0.95  # fraction of the contact region the CoP may use
     line_tolerance_m: float = 0.003  # half-width of the CoP band on a rolling foot's line
-    #: the QP's joint torques stay within this fraction of the motor limits (0: no torque
-    #: rows, the default: with them Talos's fast walks fall, see docs/controller.md); the
-    #: rest of the limit is room for the PD feedback on top
-    torque_fraction: float = 0.0
+    #: weight of the contact-acceleration slacks with torque bounds ((m/s^2)^-2, (rad/s^2)^-2),
+    #: in the ticks whose bounds leave no torque that meets the contacts exactly
+    w_contact_slack: float = 1.0e6
+    #: share of each motor limit the PD feedback may take from the QP's torque bounds (its
+    #: torque is clipped to this for the bounds; the drive's clip handles the rest)
+    pd_share: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -208,6 +223,9 @@ class IdQpInput:
     w_des: tuple[np.ndarray, np.ndarray]  # (6,) desired wrenches
     loaded: tuple[bool, bool]
     geom: tuple[ContactGeometry | None, ContactGeometry | None]
+    #: (nv - 6,) the PD torque the drive adds to the QP's (N m): the torque bounds keep room
+    #: for it (None: zero)
+    tau_offset: np.ndarray | None = None
 
 
 class IdQp:
@@ -215,8 +233,9 @@ class IdQp:
 
     Constraint rows: 0:6 floating base, 6:12 and 12:18 the loaded feet's contact
     accelerations (equalities; free rows when the foot is not loaded), then 11 cone rows per
-    foot. The Hessian is diagonal (tracking of qdd_des and of the desired wrenches), so the
-    problem is well conditioned for every back end.
+    foot, then (with torque bounds) one row per joint. The Hessian is diagonal (tracking of
+    qdd_des and of the desired wrenches, the slacks), so the problem is well conditioned for
+    every back end.
     """
 
     def __init__(
@@ -229,13 +248,15 @@ class IdQp:
     ) -> None:
         """``leg_dofs``: the v indices that each foot's Jacobian depends on besides the base
         (structural sparsity for back ends with a fixed pattern; None: dense).
-        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows (None: no
-        torque rows; the PD output is clipped anyway)."""
+        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows, with
+        soft contact accelerations (None: no torque rows, hard contact rows; the PD output is
+        clipped anyway)."""
         self.nv = nv
         self.tau_limit = None if tau_limit is None else np.asarray(tau_limit, float)
         self.n_tau = 0 if tau_limit is None else nv - 6
         self.leg_dofs = leg_dofs
-        self.n = nv + 12
+        self.n_slack = 0 if tau_limit is None else 12
+        self.n = nv + 12 + self.n_slack
         self.backend = backend
         self._params = params or IdQpParams()
         p = self._params
@@ -248,9 +269,9 @@ class IdQp:
         self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
-        #: ticks whose torque bounds conflicted with contact and floating base: solved again
-        #: without them (the PD clip then bounds the torques)
-        self.torque_relaxed = 0
+        #: ticks whose contact accelerations gave way to the torque bounds (solved again with
+        #: the slacks free)
+        self.contact_relaxed = 0
         self.last_result: QpSolution | None = None
         backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
 
@@ -269,15 +290,18 @@ class IdQp:
         nv, n = self.nv, self.n
         mask = np.zeros((self.m, n), bool)
         mask[:6, :nv] = True
-        mask[:6, nv:] = True
+        mask[:6, nv : nv + 12] = True
         for i in range(2):
             cols = slice(nv + 6 * i, nv + 6 * i + 6)
             mask[6 + 6 * i : 12 + 6 * i, :nv] = True if self.leg_dofs is None else False
             if self.leg_dofs is not None:
                 mask[6 + 6 * i : 12 + 6 * i, :6] = True
                 mask[6 + 6 * i : 12 + 6 * i, self.leg_dofs[i]] = True
+            if self.n_slack:
+                s0 = nv + 12 + 6 * i
+                mask[6 + 6 * i : 12 + 6 * i, s0 : s0 + 6] |= np.eye(6, dtype=bool)
             mask[18 + N_CONE_ROWS * i : 18 + N_CONE_ROWS * (i + 1), cols] = True
-        mask[18 + 2 * N_CONE_ROWS :, :] = True  # torque rows (dense)
+        mask[18 + 2 * N_CONE_ROWS :, : nv + 12] = True  # torque rows (dense)
         return mask
 
     def _alloc(self) -> None:
@@ -286,15 +310,21 @@ class IdQp:
         self._P = np.zeros((n, n))
         self._Pd = self._P.reshape(-1)[:: n + 1]  # view on the diagonal
         self._Pd[:nv] = self._wq
+        self._Pd[nv + 12 :] = self.params.w_contact_slack
         self._neg_wq = -self._wq
         self._neg_wf = -self._wf
         self._q = np.zeros(n)
         self._C = np.zeros((m, n))
+        for i in range(self.n_slack // 6):  # J_i qdd - s_i = a_des - J' v
+            s0 = nv + 12 + 6 * i
+            self._C[6 + 6 * i : 12 + 6 * i, s0 : s0 + 6] = -np.eye(6)
         # bounds stacked as [lb; lo] and [ub; hi] (the layout daqp takes), used through views
         self._lower = np.full(n + m, -np.inf)
         self._upper = np.full(n + m, np.inf)
         self._lb, self._lo = self._lower[:n], self._lower[n:]
         self._ub, self._hi = self._upper[:n], self._upper[n:]
+        self._lb[nv + 12 :] = 0.0
+        self._ub[nv + 12 :] = 0.0
         self._loaded_prev: list[bool | None] = [None, None]
         self._problem = QpProblem(self._P, self._q, self._C, self._lower, self._upper)
 
@@ -347,34 +377,29 @@ class IdQp:
             write_cone_rows(cone, self._cone_S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
             hi[r0] = -p.f_min
         if self.tau_limit is not None:
-            # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
+            # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within the bounds
             C[tau_rows:, :nv] = inp.M[6:]
             for i in range(2):
                 if inp.loaded[i]:
                     c0 = nv + 6 * i
                     np.negative(inp.J[i][:, 6:].T, out=C[tau_rows:, c0 : c0 + 6])
-            np.subtract(-self.tau_limit, inp.h[6:], out=lo[tau_rows:])
-            np.subtract(self.tau_limit, inp.h[6:], out=hi[tau_rows:])
+            torque_row_bounds(self.tau_limit, inp.h, inp.tau_offset, lo[tau_rows:], hi[tau_rows:])
         return P, q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpSolution]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution.
 
-        Priorities: the floating-base equations, the loaded soles' contact and their cones
-        are hard; the torque bounds are hard too unless they conflict with them: then the
-        tick is solved again without them (counted in ``torque_relaxed``). The accelerations
-        and wrenches are tracked in the cost, so they give way to the bounds."""
+        With torque bounds the problem is feasible on every tick (module docstring); the
+        ticks whose contact accelerations gave way are counted in ``contact_relaxed``."""
         self.build(inp)
         res = self.backend.solve(self._problem)
-        if res.status != "solved" and self.tau_limit is not None:
-            t = 18 + 2 * N_CONE_ROWS
-            lo, hi = self._lo[t:].copy(), self._hi[t:].copy()
-            self._lo[t:], self._hi[t:] = -np.inf, np.inf
-            relaxed = self.backend.solve(self._problem)
-            self._lo[t:], self._hi[t:] = lo, hi
-            if relaxed.status == "solved":
-                self.torque_relaxed += 1
-                res = relaxed
+        if res.status != "solved" and self.n_slack:
+            s0 = self.nv + 12
+            self._lb[s0:], self._ub[s0:] = -np.inf, np.inf
+            res = self.backend.solve(self._problem)
+            self._lb[s0:], self._ub[s0:] = 0.0, 0.0
+            if res.status == "solved":
+                self.contact_relaxed += 1
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x
@@ -382,9 +407,11 @@ class IdQp:
         self.failures += 1
         if self.last_x is None:
             # nothing feasible yet: hold the desired accelerations and wrenches
-            x = np.concatenate(
-                (inp.qdd_des, inp.w_des[0] * inp.loaded[0], inp.w_des[1] * inp.loaded[1])
-            )
+            x = np.zeros(self.n)
+            x[: self.nv] = inp.qdd_des
+            for i in range(2):
+                if inp.loaded[i]:
+                    x[self.nv + 6 * i : self.nv + 6 * i + 6] = inp.w_des[i]
             return x, res
         return self.last_x, res
 
@@ -394,3 +421,15 @@ class IdQp:
         tau = np.empty(self.nv)
         generalized_forces(inp.M, inp.h, x, J_r, J_l, inp.loaded[0], inp.loaded[1], tau)
         return tau
+
+
+@njit(cache=True)
+def torque_row_bounds(limit, h, offset, lo, hi) -> None:
+    """The torque rows' bounds (nv - 6,) on M_j qdd - J_j^T w: the joint torque within
+    [max(-L, -L - p), min(L, L - p)] (L = ``limit``, p = ``offset``, None: 0), minus h_j."""
+    n = limit.shape[0]
+    for j in range(n):
+        L = limit[j]
+        p = 0.0 if offset is None else offset[j]
+        lo[j] = -L - min(p, 0.0) - h[6 + j]
+        hi[j] = L - max(p, 0.0) - h[6 + j]

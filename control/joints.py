@@ -45,10 +45,14 @@ class JointSetup:
 
 
 def override_problems(
-    robot: RobotDescription, pd_gains: tuple[tuple[str, float, float], ...], ik: IkParams
+    robot: RobotDescription,
+    pd_gains: tuple[tuple[str, float, float], ...],
+    ik: IkParams,
+    qp_torque_limits: tuple[tuple[str, float], ...] = (),
 ) -> list[tuple[str, str]]:
-    """(key, problem) of each override that does not fit ``robot``: a PD gain group or an
-    acceleration-limit joint group it does not have, a locked joint it does not have."""
+    """(key, problem) of each override that does not fit ``robot``: a PD gain group, an
+    acceleration-limit or torque-bound joint group it does not have, a locked joint it does
+    not have."""
     out = []
     gain_groups = sorted(robot.gain_groups)
     for group, _, _ in pd_gains:
@@ -61,6 +65,11 @@ def override_problems(
         if group not in joint_groups:
             allowed = ", ".join(joint_groups)
             out.append((f"ik.acc_limits.{group}", f"robot {robot.name!r} has no such joint "
+                        f"group; allowed: {allowed}"))  # fmt: skip
+    for group, _ in qp_torque_limits:
+        if group not in joint_groups:
+            allowed = ", ".join(joint_groups)
+            out.append((f"qp_torque_limits.{group}", f"robot {robot.name!r} has no such joint "
                         f"group; allowed: {allowed}"))  # fmt: skip
     for name in ik.locked_joints or ():
         if name not in robot.actuated_joints:
@@ -75,7 +84,7 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
         HeeltoeError: an override that does not fit the robot (:func:`override_problems`), a
             gain group without gains, or a joint of the model in no joint group.
     """
-    problems = override_problems(robot, params.pd_gains, params.ik)
+    problems = override_problems(robot, params.pd_gains, params.ik, params.qp_torque_limits)
     if problems:
         key, problem = problems[0]
         raise HeeltoeError(f"controller.{key}: {problem}")

@@ -8,7 +8,8 @@ against the parameter dataclasses and applies it. Keys are the field names of
 
 - numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
   strings for str fields;
-- a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``);
+- a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``)
+  and ``qp_torque_limits`` (``qp_torque_limits = { legs = 1.0, arms = 1.0 }``);
 - a table of [kp, kd] by PD gain group for ``pd_gains`` (``pd_gains = { arms = [150, 3] }``);
 - a list of joint names for ``ik.locked_joints``.
 
@@ -29,14 +30,13 @@ from control.controller import ControllerParams
 from control.joints import override_problems
 from planner.errors import ScenarioError
 
-#: annotation of the group -> number fields (``IkParams.acc_limits``)
+#: annotation of the group -> number fields (``IkParams.acc_limits``,
+#: ``ControllerParams.qp_torque_limits``)
 _GROUP_MAP = "tuple[tuple[str, float], ...]"
 #: annotation of the group -> (kp, kd) fields (``ControllerParams.pd_gains``)
 _GAIN_MAP = "tuple[tuple[str, float, float], ...]"
 #: annotation of the joint-name lists (``IkParams.locked_joints``)
 _NAMES = "tuple[str, ...] | None"
-#: annotation of the joint-group lists (``ControllerParams.qp_torque_groups``)
-_GROUP_NAMES = "tuple[str, ...]"
 
 
 def scenario_controller(sc: Any, base: ControllerParams | None = None) -> ControllerParams:
@@ -45,7 +45,8 @@ def scenario_controller(sc: Any, base: ControllerParams | None = None) -> Contro
     params = _apply(base or ControllerParams(), sc.controller, "controller", sc.path)
     name = sc.robot.get("name") if isinstance(sc.robot, dict) else None
     if isinstance(name, str) and name in models.list_robots():
-        problems = override_problems(models.get_robot(name), params.pd_gains, params.ik)
+        robot = models.get_robot(name)
+        problems = override_problems(robot, params.pd_gains, params.ik, params.qp_torque_limits)
         if problems:
             key, problem = problems[0]
             raise ScenarioError(sc.path, f"controller.{key}", problem)
@@ -103,10 +104,6 @@ def _value(value: Any, kind: str, current: Any, field_name: str, path: str) -> A
             kp, kd = (_number(x, f"{field_name}.{k}", path) for x in v)
             out.append((str(k), kp, kd))
         return tuple(out)
-    if kind == _GROUP_NAMES:
-        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
-            raise ScenarioError(path, field_name, f"must be a list of joint groups, got {value!r}")
-        return tuple(value)
     if kind == _NAMES:
         if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
             raise ScenarioError(path, field_name, f"must be a list of joint names, got {value!r}")

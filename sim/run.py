@@ -156,6 +156,7 @@ def run_scenario(
         "torque_saturation_pct",
         "torque_demand_peak",
         "torque_hf_share",
+        "torque_clip_pct",
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:

@@ -5,8 +5,9 @@ the ankles, the arms the grippers), over the ticks from ``SKIP_S`` on (the stand
 excluded):
 
 - ``torque_saturation_pct``: share of ticks (%) in which some joint of the group applies its
-  motor limit: the PD drive's clip acts there (the ID QP's own torques are within the
-  limits, see ``control.id_qp``).
+  motor limit (the ID QP's torque bound at the limit, or the PD drive's clip).
+- ``torque_clip_pct``: share of ticks (%) in which the PD drive's clip acts on some joint of
+  the group: the ID QP's torque plus the PD feedback exceeds the limit.
 - ``torque_demand_peak``: the largest |tau_des| / limit over the group's joints and ticks,
   tau_des the ID QP's torque (before the PD feedback).
 - ``torque_hf_share``: the share of the applied torques' variance above ``HF_CUT_HZ``: per
@@ -57,6 +58,16 @@ def saturation_pct(tau: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> floa
     return float(100.0 * np.mean(np.any(at, axis=1)))
 
 
+def clip_pct(tau_des: np.ndarray, tau_pd: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
+    """% of the rows in which some joint of ``cols`` has |tau_des + tau_pd| above its
+    ``limit`` (n_joints,) (1e-9 relative): where the drive's clip changes the torque;
+    ``tau_des``, ``tau_pd`` (n, n_joints)."""
+    if tau_des.shape[0] == 0:
+        return 0.0
+    over = np.abs(tau_des[:, cols] + tau_pd[:, cols]) > limit[cols] * (1.0 + 1e-9)
+    return float(100.0 * np.mean(np.any(over, axis=1)))
+
+
 def demand_peak(tau_des: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
     """max |tau_des| / limit over the rows of ``tau_des`` (n, n_joints) and the joints
     ``cols``."""
@@ -89,18 +100,21 @@ def hf_share(tau: np.ndarray, dt: float, cols: np.ndarray, cut_hz: float = HF_CU
 @dataclass
 class TorqueTrace:
     """Per-tick joint torques of a run (preallocated, filled by the run loop): ``tau_des``
-    (the ID QP's) and ``tau_applied`` (what the motors applied), (n, n_joints) each."""
+    (the ID QP's), ``tau_applied`` (what the motors applied) and ``tau_pd`` (the PD
+    feedback added to ``tau_des`` before the clip), (n, n_joints) each."""
 
     tau_des: np.ndarray
     tau_applied: np.ndarray
+    tau_pd: np.ndarray
 
     @classmethod
     def allocate(cls, n: int, n_joints: int) -> TorqueTrace:
-        return cls(np.zeros((n, n_joints)), np.zeros((n, n_joints)))
+        return cls(np.zeros((n, n_joints)), np.zeros((n, n_joints)), np.zeros((n, n_joints)))
 
-    def add(self, k: int, tau_des: np.ndarray, tau_applied: np.ndarray) -> None:
+    def add(self, k: int, tau_des: np.ndarray, tau_applied: np.ndarray, tau_pd: np.ndarray) -> None:
         self.tau_des[k] = tau_des
         self.tau_applied[k] = tau_applied
+        self.tau_pd[k] = tau_pd
 
     def summary(
         self, n: int, dt: float, limit: np.ndarray, columns: dict[str, np.ndarray]
@@ -108,9 +122,10 @@ class TorqueTrace:
         """The three summary fields (module docstring) of the first ``n`` ticks; ``limit``
         (n_joints,) the motor limits (N m), ``columns`` from :func:`group_columns`."""
         k0 = min(int(round(SKIP_S / dt)), n)
-        des, app = self.tau_des[k0:n], self.tau_applied[k0:n]
+        des, app, pd = self.tau_des[k0:n], self.tau_applied[k0:n], self.tau_pd[k0:n]
         return {
             "torque_saturation_pct": {g: saturation_pct(app, limit, c) for g, c in columns.items()},
             "torque_demand_peak": {g: demand_peak(des, limit, c) for g, c in columns.items()},
             "torque_hf_share": {g: hf_share(app, dt, c) for g, c in columns.items()},
+            "torque_clip_pct": {g: clip_pct(des, pd, limit, c) for g, c in columns.items()},
         }

@@ -25,6 +25,7 @@ def test_overrides_nested_and_top_level_fields():
     sc = parse_scenario(
         with_controller(
             "[controller]\npd_gains = { arms = [100, 3.5] }\n"
+            "qp_torque_limits = { legs = 1.0, arms = 2 }\n"
             "[controller.contact]\nearly_touchdown = false\n"
             "[controller.ik]\nw_am = 0.01\nacc_limits = { arms = 50.0, torso = 80 }\n"
             'locked_joints = ["head_1_joint", "head_2_joint"]\n'
@@ -37,8 +38,9 @@ def test_overrides_nested_and_top_level_fields():
     assert cp.ik.locked_joints == ("head_1_joint", "head_2_joint")
     assert cp.ik.w_am == 0.01
     assert cp.ik.acc_limits == (("arms", 50.0), ("torso", 80.0))
+    assert cp.qp_torque_limits == (("legs", 1.0), ("arms", 2.0))
     # everything else keeps its default
-    changed = {"pd_gains", "contact", "ik"}
+    changed = {"pd_gains", "contact", "ik", "qp_torque_limits"}
     for f in fields(ControllerParams):
         if f.name not in changed:
             assert getattr(cp, f.name) == getattr(default, f.name), f.name
@@ -75,6 +77,10 @@ def test_no_table_gives_the_defaults():
         ("[controller.contact]\nearly_touchdown = 1\n", "controller.contact.early_touchdown",
          "true or false"),
         ("[controller]\nqp_backend = 3\n", "controller.qp_backend", "string"),
+        ("[controller]\nqp_torque_limits = { ankles = 1 }\n",
+         "controller.qp_torque_limits.ankles", "allowed: arms, grippers, head, legs, torso"),
+        ("[controller]\nqp_torque_limits = { legs = -1 }\n", "controller.qp_torque_limits.legs",
+         ">= 0"),
     ],
 )  # fmt: skip
 def test_mistakes_name_the_file_the_key_and_what_is_allowed(table, field_name, allowed):

@@ -78,11 +78,26 @@ def make_input(model, q0, feet, *, rolling_right=False, seed=0, params=None):
     return q, v, data, inp
 
 
-def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet, tol=1e-6):
-    """``tol``: constraint tolerance (m, N); first-order back ends (OSQP, eps 1e-5) get more."""
+def sole_accelerations(model, q, v, qdd, feet):
+    """Each sole's classical acceleration (6,) (world-aligned) under ``qdd``, by Pinocchio's
+    forward kinematics."""
+    d2 = model.createData()
+    pin.forwardKinematics(model, d2, q, v, qdd)
+    pin.updateFramePlacements(model, d2)
+    return [
+        pin.getFrameClassicalAcceleration(model, d2, fid, pin.LOCAL_WORLD_ALIGNED).vector
+        for fid in feet
+    ]
+
+
+def check_solution(
+    model, q, v, data, inp, x, params: IdQpParams, feet, tol=1e-6, contact=True
+):  # fmt: skip
+    """``tol``: constraint tolerance (m, N); first-order back ends (OSQP, eps 1e-5) get more.
+    ``contact``: check the soles' accelerations too (False: they may have given way)."""
     nv = model.nv
     qdd = x[:nv]
-    wr = (x[nv : nv + 6], x[nv + 6 :])
+    wr = (x[nv : nv + 6], x[nv + 6 : nv + 12])
     # floating-base equations, independently with RNEA
     tau = pin.rnea(model, model.createData(), q, v, qdd).copy()
     for i in range(2):
@@ -90,12 +105,9 @@ def check_solution(model, q, v, data, inp, x, params: IdQpParams, feet, tol=1e-6
     scale = np.abs(inp.h[:6]).max()
     assert np.abs(tau[:6]).max() < 1e-5 * scale
     # contact accelerations
-    d2 = model.createData()
-    pin.forwardKinematics(model, d2, q, v, qdd)
-    pin.updateFramePlacements(model, d2)
-    for i, fid in enumerate(feet):
-        acc = pin.getFrameClassicalAcceleration(model, d2, fid, pin.LOCAL_WORLD_ALIGNED).vector
-        np.testing.assert_allclose(acc, inp.a_des[i], atol=1e-5)
+    if contact:
+        for i, acc in enumerate(sole_accelerations(model, q, v, qdd, feet)):
+            np.testing.assert_allclose(acc, inp.a_des[i], atol=1e-5)
     # cone of each foot, about its contact point, in its yaw frame
     for i, fid in enumerate(feet):
         g = inp.geom[i]
@@ -253,7 +265,7 @@ def test_torque_bounds_hold_where_the_unbounded_qp_exceeds_them(talos, backend):
     assert np.sum(np.abs(tau0) > limit) >= 3  # several joints need more than their limit
     qp = IdQp(model.nv, make_backend(backend), params, legs, limit)
     x, res = qp.solve(inp)
-    assert res.status == "solved" and qp.torque_relaxed == 0
+    assert res.status == "solved" and qp.contact_relaxed == 0
     tol = 3e-5 if backend == "osqp" else 1e-6
     tau = check_solution(model, q, v, data, inp, x, params, feet, tol)[6:]
     # OSQP's eps 1e-5 is relative to the rows' scale (M qdd, J^T w: hundreds of N m)
@@ -262,15 +274,54 @@ def test_torque_bounds_hold_where_the_unbounded_qp_exceeds_them(talos, backend):
     np.testing.assert_allclose(qp.torques(inp, x)[6:], tau, atol=1e-6 * np.abs(tau).max())
 
 
-def test_torque_bounds_that_conflict_with_contact_are_relaxed(talos):
-    """Limits no torque can meet together with the contacts (joint torques of 1e-3 N m leave
-    only the contact wrenches that give the soles their accelerations, and those leave the
-    friction pyramid of mu = 0.01): the QP is solved again without the torque bounds instead of
-    failing, and the tick is counted."""
+def test_torque_bounds_keep_room_for_the_feedback(talos):
+    """With the PD torque p the drive adds (``IdQpInput.tau_offset``), the QP's torques are
+    within [max(-L, -L - p), min(L, L - p)]: both tau and tau + p within the limit L, on a
+    tick whose unbounded torques exceed L; dynamics, contact and cones hold (RNEA)."""
+    model, q0, feet, legs = talos
+    params = IdQpParams()
+    q, v, data, inp = make_input(model, q0, feet, seed=7)
+    free = IdQp(model.nv, make_backend("daqp"), params, legs)
+    tau0 = free.torques(inp, free.solve(inp)[0])[6:]
+    limit = np.maximum(0.8 * np.abs(tau0), 2.0)
+    rng = np.random.default_rng(1)
+    offset = 0.3 * limit * rng.uniform(-1.0, 1.0, limit.size)
+    inp.tau_offset = offset
+    qp = IdQp(model.nv, make_backend("daqp"), params, legs, limit)
+    x, res = qp.solve(inp)
+    assert res.status == "solved" and qp.contact_relaxed == 0
+    tau = check_solution(model, q, v, data, inp, x, params, feet)[6:]
+    eps = 1e-6 * np.abs(tau0).max()
+    assert np.all(np.abs(tau) <= limit + eps)
+    assert np.all(np.abs(tau + offset) <= limit + eps)
+    # the room is used: some joint ends on the shrunk side of its bound
+    assert np.any(np.abs(tau + offset) >= limit - eps)
+
+
+def test_contact_gives_way_when_no_torque_within_the_bounds_meets_it(talos):
+    """Limits no torque can meet together with the contacts (joint torques of 0.05 N m: the
+    contact wrenches that give the soles their accelerations leave the friction pyramid of
+    mu = 0.01). The torque bounds stay (they are never dropped): the tick is solved again
+    with the contact accelerations soft, the floating-base equations (RNEA) and the cones
+    hold, every torque is within its bound, the soles' accelerations are off their targets,
+    and the tick is counted."""
     model, q0, feet, legs = talos
     q, v, data, inp = make_input(model, q0, feet, seed=7)
     params = IdQpParams(mu=0.01)
-    qp = IdQp(model.nv, make_backend("daqp"), params, legs, np.full(model.nv - 6, 1e-3))
+    limit = np.full(model.nv - 6, 0.05)
+    qp = IdQp(model.nv, make_backend("daqp"), params, legs, limit)
     x, res = qp.solve(inp)
-    assert res.status == "solved" and qp.failures == 0 and qp.torque_relaxed == 1
+    assert res.status == "solved" and qp.failures == 0 and qp.contact_relaxed == 1
+    tau = check_solution(model, q, v, data, inp, x, params, feet, contact=False)[6:]
+    assert np.all(np.abs(tau) <= limit + 1e-6)
+    acc = sole_accelerations(model, q, v, x[: model.nv], feet)
+    miss = max(np.abs(acc[i] - inp.a_des[i]).max() for i in range(2))
+    assert miss > 1e-3
+    # the slacks are the soles' misses (J qdd + J' v - a_des = s)
+    s = x[model.nv + 12 :]
+    np.testing.assert_allclose(np.concatenate(acc) - np.concatenate(inp.a_des), s, atol=1e-6)
+    # the next tick, whose bounds leave room, is solved with hard contact again
+    qp.tau_limit[:] = 1e4
+    x, res = qp.solve(inp)
+    assert res.status == "solved" and qp.contact_relaxed == 1
     check_solution(model, q, v, data, inp, x, params, feet)

@@ -50,6 +50,7 @@ SUMMARY_KEYS = (
     "torque_saturation_pct",
     "torque_demand_peak",
     "torque_hf_share",
+    "torque_clip_pct",
 )
 
 

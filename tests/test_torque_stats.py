@@ -7,6 +7,7 @@ import pytest
 
 from sim.torque_stats import (
     TorqueTrace,
+    clip_pct,
     demand_peak,
     group_columns,
     hf_share,
@@ -26,6 +27,22 @@ def test_saturation_counts_ticks_with_any_joint_of_the_group_at_its_limit():
     assert saturation_pct(tau, limit, np.array([0, 1])) == pytest.approx(100.0 * 90 / 200)
     assert saturation_pct(tau, limit, np.array([0])) == pytest.approx(25.0)
     assert saturation_pct(tau, limit, np.array([2])) == 0.0
+
+
+def test_clip_counts_ticks_where_qp_torque_plus_feedback_exceeds_the_limit():
+    """The drive's clip acts where |tau_des + tau_pd| > limit: at the limit exactly (a QP
+    bound leaving room for the feedback) it does not."""
+    limit = np.array([10.0, 5.0])
+    des = np.zeros((100, 2))
+    pd = np.zeros((100, 2))
+    des[:20, 0], pd[:20, 0] = 8.0, 2.0  # exactly at the limit: no clip
+    des[20:30, 0], pd[20:30, 0] = 8.0, 2.5  # over: clipped
+    des[25:45, 1], pd[25:45, 1] = -4.0, -1.5  # over, 5 ticks together with joint 0
+    pd[60:70, 1] = 7.0  # the feedback alone over the limit
+    cols = np.array([0, 1])
+    assert clip_pct(des, pd, limit, cols) == pytest.approx(100.0 * (10 + 15 + 10) / 100)
+    assert clip_pct(des, pd, limit, np.array([0])) == pytest.approx(10.0)
+    assert clip_pct(des[:0], pd[:0], limit, cols) == 0.0
 
 
 def test_demand_peak_is_the_largest_ratio_to_the_limit():
@@ -82,10 +99,13 @@ def test_group_columns_and_trace_summary_skip_the_standing_start():
         des[1] = 30.0 if k < 500 else 8.0  # over its limit only in the first 0.5 s
         applied = np.clip(des, -limit, limit)
         applied[3] = 10.0 if k % 4 == 0 else 0.0  # torso at its limit in 1 tick of 4
-        tr.add(k, des, applied)
+        pd = np.zeros(6)
+        pd[0] = 12.0 if k % 10 == 0 else 0.0  # arms: the feedback alone clipped, 1 tick in 10
+        tr.add(k, des, applied, pd)
     s = tr.summary(1500, DT, limit, cols)
     assert s["torque_demand_peak"] == {"legs": 0.8, "torso": 0.0, "arms": 0.0}
     assert s["torque_saturation_pct"] == {"legs": 0.0, "torso": 25.0, "arms": 0.0}
+    assert s["torque_clip_pct"] == {"legs": 0.0, "torso": 0.0, "arms": pytest.approx(10.0)}
     # a 250 Hz pulse train: its fundamental and harmonics are all above 20 Hz
     assert s["torque_hf_share"]["torso"] == pytest.approx(1.0)
     assert s["torque_hf_share"]["legs"] == 0.0
