@@ -48,14 +48,15 @@ def dynamics_filter_params(passes: int | None) -> Any:
 
 
 def run_scenario(
-    path: str,
+    path: Any,
     qp: str | None = None,
     log: str | None = None,
     progress: bool = True,
     log_rate_hz: float = 100.0,
     filter_passes: int | None = None,
 ) -> dict[str, Any]:
-    """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md).
+    """Plan and simulate scenario ``path`` (a file, or a validated ``Scenario``); returns the
+    run summary (docs/architecture.md).
 
     ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``;
     ``filter_passes`` overrides the passes of the plan's dynamics filter (None: default).
@@ -64,7 +65,7 @@ def run_scenario(
 
     from control.qp_backends import make_backend
     from planner.plan import plan as make_plan
-    from planner.scenario import load_scenario
+    from planner.scenario import Scenario, load_scenario
     from sim.controller_config import scenario_controller
     from sim.log.mcap_log import MIN_RATE_HZ, LogError
     from sim.runner import RunOptions, Simulation
@@ -74,7 +75,7 @@ def run_scenario(
         raise LogError(
             f"--log-rate: {log_rate_hz:g} Hz not allowed; allowed: >= {MIN_RATE_HZ:g} Hz"
         )
-    sc = load_scenario(path)
+    sc = path if isinstance(path, Scenario) else load_scenario(path)
     robot = scenario_robot(sc)
     controller = scenario_controller(sc)  # the scenario's [controller] overrides
     if qp:

@@ -37,9 +37,9 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
+from sim import model_cache
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
-from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
 from sim.summary import RunTrace, summarize
 
@@ -90,8 +90,7 @@ class Simulation:
         self.robot = robot
         self.sole = sole
         self.options = opt = options or RunOptions()
-        self.pin_model = models.build_pinocchio(robot)
-        self.mj_model = build_mujoco_model(robot, sole)
+        self.pin_model, self.mj_model = model_cache.models(robot, sole)
         self.mj_data = mujoco.MjData(self.mj_model)
         self.dt = float(self.mj_model.opt.timestep)
         self.jmap = JointMap(self.mj_model, self.pin_model)

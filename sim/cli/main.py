@@ -11,7 +11,9 @@ import sys
 from planner.errors import HeeltoeError
 
 #: Sub-commands in the order ``heeltoe --help`` lists them.
-COMMANDS = ("scenarios", "plan", "model", "run", "torques", "replay", "plot", "info")
+COMMANDS = (
+    "scenarios", "plan", "model", "run", "torques", "replay", "plot", "info", "sweep", "report",
+)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
