@@ -33,6 +33,21 @@ def scenario_robot(sc: Any) -> Any:
         ) from None
 
 
+def check_scenario(sc: Any) -> list[str]:
+    """Check the tables of scenario ``sc`` that the planner carries untouched: ``[robot]``
+    (when it names a robot) and ``[controller]``; a one-line ScenarioError at the first
+    mistake. Returns what was checked (for ``heeltoe check``)."""
+    from sim.controller_config import scenario_controller
+
+    checked = ["[planner], [sole], the walk (loaded)"]
+    if sc.robot:
+        robot = scenario_robot(sc)
+        checked.append(f"[robot] name = {robot.name!r}")
+    scenario_controller(sc)
+    checked.append(f"[controller] ({len(sc.controller)} overrides)")
+    return checked
+
+
 def dynamics_filter_params(passes: int | None) -> Any:
     """``DynamicsFilterParams`` with ``passes`` iterations (None: the default); a negative
     count is a one-line HeeltoeError naming ``--dynamics-filter``."""
@@ -63,11 +78,12 @@ def run_scenario(
     """
     from dataclasses import replace
 
-    from control.qp_backends import make_backend
+    from control.qp import make_backend
     from planner.plan import plan as make_plan
     from planner.scenario import Scenario, load_scenario
     from sim.controller_config import scenario_controller
     from sim.log.mcap_log import MIN_RATE_HZ, LogError
+    from sim.progress import Progress
     from sim.runner import RunOptions, Simulation
 
     dyn = dynamics_filter_params(filter_passes)  # before planning
@@ -82,9 +98,12 @@ def run_scenario(
         controller = replace(controller, qp_backend=qp)
     backend = controller.qp_backend
     make_backend(backend)  # unknown name: one-line error before planning
+    bar = Progress() if progress else None
+    if bar is not None:
+        bar.stage(f"planning {sc.name} ({len(sc.footsteps)} footsteps)")
     pl = make_plan(sc)
     options = RunOptions(controller=controller, dynamics_filter=dyn)
-    sim = Simulation(pl, robot, sc.sole, options)
+    sim = Simulation(pl, robot, sc.sole, options, status=bar.stage if bar else None)
     logger = None
     if log:
         from sim.log.mcap_log import McapLogger
@@ -103,7 +122,7 @@ def run_scenario(
     try:
         res = sim.run(
             logger=logger,
-            progress=progress,
+            progress=bar or False,
             step_period_s=sc.timing.ssp + sc.timing.dsp,
         )
         summary.update(res)

@@ -12,7 +12,7 @@ from planner.errors import HeeltoeError
 
 #: Sub-commands in the order ``heeltoe --help`` lists them.
 COMMANDS = (
-    "scenarios", "plan", "model", "run", "torques", "replay", "plot", "info", "sweep", "report",
+    "scenarios", "check", "plan", "model", "run", "torques", "replay", "plot", "info", "sweep",
 )  # fmt: skip
 
 
@@ -20,6 +20,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="heeltoe",
         description="Heel-to-toe walking testbench (Tazaki et al. 2023) on MuJoCo and Pinocchio.",
+    )
+    parser.add_argument(
+        "--version",
+        action="store_true",
+        help="print the versions of heeltoe, Python and the libraries it runs on, and exit",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
@@ -33,6 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.version:
+        from sim.versions import versions
+
+        for name, v in versions().items():
+            print(f"{name:<20} {v}")
+        return 0
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -339,12 +339,14 @@ def _make_run(
 
 
 def _check_stages(sc: Any) -> None:
-    """What ``heeltoe run`` checks before planning: the robot and the controller overrides."""
-    from control.qp_backends import QpBackendError, make_backend
+    """What ``heeltoe run`` checks before planning: the robot, the controller overrides and
+    the QP back end they name."""
+    from control.qp import QpBackendError, make_backend
     from sim.controller_config import scenario_controller
-    from sim.run import scenario_robot
+    from sim.run import check_scenario, scenario_robot
 
-    scenario_robot(sc)
+    scenario_robot(sc)  # a sweep runs its scenarios: [robot] name is required
+    check_scenario(sc)
     backend = scenario_controller(sc).qp_backend
     try:
         make_backend(backend)
