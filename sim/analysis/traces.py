@@ -72,3 +72,18 @@ def knee_trace(log: Any, foot: str = "right") -> tuple[np.ndarray, np.ndarray, n
     j = list(log.run["joint_names"]).index(name)
     s = foot[0]
     return np.asarray(ts["t"], float), np.asarray(ts["q"][:, j], float), ts[f"contact_{s}_meas"]
+
+
+def plan_gait_traces(plan: Any, dt: float = 1e-3) -> GaitTraces:
+    """The plan's own contacts, pitch and footholds sampled every ``dt`` over its duration
+    (the whole plan, also where a simulation of it fell)."""
+    t = np.arange(int(np.floor(plan.duration / dt)) + 1) * dt
+    contact = np.zeros((t.size, 2), bool)
+    pitch = np.zeros((t.size, 2))
+    foot_x = np.zeros((t.size, 2))
+    for k, tk in enumerate(t):
+        s = plan.sample(float(tk))
+        contact[k] = s.contact_r, s.contact_l
+        pitch[k] = s.pitch_r, s.pitch_l
+        foot_x[k] = s.foot_r_pos[0], s.foot_l_pos[0]
+    return GaitTraces(t, contact, pitch, foot_x)

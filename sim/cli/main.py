@@ -13,6 +13,7 @@ from planner.errors import HeeltoeError
 #: Sub-commands in the order ``heeltoe --help`` lists them.
 COMMANDS = (
     "scenarios", "check", "plan", "model", "run", "torques", "replay", "plot", "info", "sweep",
+    "report",
 )  # fmt: skip
 
 
