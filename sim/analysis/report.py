@@ -453,7 +453,7 @@ def write_report(
     out = Path(out)
     results = Path(results) if results is not None else out / "results"
     logs = Path(logs) if logs is not None else results / "logs"
-    known = {e.name for e in EXPERIMENTS}
+    known = [e.name for e in EXPERIMENTS]
     for name in only:
         if name not in known:
             raise ReportError(f"--only {name}: no such experiment; allowed: {', '.join(known)}")
