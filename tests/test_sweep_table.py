@@ -105,3 +105,15 @@ def test_resume_refuses_another_sweeps_rows(sweep, tmp_path):
     out.write_text(text.replace("\n1,", "\n9,"))
     with pytest.raises(TableError, match="run '9' is not in this sweep"):
         ResultTable(out, sweep, resume=True)
+
+
+def test_an_unwritable_table_is_an_error_before_any_run(sweep, tmp_path, capsys):
+    from sim.cli import main as cli_main
+
+    (tmp_path / "file").write_text("")
+    out = tmp_path / "file" / "rows.csv"  # its directory is a file
+    with pytest.raises(TableError, match="cannot be written"):
+        ResultTable(out, sweep).check_writable()
+    assert cli_main(["sweep", sweep.path, "--out", str(out), "--no-progress"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()  # and no progress line: no run
+    assert err.startswith(f"heeltoe sweep: error: {out}: cannot be written")

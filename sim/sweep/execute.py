@@ -67,8 +67,11 @@ def run_sweep(
     instance); ``timeout_s``: time limit per run; ``logs``: directory for one MCAP log per run.
     """
     table = ResultTable(out or default_out(sweep.path), sweep, resume=resume, overwrite=overwrite)
-    if not resume:
-        table.write()  # an empty table with the sweep's columns (also: the file is writable)
+    table.check_writable()  # before the first run, not after it
+    if ray_address is not None:
+        from sim.sweep.ray_runner import require_ray
+
+        require_ray()
     done = table.done()
     if logs is not None:
         Path(logs).mkdir(parents=True, exist_ok=True)

@@ -87,7 +87,10 @@ class _Worker:
         limit = task.timeout_s
         self.deadline = float("inf") if limit is None else time.monotonic() + limit
         self.deadline += HARD_KILL_GRACE_S if limit is not None else 0.0
-        self.conn.send(task)
+        try:
+            self.conn.send(task)
+        except (BrokenPipeError, OSError):
+            pass  # the worker just died: its sentinel reports it, and the run is a crashed row
 
     def stop(self, kill: bool = False) -> None:
         if self.process.is_alive():

@@ -46,16 +46,23 @@ def _ray_task(task: Task) -> dict[str, Any]:
     return run_task(task)
 
 
-def run_ray(
-    tasks: Sequence[Task], on_result: OnResult, address: str = LOCAL, workers: int | None = None
-) -> None:
-    """Run ``tasks`` as Ray tasks; ``on_result(task, result)`` as each finishes."""
+def require_ray() -> None:
+    """RayError unless Ray can be imported."""
     try:
-        import ray
+        import ray  # noqa: F401
     except ImportError:
         raise RayError(
             "--ray needs Ray: pip install 'heeltoe[cluster]' (or pip install ray)"
         ) from None
+
+
+def run_ray(
+    tasks: Sequence[Task], on_result: OnResult, address: str = LOCAL, workers: int | None = None
+) -> None:
+    """Run ``tasks`` as Ray tasks; ``on_result(task, result)`` as each finishes."""
+    require_ray()
+    import ray
+
     if not tasks:
         return
     started = not ray.is_initialized()

@@ -123,6 +123,16 @@ class ResultTable:
         self.write()
         return cells
 
+    def check_writable(self) -> None:
+        """Raise TableError now if the file cannot be written (its directory is created)."""
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            tmp.touch()
+            tmp.unlink()
+        except OSError as exc:
+            raise TableError(f"{self.path}: cannot be written ({exc.strerror or exc})") from None
+
     def write(self) -> None:
         """Rewrite the file (temporary file + rename: never a partial row)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
