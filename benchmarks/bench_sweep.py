@@ -10,6 +10,8 @@ x four step lengths (0.1-0.25 m) = 8 runs. Measured in the same process, one aft
 2. the sweep on 1 worker (one process: imports, first-run compile and models once);
 3. the sweep on ``--workers`` workers (default 2).
 
+Before each pass it measures what the host can give: two busy loops in two processes against
+the same loops one after the other (0.5 on two free cores, 1.0 when other work holds them).
 Prints each wall time, the ratios 3 / 1 and 3 / 2 (the issue's target: 3 / 1 <= 0.6), the
 rows' set-up time (plan, dynamics filter, models: the run's wall time minus its 1 ms loop)
 beside the simulated and the loop time, for a worker's first run and its later ones, and how
@@ -45,6 +47,32 @@ base = "talos_short"
 
 def _load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _spin(n: int) -> int:
+    x = 0
+    for k in range(n):
+        x += k * k % 7
+    return x
+
+
+def host_parallelism(n: int = 6_000_000) -> float:
+    """Wall time of two busy loops in two processes over that of the same two loops one after
+    the other in one process: 0.5 on two free cores, 1.0 when the host has no core to spare."""
+    import multiprocessing as mp
+
+    t0 = time.perf_counter()
+    _spin(n)
+    _spin(n)
+    serial = time.perf_counter() - t0
+    ctx = mp.get_context("fork")
+    t0 = time.perf_counter()
+    ps = [ctx.Process(target=_spin, args=(n,)) for _ in range(2)]
+    for p in ps:
+        p.start()
+    for p in ps:
+        p.join()
+    return (time.perf_counter() - t0) / serial
 
 
 def serial_heeltoe_run(scenario_dir: Path) -> float:
@@ -85,10 +113,11 @@ def main() -> None:
     with contextlib.redirect_stdout(io.StringIO()):
         assert cli_main(["sweep", str(sweep_path), "--write-scenarios", str(tmp / "runs")]) == 0
     print(f"load average before: {_load()}  (cores: {os.cpu_count()})")
-    serial, one, many = [], [], []
+    serial, one, many, par = [], [], [], []
     rows_many = []
     stats = []
     for k in range(args.repeat):
+        par.append(host_parallelism())
         serial.append(serial_heeltoe_run(tmp / "runs"))
         w1, _ = sweep_wall(sweep_path, tmp / "one.csv", 1)
         one.append(w1)
@@ -98,13 +127,15 @@ def main() -> None:
         stats = outcome.stats
         print(
             f"pass {k + 1}: 8 x heeltoe run {serial[-1]:6.1f} s   sweep 1 worker {w1:6.1f} s   "
-            f"sweep {args.workers} workers {wn:6.1f} s"
+            f"sweep {args.workers} workers {wn:6.1f} s   (host: 2 busy loops in parallel "
+            f"{par[-1]:.2f} of serial)"
         )
     s, o, m = (statistics.median(x) for x in (serial, one, many))
     print(f"median of {args.repeat}: serial heeltoe run {s:.1f} s, 1 worker {o:.1f} s, "
           f"{args.workers} workers {m:.1f} s")  # fmt: skip
     print(f"ratio {args.workers} workers / serial heeltoe run: {m / s:.2f}  (target <= 0.6)")
-    print(f"ratio {args.workers} workers / 1-worker sweep:    {m / o:.2f}")
+    print(f"ratio {args.workers} workers / 1-worker sweep:    {m / o:.2f}  (the host's own ratio "
+          f"for two busy loops: {statistics.median(par):.2f}; 0.5 on two free cores)")  # fmt: skip
     # per-run set-up beside simulated and loop time (last pass, the many-worker sweep)
     first_pid_run: dict[int, int] = {}
     order = sorted(zip(rows_many, stats, strict=True), key=lambda x: x[0]["run"])

@@ -115,5 +115,5 @@ def test_an_unwritable_table_is_an_error_before_any_run(sweep, tmp_path, capsys)
     with pytest.raises(TableError, match="cannot be written"):
         ResultTable(out, sweep).check_writable()
     assert cli_main(["sweep", sweep.path, "--out", str(out), "--no-progress"]) == 2
-    (err,) = capsys.readouterr().err.strip().splitlines()  # and no progress line: no run
+    (err,) = capsys.readouterr().err.strip().splitlines()
     assert err.startswith(f"heeltoe sweep: error: {out}: cannot be written")
