@@ -81,6 +81,9 @@ def sweep_command(args: argparse.Namespace) -> int:
             for r in sweep.runs:
                 path = Path(log_path(out, r.index, total)).with_suffix(".toml")
                 head = f"# {sweep.path}, run {r.index}: {r.describe()}\n"
+                if r.options:
+                    flags = ", ".join(f"{k} = {v!r}" for k, v in r.options)
+                    head += f"# run with the options {flags} (heeltoe run flags: --qp, ...)\n"
                 path.write_text(head + r.text, encoding="utf-8")
         print(f"{sweep.path}: {total} runs of {sweep.base}")
         for r in sweep.runs:

@@ -83,6 +83,7 @@ def run_sweep(
             r.label,
             log=None if logs is None else log_path(logs, r.index, total),
             timeout_s=timeout_s,
+            options=r.options,
         )
         for r in sweep.runs
         if r.index not in done

@@ -14,10 +14,13 @@ A sweep file (TOML)::
 
 A dotted name addresses a value of the scenario's TOML document: ``walk.ssp``,
 ``controller.ik.w_com`` (missing tables are created), ``footsteps[3].x`` or
-``walk.step_lengths[2]`` (an existing element). Each run's document is the base document with
-its overrides applied, written back as TOML (:mod:`sim.sweep.toml_write`) and validated by the
-planner's loader (:func:`planner.scenario.parse_scenario`), the robot lookup and the
-controller overrides exactly as ``heeltoe run`` would, all before anything runs. Every problem
+``walk.step_lengths[2]`` (an existing element). Names under ``options.`` are not scenario
+fields but what ``heeltoe run`` takes as flags (:data:`RUN_OPTIONS`: ``options.qp``,
+``options.filter_passes``, and ``options.replan`` where the run loop replans). Each run's
+document is the base document with its overrides applied, written back as TOML
+(:mod:`sim.sweep.toml_write`) and validated by the planner's loader
+(:func:`planner.scenario.parse_scenario`), the robot lookup and the controller overrides
+exactly as ``heeltoe run`` would, all before anything runs. Every problem
 is a one-line :class:`planner.errors.ScenarioError` naming the sweep file and the field
 (``grid."walk.ssp"``, ``runs[2]."walk.step_lengths"``).
 """
@@ -39,6 +42,14 @@ from sim.sweep.toml_write import TomlWriteError, dumps
 
 #: Top-level keys of a sweep file.
 SWEEP_KEYS = ("description", "base", "set", "grid", "runs")
+#: Run options a sweep may set by ``options.<name>``: run_scenario's keyword -> (the
+#: ``heeltoe run`` flag, what is allowed); offered when run_scenario takes the keyword.
+RUN_OPTIONS: dict[str, tuple[str, str]] = {
+    "qp": ("--qp", "a QP back end name (daqp, osqp, qpsolvers:<solver>)"),
+    "filter_passes": ("--dynamics-filter", "an integer >= 0"),
+    "replan": ("--replan / --no-replan", "true or false"),
+}
+OPTION_PREFIX = "options."
 _SEGMENT = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
 _INDEX = re.compile(r"\[(\d+)\]")
 
@@ -59,6 +70,9 @@ class Run:
     overrides: tuple[tuple[str, Any], ...]
     text: str
     label: str
+    #: keyword arguments of ``sim.run.run_scenario`` (the ``options.*`` names), all runs'
+    #: ``[set]`` ones included
+    options: tuple[tuple[str, Any], ...] = ()
 
     def describe(self) -> str:
         """``name = value, ...`` of the overrides (one line)."""
@@ -320,7 +334,11 @@ def _make_run(
 
     doc = copy.deepcopy(base_doc)
     everything = (*fixed.items(), *overrides)
+    options = []
     for name, value in everything:
+        if name.startswith(OPTION_PREFIX):
+            options.append(_option(sp, f'{origins[name]}."{name}"', name, value, index))
+            continue
         try:
             apply_override(doc, name, value)
         except ValueError as exc:
@@ -329,13 +347,49 @@ def _make_run(
         text = dumps(doc)
     except TomlWriteError as exc:  # defensive: values came from TOML
         raise ScenarioError(sp, f"run {index}", str(exc)) from None
-    run = Run(index, overrides, text, label)
+    run = Run(index, overrides, text, label, tuple(options))
     try:
         sc = parse_scenario(text, label)
         _check_stages(sc)
     except ScenarioError as exc:
         raise _variant_error(sp, run, everything, origins, exc) from None
     return run
+
+
+def run_options() -> tuple[str, ...]:
+    """The ``options.*`` names this installation's ``run_scenario`` takes."""
+    import inspect
+
+    from sim.run import run_scenario
+
+    params = inspect.signature(run_scenario).parameters
+    return tuple(k for k in RUN_OPTIONS if k in params)
+
+
+def _option(sp: str, field: str, name: str, value: Any, index: int) -> tuple[str, Any]:
+    """(run_scenario keyword, value) of an ``options.*`` override, checked."""
+    key = name[len(OPTION_PREFIX) :]
+    allowed = run_options()
+    if key not in allowed:
+        names = ", ".join(OPTION_PREFIX + k for k in allowed)
+        raise ScenarioError(sp, field, f"unknown run option; allowed: {names}")
+    what = RUN_OPTIONS[key][1]
+    bad = ScenarioError(sp, field, f"must be {what}, got {_short(value)} (run {index})")
+    if key == "qp":
+        from control.qp import QpBackendError, make_backend
+
+        if not isinstance(value, str):
+            raise bad
+        try:
+            make_backend(value)
+        except QpBackendError as exc:
+            raise ScenarioError(sp, field, f"{exc} (run {index})") from None
+    elif key == "filter_passes":
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise bad
+    elif not isinstance(value, bool):
+        raise bad
+    return key, value
 
 
 def _check_stages(sc: Any) -> None:

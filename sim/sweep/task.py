@@ -35,6 +35,7 @@ class Task:
         label: the path the run's scenario reports (``<sweep>#<index>``).
         log: MCAP file to write, or None.
         timeout_s: time limit of the run (wall, s), or None.
+        options: keyword arguments of ``run_scenario`` (the sweep's ``options.*``).
     """
 
     index: int
@@ -42,6 +43,8 @@ class Task:
     label: str
     log: str | None = None
     timeout_s: float | None = None
+    #: keyword arguments of ``run_scenario`` (the sweep's ``options.*``)
+    options: tuple[tuple[str, Any], ...] = ()
 
 
 class RunTimeoutError(HeeltoeError):
@@ -72,7 +75,7 @@ def run_task(task: Task) -> dict[str, Any]:
     try:
         with timer:
             sc = parse_scenario(task.text, task.label)
-            summary = run_scenario(sc, log=task.log, progress=False)
+            summary = run_scenario(sc, log=task.log, progress=False, **dict(task.options))
         out["summary"] = summary
         if summary["fell"]:
             out["status"], out["reason"] = "fell", summary["fall_reason"]
