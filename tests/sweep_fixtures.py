@@ -81,3 +81,4 @@ def assert_rows_are_the_runs(rows: list[dict[str, Any]]) -> None:
             assert got == v, (r["run"], k, got, v)
         assert r["scenario"] == f"four.toml#{r['run']}"
         assert r["wall_s"] > r["setup_s"] > 0
+        assert isinstance(r["commit"], str) and r["commit"]

@@ -63,9 +63,9 @@ def test_rows_sorted_columns_and_exact_values(sweep, tmp_path):
     assert not (tmp_path / "r.csv.tmp").exists()
     with out.open() as f:
         header = next(csv.reader(f))
-    assert header[:8] == ["run", "walk.ssp", "walk.step_lengths", "status", "reason", "wall_s",
-                          "setup_s", "log"]  # fmt: skip
-    assert header[8:] == list(flatten(SUMMARY))
+    assert header[:9] == ["run", "walk.ssp", "walk.step_lengths", "status", "reason", "wall_s",
+                          "setup_s", "log", "commit"]  # fmt: skip
+    assert header[9:] == list(flatten(SUMMARY))
     rows = read_rows(out)
     assert [r["run"] for r in rows] == [0, 2]
     assert rows[0]["status"] == "error" and rows[0]["zmp_rms_mm.right"] is None

@@ -9,6 +9,7 @@ from the paper stated in numbers. :func:`write_report` runs the sweeps that are 
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -75,6 +76,8 @@ class Section:
     figure: Path
     table: str
     difference: str
+    #: the finding in a few words, for the summary table at the top
+    short: str = ""
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,8 @@ class Experiment:
     claim: str
     needs_logs: bool
     analyse: Callable[[Context], Section]
+    #: the paper's claim in a few words, for the summary table at the top
+    paper_short: str = ""
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -176,15 +181,22 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
         gain = best["heel-to-toe"][0] - best["flat contact"][0]
         diff += f" Heel-to-toe adds {gain:+.2f} m of held step over flat contact"
         diff += " (the paper: +0.33 m)." if paper is not None else "."
-    return Section(_here(ctx), fig, table(["held step (m)", *gaits], body), diff)
+    short = "; ".join(
+        f"{g}: walks up to {_f(best[g][0], '.2f')} m"
+        + (f", {best[g][2]:.2f} km/h" if best[g][2] is not None else "")
+        for g in gaits
+    )
+    return Section(_here(ctx), fig, table(["held step (m)", *gaits], body), diff, short)
 
 
 def _here(ctx: Context) -> str:
     n = len(ctx.rows)
     run_s = sum(r["wall_s"] or 0.0 for r in ctx.rows)
+    commits = sorted({str(r.get("commit")) for r in ctx.rows if r.get("commit")})
+    code = f"; code {', '.join(f'`{c}`' for c in commits)}" if commits else ""
     return (
         f"{ctx.sweep.description} ({n} runs of `{Path(ctx.sweep.base).name}`; "
-        f"{run_s / 60:.1f} min of run time in total)."
+        f"{run_s / 60:.1f} min of run time in total{code})."
     )
 
 
@@ -268,7 +280,8 @@ def analyse_gait(ctx: Context) -> Section:
     if falls:
         diff += " MuJoCo's steps are counted up to a fall: " + "; ".join(falls) + "."
     header = ["step (m)", *order]
-    return Section(_here(ctx), fig, table(header, body), diff)
+    short = f"heel-off in DSP: {dsp_plan} steps in the plan, {dsp_sim} in MuJoCo"
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 # ------------------------------------------------------------------------------ 3: sole shape
@@ -327,7 +340,10 @@ def analyse_sole(ctx: Context) -> Section:
         )
     header = ["sole", "result", "after heel contact: peak / RMS (mm)",
               "whole stance: peak / RMS (mm)", "heel contacts", "summary ZMP RMS (mm)"]  # fmt: skip
-    return Section(_here(ctx), fig, table(header, body), diff)
+    short = "ZMP x error peak after heel contact: " + ", ".join(
+        f"{k} {_f(m.after_contact_peak_mm)} mm" for k, m in metrics.items()
+    )
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 # ------------------------------------------------------------------------------ 4: knee
@@ -378,7 +394,10 @@ def analyse_knee(ctx: Context) -> Section:
     )
     header = ["held step (m)", "gait", "result", "min knee near lift-off (deg)",
               "min knee over the cycle (deg)", "lift-off (% of cycle)", "cycles"]  # fmt: skip
-    return Section(_here(ctx), fig, table(header, body), diff)
+    L = held_all[-1] if held_all else 0.0
+    a, b = mins.get((L, "flat contact")), mins.get((L, "heel-to-toe"))
+    short = f"min knee near lift-off at {L:.1f} m: flat {_f(a)} deg, heel-to-toe {_f(b)} deg"
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 EXPERIMENTS = (
@@ -389,6 +408,7 @@ EXPERIMENTS = (
         "steps; heel-to-toe walking reached 0.8 m steps and 4.6 km/h (Section 4).",
         False,
         lambda ctx: analyse_reach(ctx, (0.47, 0.8, 4.6)),
+        "flat contact fails at 0.47 m; heel-to-toe 0.8 m, 4.6 km/h",
     ),
     Experiment(
         "gait_types",
@@ -398,6 +418,7 @@ EXPERIMENTS = (
         "then to heel-off during single support.",
         True,
         analyse_gait,
+        "heel-off in DSP at DSP 0.2 s (Fig. 9b)",
     ),
     Experiment(
         "sole_shape",
@@ -407,6 +428,7 @@ EXPERIMENTS = (
         "from heel contact to mid-stance.",
         True,
         analyse_sole,
+        "much smaller ZMP spikes on the clothoid sole",
     ),
     Experiment(
         "knee_stretch",
@@ -416,6 +438,7 @@ EXPERIMENTS = (
         "near lift-off is significantly reduced.",
         True,
         analyse_knee,
+        "flat: knee almost straight near lift-off; heel-to-toe: much less",
     ),
     Experiment(
         "reach_g1",
@@ -425,6 +448,7 @@ EXPERIMENTS = (
         "0.88 m), so its steps are compared with its own flat-contact reach.",
         False,
         lambda ctx: analyse_reach(ctx, None),
+        "(no G1 in the paper)",
     ),
 )
 
@@ -459,6 +483,7 @@ def write_report(
             raise ReportError(f"--only {name}: no such experiment; allowed: {', '.join(known)}")
     sections: list[str] = []
     missing: list[str] = []
+    summary: list[list[str]] = []
     for number, e in enumerate(EXPERIMENTS, start=1):
         sweep_file = Path(sweeps_dir) / f"{e.name}.toml"
         csv = results / f"{e.name}.csv"
@@ -493,8 +518,10 @@ def write_report(
         say(f"analysing {e.name}")
         s = e.analyse(ctx)
         sections.append(_section(number, e, s, sweep_file, out))
+        summary.append([str(number), f"[{e.title}](#{_anchor(number, e.title)})",
+                        e.paper_short, s.short])  # fmt: skip
     missing += [f"{len(EXPERIMENTS) + k + 1}. {p}" for k, p in enumerate(PENDING)]
-    doc = _document(sections, missing)
+    doc = _document(sections, missing, summary)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.md"
     path.write_text(doc, encoding="utf-8")
@@ -534,10 +561,13 @@ def _section(number: int, e: Experiment, s: Section, sweep_file: Path, out: Path
     ])  # fmt: skip
 
 
-def _document(sections: list[str], missing: list[str]) -> str:
-    from sim.versions import git_info
+def _anchor(number: int, title: str) -> str:
+    """The GitHub-style anchor of the heading ``## <number>. <title>``."""
+    text = f"{number}. {title}".lower()
+    return re.sub(r"[^a-z0-9 _-]", "", text).replace(" ", "-")
 
-    commit = git_info().get("commit", "unavailable")
+
+def _document(sections: list[str], missing: list[str], summary: list[list[str]]) -> str:
     head = [
         "# Results: the paper's experiments as sweeps",
         "",
@@ -545,7 +575,7 @@ def _document(sections: list[str], missing: list[str]) -> str:
         "(do not edit by hand). Every number below comes from the sweep named in its section; "
         f"all of them are regenerated by `{COMMAND}` (see docs/scenarios.md for sweep files).",
         "",
-        f"Code: commit `{commit[:12]}`.",
+        table(["", "experiment", "the paper", "here"], summary),
     ]
     if missing:
         head += ["", "Not measured yet:", "", *[f"- {m}" for m in missing]]

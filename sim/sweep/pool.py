@@ -187,4 +187,5 @@ def _failure(task: Task, status: str, reason: str) -> dict[str, Any]:
         "log": task.log,
         "summary": None,
         "stats": None,
+        "commit": None,
     }

@@ -3,7 +3,8 @@
 Columns: ``run`` (the run's index), one column per override (dotted name), ``status``
 (``completed``, ``fell``, ``error``, ``timeout``, ``crashed``), ``reason`` (the fall or the
 error, one line), ``wall_s`` (the run's wall time), ``setup_s`` (of which before the 1 ms loop:
-plan, dynamics filter, models), ``log`` (the MCAP file, with ``--logs``), then every field of
+plan, dynamics filter, models), ``log`` (the MCAP file, with ``--logs``), ``commit`` (the git
+commit of the code that ran it, ``+`` when it had uncommitted changes), then every field of
 the run summary flattened by dotted name (``zmp_rms_mm.all``), in the summary's order.
 
 Cells: strings as they are, everything else as JSON (numbers exactly, ``true``/``false``,
@@ -27,7 +28,7 @@ from planner.errors import HeeltoeError
 from sim.sweep.spec import Sweep, show
 
 #: Columns after the overrides, before the summary fields.
-RUN_COLUMNS = ("status", "reason", "wall_s", "setup_s", "log")
+RUN_COLUMNS = ("status", "reason", "wall_s", "setup_s", "log", "commit")
 #: Statuses of a row.
 STATUSES = ("completed", "fell", "error", "timeout", "crashed", "interrupted")
 #: Statuses that count as a failure of the run itself (not a result of the walk).

@@ -97,7 +97,23 @@ def run_task(task: Task) -> dict[str, Any]:
     else:
         out["setup_s"] = None
     out["stats"] = {"pid": os.getpid(), "model_builds": model_cache.builds}
+    out["commit"] = code_commit()
     return out
+
+
+_commit: str | None = None
+
+
+def code_commit() -> str:
+    """The git commit of the heeltoe code in this process (``+``: with uncommitted changes;
+    "unavailable" for an installed wheel), looked up once per process."""
+    global _commit
+    if _commit is None:
+        from sim.versions import git_info
+
+        g = git_info()
+        _commit = g["commit"][:12] + ("+" if g.get("dirty") == "true" else "")
+    return _commit
 
 
 def one_line(text: str, limit: int = 300) -> str:
