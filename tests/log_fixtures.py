@@ -66,9 +66,17 @@ def _to_foot(p: np.ndarray, origin: np.ndarray, R: np.ndarray) -> np.ndarray:
     return R.T @ (p - origin)
 
 
-def standing_ticks(n_ticks: int) -> Iterator[tuple[TickRecord, mujoco.MjData]]:
+#: A push of the standing robot: (first tick, last tick + 1, force on the base (3,) N, world).
+Push = tuple[int, int, tuple[float, float, float]]
+
+
+def standing_ticks(
+    n_ticks: int, push: Push | None = None
+) -> Iterator[tuple[TickRecord, mujoco.MjData]]:
     """Simulate ``n_ticks`` ms of standing; yield each tick's record and the live MjData.
 
+    ``push``: a force applied to the base body (MuJoCo ``xfrc_applied`` at its origin) during
+    a range of ticks, recorded as the run loop records a push.
     The caller may log the tick before the generator steps MuJoCo (on the next ``next``).
     """
     robot, _sole, m, pm = talos()
@@ -109,6 +117,10 @@ def standing_ticks(n_ticks: int) -> Iterator[tuple[TickRecord, mujoco.MjData]]:
         tau_des = d.qfrc_bias[jm.mj_dadr].copy()
         tau = np.clip(tau_des + KP * (qj0 - q) - KD * qd, lo, hi)
         sample = types.SimpleNamespace(**{**ref, "t": float(d.time)})
+        force = np.zeros(3)
+        if push is not None and push[0] <= k < push[1]:
+            force = np.array(push[2], dtype=float)
+        d.xfrc_applied[1, :3] = force
         rec = TickRecord(
             t=float(d.time),
             ref=sample,
@@ -135,6 +147,8 @@ def standing_ticks(n_ticks: int) -> Iterator[tuple[TickRecord, mujoco.MjData]]:
             tau_applied=tau_prev.copy(),
             qp_status="solved" if k % 97 else "infeasible",
             qp_solve_time_s=1e-5 * (1 + k % 7),
+            push_force=force,
+            push_point=d.xpos[1].copy() if force.any() else np.zeros(3),
         )
         yield rec, d
         d.ctrl[:] = jm.tau_to_ctrl(tau_prev)  # applied one tick late, like the run loop
@@ -151,8 +165,9 @@ def stand(
     rate_hz: float = 100.0,
     raise_at: int | None = None,
     exc: BaseException | None = None,
+    push: Push | None = None,
 ) -> StandingRun:
-    """Simulate ``n_ticks`` ms of standing and log them to ``path``.
+    """Simulate ``n_ticks`` ms of standing (pushed by ``push``) and log them to ``path``.
 
     ``raise_at``: raise ``exc`` inside the ``with McapLogger`` block at that tick (the
     logger's context manager must then leave a complete file).
@@ -176,7 +191,7 @@ def stand(
         metadata={"robot": robot.name, "qp_backend": "none"},
     ) as log:
         log.add_metadata("controller", {"kp": KP, "kd": KD, "joints": out.joint_names[:2]})
-        for k, (rec, d) in enumerate(standing_ticks(n_ticks)):
+        for k, (rec, d) in enumerate(standing_ticks(n_ticks, push)):
             if raise_at is not None and k == raise_at:
                 raise exc if exc is not None else RuntimeError("test: failure in the middle")
             keep(d)
@@ -185,6 +200,127 @@ def stand(
             log.tick(rec, d)
             out.records.append(rec)
         log.close({"ended": "completed", "fell": False, "duration_s": float(d.time)})
+    return out
+
+
+def stand_old_format(path: str | Path, n_ticks: int, rate_hz: float = 100.0) -> StandingRun:
+    """Simulate ``n_ticks`` ms of standing and log them in the layout written before the SDK.
+
+    That layout, written here with the ``mcap`` library's writer: every channel JSON with a
+    JSON schema (only the schema names matter to the readers); ``/tf`` as JSON
+    ``foxglove.FrameTransforms``; ``/sim/state`` with its time named ``t``; ``/ts`` without
+    the push fields; ``/scene`` a JSON ``foxglove.SceneUpdate`` (the ground only here);
+    metadata ``scenario``, ``versions``, ``git``, ``run`` and ``summary``.
+    """
+    import json
+
+    from mcap.writer import CompressionType, Writer
+
+    from sim.log.mcap_log import ADDED_FIELDS, body_names
+    from sim.log.mcap_writer import (
+        SCENE_TOPIC,
+        STATE_TOPIC,
+        TF_TOPIC,
+        TS_TOPIC,
+        _TopicFormatter,
+        record_row,
+        ts_fields,
+    )
+
+    robot, _sole, m, pm = talos()
+    out = StandingRun(joint_names=list(JointMap(m, pm).joint_names), mj_model=m)
+    names = body_names(m)
+    old_fields = [f for f in ts_fields(len(out.joint_names))[TS_TOPIC] if f.key not in ADDED_FIELDS]
+    fmt = _TopicFormatter(old_fields, 0)  # the push fields come last in the row
+    kd = mujoco.MjData(m)
+    run = {
+        "joint_names": out.joint_names,
+        "body_names": names,
+        "rate_hz": rate_hz,
+        "timestep_s": float(m.opt.timestep),
+        "nq": m.nq,
+        "nv": m.nv,
+        "scenario_path": str(SCENARIO_PATH),
+        "robot": robot.name,
+        "qp_backend": "none",
+    }
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        w.start(profile="", library="heeltoe")
+        w.add_metadata("scenario", {"path": str(SCENARIO_PATH), "text": SCENARIO_PATH.read_text()})
+        w.add_metadata("versions", {"mujoco": mujoco.__version__, "heeltoe": "0.1.0"})
+        w.add_metadata("git", {"commit": "unavailable"})
+        w.add_metadata("run", {k: json.dumps(v) for k, v in run.items()})
+
+        def channel(topic: str, title: str) -> int:
+            schema = json.dumps({"title": title, "type": "object"}).encode()
+            return w.register_channel(topic, "json", w.register_schema(title, "jsonschema", schema))
+
+        ts_ch, tf_ch = (
+            channel(TS_TOPIC, "heeltoe.TickSample"),
+            channel(TF_TOPIC, "foxglove.FrameTransforms"),
+        )
+        st_ch, sc_ch = (
+            channel(STATE_TOPIC, "heeltoe.SimState"),
+            channel(SCENE_TOPIC, "foxglove.SceneUpdate"),
+        )
+        ground = {
+            "timestamp": {"sec": 0, "nsec": 0},
+            "frame_id": "world",
+            "id": "ground",
+            "frame_locked": False,
+            "cubes": [
+                {
+                    "pose": {
+                        "position": {"x": 0, "y": 0, "z": 0},
+                        "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+                    },
+                    "size": {"x": 4, "y": 4, "z": 0.01},
+                    "color": {"r": 0.5, "g": 0.5, "b": 0.5, "a": 1},
+                }
+            ],
+        }
+        w.add_message(sc_ch, 0, json.dumps({"deletions": [], "entities": [ground]}).encode(), 0)
+        last_k = -1
+        for rec, d in standing_ticks(n_ticks):
+            t_ns = round(float(d.time) * 1e9)
+            out.states.append(
+                (float(d.time), d.qpos.copy(), d.qvel.copy(), d.xpos.copy(), d.xquat.copy())
+            )
+            if rec is not None:
+                w.add_message(
+                    ts_ch, round(rec.t * 1e9), fmt(record_row(rec)).encode(), round(rec.t * 1e9)
+                )
+                out.records.append(rec)
+            k = int(np.floor(float(d.time) * rate_hz + 1e-6))
+            if k > last_k or rec is None:
+                last_k = k
+                kd.qpos[:] = d.qpos
+                mujoco.mj_kinematics(m, kd)
+                sec, nsec = divmod(t_ns, 1_000_000_000)
+                tfs = [
+                    {
+                        "timestamp": {"sec": sec, "nsec": nsec},
+                        "parent_frame_id": "world",
+                        "child_frame_id": name,
+                        "translation": dict(zip("xyz", p, strict=True)),
+                        "rotation": dict(zip("wxyz", q, strict=True)),
+                    }
+                    for name, p, q in zip(
+                        names, kd.xpos[1:].tolist(), kd.xquat[1:].tolist(), strict=True
+                    )
+                ]
+                w.add_message(tf_ch, t_ns, json.dumps({"transforms": tfs}).encode(), t_ns)
+                state = {"t": float(d.time), "qpos": d.qpos.tolist(), "qvel": d.qvel.tolist()}
+                w.add_message(st_ch, t_ns, json.dumps(state).encode(), t_ns)
+        summary = {
+            "ended": "completed",
+            "fell": False,
+            "duration_s": float(d.time),
+            "log_ticks": len(out.records),
+        }
+        w.add_metadata("summary", {k: json.dumps(v) for k, v in summary.items()})
+        w.finish()
     return out
 
 

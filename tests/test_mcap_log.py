@@ -1,7 +1,9 @@
 """MCAP logs read back with the mcap reader: schemas, time stamps, values, interrupted runs.
 
 The logs come from real MuJoCo runs (Talos standing under a PD hold, tests/log_fixtures.py);
-every check compares what the reader decodes with what the run wrote.
+every check compares what the reader decodes with what the run wrote. The Foxglove channels
+(protobuf, written with Foxglove's SDK) are decoded with the mcap reader's protobuf support
+(``mcap-protobuf-support``); logs in the layout written before the SDK still read back.
 """
 
 from __future__ import annotations
@@ -16,8 +18,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from log_fixtures import SCENARIO_PATH, foxglove_schema_errors, schema_errors, stand, walk_log
-from mcap.reader import SeekingReader
+from log_fixtures import (
+    SCENARIO_PATH,
+    foxglove_schema_errors,
+    schema_errors,
+    stand,
+    stand_old_format,
+    walk_log,
+)
+from mcap.decoder import DecoderFactory as McapDecoderFactory
+from mcap.reader import SeekingReader, make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from sim.cli.info import describe
 from sim.log import foxglove as fx
@@ -29,6 +40,7 @@ from sim.log.mcap_log import (
     TS_TOPIC,
     LogError,
     McapLogger,
+    as_dict,
     channels,
     iter_messages,
     read_log,
@@ -61,14 +73,36 @@ def test_file_is_chunked_compressed_with_summary_and_index(standing):
     assert summary.statistics.message_count == sum(c.count for c in channels(path))
 
 
-def test_channels_use_foxglove_schema_names(standing):
+SDK_TOPICS = {
+    TF_TOPIC: "foxglove.FrameTransforms",
+    SCENE_TOPIC: "foxglove.SceneUpdate",
+    MARKERS_TOPIC: "foxglove.SceneUpdate",
+}
+
+
+def test_channels_use_the_sdk_types_and_json_schemas(standing):
+    """/tf, /scene, /scene/markers carry the SDK's own protobuf types with the SDK's schemas;
+    /ts and /sim/state are JSON with JSON schemas that Foxglove can load."""
+    import foxglove.messages
+
     path, _ = standing
     info = {c.topic: c for c in channels(path)}
-    assert info[TF_TOPIC].schema_name == "foxglove.FrameTransforms"
-    assert info[SCENE_TOPIC].schema_name == "foxglove.SceneUpdate"
-    for c in info.values():
-        assert c.message_encoding == "json"
-        assert c.schema_encoding == "jsonschema"
+    assert set(info) == {*SDK_TOPICS, TS_TOPIC, STATE_TOPIC}
+    with open(path, "rb") as f:
+        summary = SeekingReader(f).get_summary()
+    schemas = {ch.topic: summary.schemas[ch.schema_id] for ch in summary.channels.values()}
+    for topic, name in SDK_TOPICS.items():
+        c = info[topic]
+        assert (c.schema_name, c.message_encoding, c.schema_encoding) == (
+            name,
+            "protobuf",
+            "protobuf",
+        )
+        sdk = getattr(foxglove.messages, name.split(".")[1]).get_schema()
+        assert schemas[topic].data == sdk.data  # the SDK's FileDescriptorSet
+    for topic in (TS_TOPIC, STATE_TOPIC):
+        c = info[topic]
+        assert (c.message_encoding, c.schema_encoding) == ("json", "jsonschema")
         assert c.schema["title"] == c.schema_name
         assert foxglove_schema_errors(c.schema) == [], c.topic  # Foxglove can load it
     assert info[TS_TOPIC].count == N_TICKS
@@ -76,27 +110,43 @@ def test_channels_use_foxglove_schema_names(standing):
     assert info[TF_TOPIC].count == info[STATE_TOPIC].count == n_state
 
 
+class JsonAsBytes(McapDecoderFactory):
+    """JSON channels "decoded" to their bytes, which the tests parse strictly themselves."""
+
+    def decoder_for(self, message_encoding, schema):
+        return (lambda data: data) if message_encoding == "json" else None
+
+
 def _reject_constant(name: str) -> None:
     pytest.fail(f"non-JSON constant {name} in a message")
 
 
 @pytest.mark.parametrize("which", ["standing", "walking"])
-def test_every_message_validates_and_time_stamps_are_monotonic(standing, which):
+def test_every_message_decodes_and_time_stamps_are_monotonic(standing, which):
+    """JSON messages validate against their schema; protobuf ones decode with the mcap
+    reader's protobuf support, with their header stamps equal to the log time."""
     path = standing[0] if which == "standing" else walk_log()[0]
     schemas = {c.topic: c.schema for c in channels(path)}
     last: dict[str, int] = {}
     seen: set[str] = set()
     with open(path, "rb") as f:
-        for _schema, ch, msg in SeekingReader(f).iter_messages(log_time_order=False):
-            # strict JSON: NaN/Infinity would break Foxglove's parser
-            doc = json.loads(msg.data, parse_constant=_reject_constant)
-            if ch.topic not in seen or ch.topic != TF_TOPIC or msg.log_time % 100_000_000 == 0:
+        reader = make_reader(f, decoder_factories=[DecoderFactory(), JsonAsBytes()])
+        for _schema, ch, msg, proto in reader.iter_decoded_messages(log_time_order=False):
+            if ch.topic in SDK_TOPICS:
+                stamps = [tr.timestamp for tr in proto.transforms] if ch.topic == TF_TOPIC \
+                    else [e.timestamp for e in proto.entities]  # fmt: skip
+                assert stamps and all(
+                    s.seconds * 1_000_000_000 + s.nanos == msg.log_time for s in stamps
+                ), ch.topic
+            else:
+                # strict JSON: NaN/Infinity would break Foxglove's parser
+                doc = json.loads(msg.data, parse_constant=_reject_constant)
                 assert schema_errors(doc, schemas[ch.topic]) == [], ch.topic
+                t = doc["t"] if ch.topic == TS_TOPIC else doc["time"]
+                assert msg.log_time == round(t * 1e9)
             seen.add(ch.topic)
             assert msg.log_time >= last.get(ch.topic, -1), ch.topic
             last[ch.topic] = msg.log_time
-            if "t" in doc:
-                assert msg.log_time == round(doc["t"] * 1e9)
     assert seen == set(schemas)
 
 
@@ -112,6 +162,7 @@ def test_schema_check_agrees_with_jsonschema_and_can_fail(standing):
         import jsonschema
     except ImportError:
         jsonschema = None
+    docs = {topic: doc for topic, doc in docs.items() if topic in (TS_TOPIC, STATE_TOPIC)}
     for topic, doc in docs.items():
         if jsonschema is not None:
             jsonschema.Draft202012Validator.check_schema(schemas[topic])
@@ -122,21 +173,9 @@ def test_schema_check_agrees_with_jsonschema_and_can_fail(standing):
     assert schema_errors({**ts, "q": ts["q"][:-1]}, schemas[TS_TOPIC])
     assert schema_errors({k: v for k, v in ts.items() if k != "t"}, schemas[TS_TOPIC])
     assert schema_errors({**ts, "extra": 1}, schemas[TS_TOPIC])
-    tf = json.loads(json.dumps(docs[TF_TOPIC]))
-    tf["transforms"][0]["timestamp"]["nsec"] = 2_000_000_000
-    assert schema_errors(tf, schemas[TF_TOPIC])
-    scene = json.loads(json.dumps(docs[SCENE_TOPIC]))
-    del scene["entities"][0]["lines"]
-    assert schema_errors(scene, schemas[SCENE_TOPIC])
-    # and the Foxglove-loadability check can fail too
-    assert foxglove_schema_errors(
-        {"type": "object", "properties": {"x": {"type": ["number", "null"]}}}
-    )
-    assert foxglove_schema_errors(
-        {"type": "object", "properties": {"a": {"type": "array", "items": {"type": "array"}}}}
-    )
-    scene["entities"][0]["lines"] = [{"type": 7}]
-    assert schema_errors(scene, schemas[SCENE_TOPIC])
+    state = dict(docs[STATE_TOPIC])
+    assert schema_errors({**state, "time": "0"}, schemas[STATE_TOPIC])
+    assert schema_errors({k: v for k, v in state.items() if k != "time"}, schemas[STATE_TOPIC])
     # and the Foxglove-loadability check can fail too
     assert foxglove_schema_errors(
         {"type": "object", "properties": {"x": {"type": ["number", "null"]}}}
@@ -209,9 +248,12 @@ def test_metadata_records(standing):
     versions = log.metadata["versions"]
     assert versions["mujoco"] == mujoco.__version__
     assert {"pin", "qpsolvers", "daqp", "osqp", "numpy", "mcap", "python"} <= set(versions)
+    from importlib.metadata import version
+
     import pinocchio
     import qpsolvers
 
+    assert versions["foxglove-sdk"] == version("foxglove-sdk")
     assert versions["pin"] == pinocchio.__version__
     assert versions["qpsolvers"] == qpsolvers.__version__
     assert "commit" in log.metadata["git"]
@@ -228,25 +270,26 @@ def test_scene_has_ground_robot_and_curved_soles(standing):
     first = next(iter_messages(path, [SCENE_TOPIC]))
     _topic, _schema, t_ns, scene = first
     assert t_ns == 0
-    ids = {e["id"]: e for e in scene["entities"]}
+    ids = {e.id: e for e in scene.entities}
     assert "ground" in ids
     m = run.mj_model
     for side in ("right", "left"):
         g = m.geom(f"{side}_sole_geom")
         body = m.body(g.bodyid[0]).name
         ent = ids[f"robot/{body}"]
-        assert ent["frame_id"] == body and ent["frame_locked"]
+        assert ent.frame_id == body and ent.frame_locked
         # the exact sole mesh: as many triangles as MuJoCo's mesh has faces
         n_faces = int(m.mesh_facenum[g.dataid[0]])
-        assert any(len(tri["indices"]) == 3 * n_faces for tri in ent["triangles"])
+        assert any(len(tri.indices) == 3 * n_faces for tri in ent.triangles)
     assert len(list(iter_messages(path, [SCENE_TOPIC]))) == 1  # static: one message only
     markers = [msg for _, _, _, msg in iter_messages(path, [MARKERS_TOPIC])]
     assert len(markers) == len(list(iter_messages(path, [TF_TOPIC])))
-    assert all(msg["entities"][0]["id"] == "markers" for msg in markers)
+    assert all(msg.entities[0].id == "markers" for msg in markers)
+    assert not any(msg.entities[0].arrows for msg in markers)  # no push: no arrow
     # the measured CoM marker is where the CoM was logged
     log = read_log(path)
-    com = [msg["entities"][0]["spheres"][-2]["pose"]["position"] for msg in markers]
-    com = np.array([[p["x"], p["y"], p["z"]] for p in com])
+    com = [msg.entities[0].spheres[-2].pose.position for msg in markers]
+    com = np.array([[p.x, p.y, p.z] for p in com])
     # each marker message shows the last tick logged before the state it goes with
     idx = np.searchsorted(log.ts["t"], log.tf_t + 1e-9, side="right") - 1
     np.testing.assert_allclose(com, log.ts["com_meas"][idx], atol=2e-9)
@@ -378,12 +421,51 @@ def test_not_a_log_is_a_clear_error(tmp_path):
         read_log(tmp_path / "missing.mcap")
 
 
-def test_frame_transform_template_is_valid_json():
-    tmpl = fx.frame_transform_template(["a", "b"])
-    doc = json.loads(tmpl % (1, 2, 0.1, 0.2, 0.3, 0, 0, 0, 1, 1, 2, 1, 2, 3, 0, 0, 0, 1))
-    assert schema_errors(doc, fx.frame_transforms_schema()) == []
+def test_frame_transforms_round_trip_through_protobuf():
+    """The SDK's FrameTransforms, encoded and decoded with the schema's own descriptors:
+    poses exact (doubles), quaternions reordered from w x y z to x y z w."""
+    xpos = np.array([[0.1, 0.2, 0.3], [1.0, -2.0, 3e-9]])
+    xquat = np.array([[1.0, 0.0, 0.0, 0.0], [0.5, 0.5, -0.5, 0.5]])
+    msg = fx.frame_transforms(["a", "b"], 1_250_000_000, xpos, xquat)
+    doc = as_dict(_decode(fx.FRAME_TRANSFORMS, msg.encode()))
     assert [tr["child_frame_id"] for tr in doc["transforms"]] == ["a", "b"]
-    assert doc["transforms"][1]["translation"] == {"x": 1, "y": 2, "z": 3}
+    assert {tr["parent_frame_id"] for tr in doc["transforms"]} == {fx.WORLD_FRAME}
+    assert doc["transforms"][1]["translation"] == {"x": 1.0, "y": -2.0, "z": 3e-9}
+    assert doc["transforms"][1]["rotation"] == {"x": 0.5, "y": -0.5, "z": 0.5, "w": 0.5}
+    assert doc["transforms"][0]["timestamp"] == {"sec": 1, "nsec": 250_000_000}
+
+
+def _decode(schema_name: str, data: bytes):
+    from mcap.records import Schema
+
+    sch = fx.schema(schema_name)
+    schema = Schema(id=1, name=sch.name, encoding=sch.encoding, data=sch.data)
+    return DecoderFactory().decoder_for("protobuf", schema)(data)
+
+
+def _rotate(q_xyzw, v):
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.array([q_xyzw.w, q_xyzw.x, q_xyzw.y, q_xyzw.z]))
+    return R.reshape(3, 3) @ v
+
+
+@pytest.mark.parametrize("force", [(0.0, 150.0, 0.0), (-40.0, 0.0, 0.0), (10.0, -20.0, 30.0)])
+def test_push_arrow_points_along_the_force_to_the_pushed_point(force):
+    """Foxglove draws an arrow from its pose along the pose's x axis: tail + length * x must
+    land on the pushed point, along the force."""
+    from sim.log.mcap_writer import PUSH_LENGTH_M, PUSH_M_PER_N, push_arrow
+
+    force, point = np.array(force), np.array([0.3, -0.1, 1.0])
+    arrow = _decode(fx.SCENE_UPDATE, fx.SceneUpdate(entities=[fx.scene_entity(
+        "a", 0, arrows=[push_arrow(force, point)])]).encode()).entities[0].arrows[0]  # fmt: skip
+    length = arrow.shaft_length + arrow.head_length
+    expected = np.clip(np.linalg.norm(force) * PUSH_M_PER_N, *PUSH_LENGTH_M)
+    assert length == pytest.approx(expected)
+    x_axis = _rotate(arrow.pose.orientation, np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(x_axis, force / np.linalg.norm(force), atol=1e-12)
+    tail = np.array([arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z])
+    np.testing.assert_allclose(tail + length * x_axis, point, atol=1e-12)
+    assert push_arrow(np.zeros(3), point) is None
 
 
 def test_walk_log_recomputes_the_run_summary():
@@ -493,9 +575,9 @@ def test_ctrl_c_during_heeltoe_run_leaves_a_complete_log(tmp_path):
     assert json.loads(out)["ended"] == "interrupted"
 
 
-def _quat_xyzw_to_mat(q: dict) -> np.ndarray:
+def _quat_xyzw_to_mat(q) -> np.ndarray:
     R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.array([q["w"], q["x"], q["y"], q["z"]]))
+    mujoco.mju_quat2Mat(R, np.array([q.w, q.x, q.y, q.z]))
     return R.reshape(3, 3)
 
 
@@ -511,29 +593,29 @@ def test_scene_meshes_composed_with_tf_are_where_mujoco_puts_the_geoms(standing)
     mujoco.mj_forward(m, d)
     scene = next(iter_messages(path, [SCENE_TOPIC]))[3]
     tf = next(iter_messages(path, [TF_TOPIC]))[3]
-    frames = {tr["child_frame_id"]: tr for tr in tf["transforms"]}
+    frames = {tr.child_frame_id: tr for tr in tf.transforms}
     checked = 0
     sole_min_z = []
-    for ent in scene["entities"]:
-        if not ent["id"].startswith("robot/"):
+    for ent in scene.entities:
+        if not ent.id.startswith("robot/"):
             continue
-        body = ent["frame_id"]
+        body = ent.frame_id
         tr = frames[body]
-        R_b = _quat_xyzw_to_mat(tr["rotation"])
-        p_b = np.array([tr["translation"][k] for k in "xyz"])
+        R_b = _quat_xyzw_to_mat(tr.rotation)
+        p_b = np.array([getattr(tr.translation, k) for k in "xyz"])
         mesh = mujoco.mjtGeom.mjGEOM_MESH
         mesh_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(body).id
                       and m.geom_group[g] in (1, 2) and m.geom_type[g] == mesh]  # fmt: skip
-        tris = ent["triangles"]
+        tris = ent.triangles
         assert len(tris) == len(mesh_geoms)
         for tri, g in zip(tris, mesh_geoms, strict=True):
-            pos = np.array([tri["pose"]["position"][k] for k in "xyz"])
-            R = _quat_xyzw_to_mat(tri["pose"]["orientation"])
+            pos = np.array([getattr(tri.pose.position, k) for k in "xyz"])
+            R = _quat_xyzw_to_mat(tri.pose.orientation)
             np.testing.assert_allclose(R_b @ pos + p_b, d.geom_xpos[g], atol=2e-6)
             np.testing.assert_allclose(R_b @ R, d.geom_xmat[g].reshape(3, 3), atol=1e-6)
             checked += 1
             if m.geom_group[g] == 2:
-                pts = np.array([[p["x"], p["y"], p["z"]] for p in tri["points"]])
+                pts = np.array([[p.x, p.y, p.z] for p in tri.points])
                 world = (R_b @ (R @ pts.T + pos[:, None])).T + p_b
                 sole_min_z.append(world[:, 2].min())
     assert checked > 40
@@ -544,11 +626,11 @@ def test_scene_meshes_composed_with_tf_are_where_mujoco_puts_the_geoms(standing)
 def test_walk_scene_has_the_plan(standing):
     path, _summary = walk_log()
     scene = next(iter_messages(path, [SCENE_TOPIC]))[3]
-    plan = next(e for e in scene["entities"] if e["id"] == "plan")
+    plan = next(e for e in scene.entities if e.id == "plan")
     walk = tomllib.loads(SCENARIO_PATH.read_text())["walk"]
-    loops = [ln for ln in plan["lines"] if ln["type"] == fx.LINE_LOOP]
+    loops = [ln for ln in plan.lines if ln.type == fx.LINE_LOOP.value]
     assert len(loops) == 2 + len(walk["step_lengths"])  # one footprint per footstep
-    strips = [ln for ln in plan["lines"] if ln["type"] == fx.LINE_STRIP]
+    strips = [ln for ln in plan.lines if ln.type == fx.LINE_STRIP.value]
     assert len(strips) == 3  # CoM, its ground track, ZMP
 
 
@@ -613,3 +695,81 @@ def test_heeltoe_run_log_rate_sets_the_pose_and_state_rate(tmp_path, capsys):
     assert code == 2 and not bad.exists()
     err = capsys.readouterr().err.strip()
     assert err == "heeltoe run: error: --log-rate: 50 Hz not allowed; allowed: >= 100 Hz"
+
+
+def test_a_push_is_logged_in_ts_and_drawn_as_an_arrow(tmp_path):
+    """A real push (MuJoCo xfrc_applied on the base for 30 ms): /ts has its force and point,
+    /scene/markers an arrow onto the pushed point while it acts and none before or after."""
+    path = tmp_path / "push.mcap"
+    force = (0.0, 120.0, 0.0)
+    run = stand(path, 80, push=(20, 50, force))
+    log = read_log(path)
+    pushed = np.array([20 <= k < 50 for k in range(80)])
+    np.testing.assert_array_equal(log.ts["push_force"][pushed], np.tile(force, (30, 1)))
+    np.testing.assert_array_equal(log.ts["push_force"][~pushed], 0.0)
+    np.testing.assert_allclose(log.ts["push_point"][pushed],
+                               [r.push_point for r in run.records if r.push_force.any()],
+                               atol=ATOL)  # fmt: skip
+    # the force moved the robot sideways: the base's y velocity grew while it acted
+    assert log.ts["base_pos"][50, 1] > log.ts["base_pos"][20, 1]
+    for t_ns, msg in [(t, m) for _, _, t, m in iter_messages(path, [MARKERS_TOPIC])]:
+        arrows = msg.entities[0].arrows
+        # each marker message shows the last tick logged before its state
+        k = int(np.searchsorted(log.ts["t"], t_ns * 1e-9 + 1e-9, side="right")) - 1
+        assert len(arrows) == int(pushed[k]), t_ns
+        if arrows:
+            arrow, length = arrows[0], arrows[0].shaft_length + arrows[0].head_length
+            x_axis = _rotate(arrow.pose.orientation, np.array([1.0, 0.0, 0.0]))
+            p = arrow.pose.position
+            tip = np.array([p.x, p.y, p.z]) + length * x_axis
+            np.testing.assert_allclose(tip, log.ts["push_point"][k], atol=1e-9)
+            np.testing.assert_allclose(x_axis, [0.0, 1.0, 0.0], atol=1e-12)
+
+
+def test_logs_written_before_the_sdk_still_read(tmp_path):
+    """The layout written before the SDK (JSON /tf, /sim/state "t", no push fields): read_log,
+    info and the summary recomputation work on it."""
+    path = tmp_path / "old.mcap"
+    run = stand_old_format(path, 120)
+    with open(path, "rb") as f:
+        encodings = {ch.message_encoding for ch in SeekingReader(f).get_summary().channels.values()}
+    assert encodings == {"json"}
+    log = read_log(path)
+    assert log.complete and log.summary["ended"] == "completed"
+    np.testing.assert_allclose(log.ts["t"], [r.t for r in run.records], atol=1e-12)
+    np.testing.assert_allclose(log.ts["q"], [r.q for r in run.records], atol=ATOL)
+    np.testing.assert_array_equal(log.ts["push_force"], np.zeros((120, 3)))
+    by_time = {round(s[0] * 1e9): s for s in run.states}
+    assert len(log.state_t) == 13  # every 10 ms from t = 0 to the final state at 120 ms
+    for i, t in enumerate(log.state_t):
+        _time, qpos, _qvel, xpos, _xquat = by_time[round(t * 1e9)]
+        np.testing.assert_array_equal(log.qpos[i], qpos)
+    np.testing.assert_allclose(log.tf_t, log.state_t)
+    text = "\n".join(describe(path))
+    assert "ended      completed" in text and "heeltoe.TickSample" in text
+    assert summary_from_log(log)["distance_m"] == pytest.approx(
+        log.ts["base_pos"][-1, 0] - log.ts["base_pos"][0, 0]
+    )
+
+
+def test_walk_log_poses_read_with_the_protobuf_decoder_match_the_state():
+    """/tf of the walk, decoded with mcap's protobuf support: the base link's pose is the
+    simulated free joint's (qpos) at every logged state, and it moved the summary's distance."""
+    path, summary = walk_log()
+    log = read_log(path)
+    base = []
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, _c, msg, tf in reader.iter_decoded_messages(topics=[TF_TOPIC]):
+            tr = tf.transforms[0]
+            base.append((msg.log_time, tr.translation.x, tr.translation.y, tr.translation.z,
+                         tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z))  # fmt: skip
+    base = np.array(base)
+    assert len(base) == len(log.state_t) > 500
+    np.testing.assert_array_equal(base[:, 0], np.round(log.state_t * 1e9))
+    np.testing.assert_allclose(base[:, 1:4], log.qpos[:, 0:3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(base[:, 4:] * log.qpos[:, 3:7], axis=1)), 1.0,
+                               atol=1e-12)  # fmt: skip
+    # the first pose is the first tick's; the distance is first to last tick (1 ms before the
+    # final state)
+    assert base[-1, 1] - base[0, 1] == pytest.approx(summary["distance_m"], abs=2e-3)

@@ -1,32 +1,37 @@
-"""MCAP run logs: the writer used by the run loop, and the readers used by replay/plot/info.
+"""Run logs and the live view's feed: the logger used by the run loop, and the log readers.
 
-Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED time, ns):
+Layout of a log (log time = SIMULATED time, ns; Foxglove's SDK writes it):
 
-- ``/tf`` (``foxglove.FrameTransforms``): world pose of every MuJoCo body (the robot's links,
-  named as in the URDF), at ``rate_hz`` (default 100 Hz).
-- ``/scene`` (``foxglove.SceneUpdate``): one message at t = 0 with the static entities
-  (ground, the plan's footprints and reference CoM/ZMP paths, the robot's links as convex
-  hulls and the curved soles as exact meshes, each locked to its body frame).
-- ``/scene/markers`` (``foxglove.SceneUpdate``) at ``rate_hz``: the ``markers`` entity,
-  reference and measured ZMP of each foot, total reference ZMP, reference and measured CoM
-  and the CoM's ground projection.
-- ``/ts`` (``heeltoe.TickSample``): one message per control tick (1 kHz) with the fields of
-  :func:`ts_fields` (reference and measured ZMP, weights, contacts, pitch, CoM, base, joints,
-  QP); numbers have a resolution of 1e-9 of their unit (see
-  :class:`sim.log.mcap_writer._TopicFormatter`), weights are exact, NaN is written as ``null``.
-- ``/sim/state`` (``heeltoe.SimState``): ``t``, ``qpos``, ``qvel`` exactly (17 digits) at
-  ``rate_hz``, for replay without re-simulating.
+- ``/tf`` (``foxglove.FrameTransforms``, the SDK's type, protobuf): world pose of every
+  MuJoCo body (the robot's links, named as in the URDF), at ``rate_hz`` (default 100 Hz).
+- ``/scene`` (``foxglove.SceneUpdate``, protobuf): one message at t = 0 with the static
+  entities (ground, the plan's footprints and reference CoM/ZMP paths, the robot's links as
+  convex hulls and the curved soles as exact meshes, each locked to its body frame).
+- ``/scene/markers`` (``foxglove.SceneUpdate``, protobuf) at ``rate_hz``: the ``markers``
+  entity, reference and measured ZMP of each foot, total reference ZMP, reference and
+  measured CoM, the CoM's ground projection, and an arrow for a push while one acts.
+- ``/ts`` (``heeltoe.TickSample``, JSON with a JSON schema): one message per control tick
+  (1 kHz) with the fields of :func:`ts_fields` (reference and measured ZMP, weights,
+  contacts, pitch, CoM, base, joints, QP, push); numbers have a resolution of 1e-9 of their
+  unit (see :class:`sim.log.mcap_writer._TopicFormatter`), weights are exact, NaN is
+  written as ``null``.
+- ``/sim/state`` (``heeltoe.SimState``, JSON): ``time``, ``qpos``, ``qvel`` exactly (17
+  digits) at ``rate_hz``, for replay without re-simulating.
 - metadata records ``scenario`` (path, text), ``versions``, ``git``, ``run`` (robot, joint
   and body names, rates, what the run loop passed) and, at close, ``summary`` (the run
   summary; ``ended`` says how the run ended). ``run`` and ``summary`` values are JSON text.
 
-Cost: serialising ~200 floats to JSON takes ~50-100 us in CPython, a third of a control tick,
-so the run loop's process only packs each tick into one float64 row (~10 us) and writes it to
-a pipe; a child process (``python -m sim.log.mcap_writer``) formats the JSON and writes the chunked,
-zstd-compressed MCAP file with summary and index. The child finishes the file when the
-parent closes the logger, and also when the parent dies without closing it (end of input:
-``ended = "aborted"``), so a run that raises, falls or is interrupted leaves a readable file.
-The child runs in its own session, so Ctrl-C on the terminal reaches only the run loop.
+Logs written before the SDK (JSON ``/tf`` and ``/scene``, ``/sim/state`` time named ``t``, no
+push fields) read back the same way (:func:`read_log`).
+
+Cost: serialising ~200 floats to JSON takes ~25 us and publishing it ~10 us, so the run
+loop's process only packs each tick into one float64 row (~10 us) and writes it to a pipe; a
+child process (``python -m sim.log.mcap_writer``) formats the messages and publishes them
+through the SDK to the MCAP file and/or the live view's WebSocket server
+(:class:`WriterProcess`). The child finishes the file when the parent closes the logger, and
+also when the parent dies without closing it (end of input: ``ended = "aborted"``), so a run
+that raises, falls or is interrupted leaves a readable file. The child runs in its own
+session, so Ctrl-C on the terminal reaches only the run loop.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +62,9 @@ from sim.log.mcap_writer import (
     _ROW,
     _SETUP,
     _STATE,
+    FAILED,
+    LIVE_HOST,
+    READY,
     STATE_TOPIC,
     TF_TOPIC,
     TS_TOPIC,
@@ -108,7 +117,7 @@ def deferred_sigint() -> Iterator[None]:
 
 #: Distributions whose versions the ``versions`` record holds (the QP back ends included).
 VERSIONED = ("mujoco", "pin", "qpsolvers", "daqp", "osqp", "proxsuite", "clarabel", "numpy",
-             "scipy", "mcap", "example-robot-data", "heeltoe")  # fmt: skip
+             "scipy", "mcap", "foxglove-sdk", "example-robot-data", "heeltoe")  # fmt: skip
 
 
 def _versions() -> dict[str, str]:
@@ -179,71 +188,29 @@ def tau_limits(mj_model: mujoco.MjModel, joint_names: Sequence[str]) -> list[flo
 
 
 # --------------------------------------------------------------------------- the logger
-class McapLogger:
-    """Writes a run to an MCAP file (see the module docstring for the layout).
+class WriterProcess:
+    """The writer child (``python -m sim.log.mcap_writer``) and the pipe of frames to it.
 
-    Args:
-        path: output ``.mcap`` file (its directory must exist).
-        mj_model: the simulated ``mujoco.MjModel`` (bodies for ``/tf``, geoms for ``/scene``).
-        scenario_text, scenario_path: the scenario file's text and path.
-        plan: the :class:`planner.plan.Plan` (footprints and reference paths), or None.
-        joint_names: actuated joint names in the order of ``TickRecord.q``.
-        rate_hz: rate of ``/tf``, ``/sim/state`` and the ``/scene/markers`` (>= 100 Hz; at
-            most once per tick; the ``/ts`` time series are written every tick).
-        metadata: extra run facts (robot, sole, qp_backend, ...) stored in the ``run`` record.
-
-    Use as a context manager, or call :meth:`close` with the run summary (in a ``finally``).
-    Leaving the ``with`` block on an exception without a prior ``close`` writes a summary
-    with ``ended = "interrupted"`` (KeyboardInterrupt) or ``"error"``.
+    ``live_port``: the child also serves the live view (Foxglove's WebSocket protocol, the
+    SDK's server) on 127.0.0.1:``live_port`` (0: a free port); a port in use is a one-line
+    :class:`LogError`. The child says it is ready (with the port it listens on) before this
+    returns.
     """
 
-    def __init__(
-        self,
-        path: str | Path,
-        *,
-        mj_model: mujoco.MjModel,
-        scenario_text: str,
-        scenario_path: str | Path,
-        plan: Any,
-        joint_names: Sequence[str],
-        rate_hz: float = 100.0,
-        metadata: dict[str, Any] | None = None,
-        compression: str = "zstd",
-    ) -> None:
-        if not rate_hz >= MIN_RATE_HZ:
-            raise LogError(
-                f"McapLogger: rate_hz: {rate_hz} not allowed; allowed: >= {MIN_RATE_HZ:g} Hz "
-                "(states and poses are logged at most once per tick)"
-            )
-        if compression not in ("zstd", "lz4", "none"):
-            raise LogError(f"McapLogger: compression: {compression!r}; allowed zstd, lz4, none")
-        self.path = Path(path)
-        self.rate_hz = float(rate_hz)
-        self.joint_names = list(joint_names)
-        self._last_state_k = -1
-        self._last_state_ns = -1
-        self._last_data: Any = None
-        self._last_t = -math.inf
-        self._closed = False
-        self.n_ticks = 0
+    def __init__(self, live_port: int | None = None, start_timeout_s: float = 60.0) -> None:
+        cmd = [sys.executable, "-m", "sim.log.mcap_writer"]
+        if live_port is not None:
+            cmd += ["--live-port", str(int(live_port))]
         self._buf = bytearray()
-        n_joints = len(self.joint_names)
-        self._row_len = sum(f.size for fs in ts_fields(n_joints).values() for f in fs)
-        try:
-            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        except OSError as exc:
-            raise LogError(f"{self.path}: cannot open the log for writing: {exc.strerror}") from exc
-        try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "sim.log.mcap_writer", "--writer-fd", str(fd)],
-                stdin=subprocess.PIPE,
-                bufsize=0,  # unbuffered: _flush() writes the batches itself
-                pass_fds=(fd,),
-                start_new_session=True,
-                cwd=str(Path(__file__).resolve().parent.parent),
-            )
-        finally:
-            os.close(fd)
+        self._closed = False
+        self._proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            bufsize=0,  # unbuffered: flush() writes the batches itself
+            start_new_session=True,
+            cwd=str(Path(__file__).resolve().parent.parent.parent),
+        )
         self._pipe = self._proc.stdin
         try:  # a 1 MiB pipe buffers ~0.6 s of ticks if the writer falls behind
             import fcntl
@@ -251,56 +218,50 @@ class McapLogger:
             fcntl.fcntl(self._pipe.fileno(), 1031, 1 << 20)  # F_SETPIPE_SZ
         except (ImportError, OSError):
             pass
-        import mujoco
+        status = self._status_line(start_timeout_s)
+        if not status.startswith(READY):
+            self.close(timeout_s=5.0)
+            what = status.removeprefix(FAILED).strip().removeprefix("FoxgloveError: ")
+            if live_port is not None:
+                raise LogError(
+                    f"--live-port {live_port}: cannot serve the live view on "
+                    f"{LIVE_HOST}:{live_port}: {what or 'the server did not start'}"
+                )
+            raise LogError(f"the log writer did not start: {what or 'no answer'}")
+        port = status.removeprefix(READY).strip()
+        #: the port the live view listens on (None without one)
+        self.port: int | None = int(port) if port else None
 
-        self._mj_model = mj_model
-        self._kin_data = mujoco.MjData(mj_model)
-        names = body_names(mj_model)
-        run = {
-            "joint_names": self.joint_names,
-            "body_names": names,
-            "rate_hz": self.rate_hz,
-            "timestep_s": float(mj_model.opt.timestep),
-            "nq": int(mj_model.nq),
-            "nv": int(mj_model.nv),
-            "scenario_path": str(scenario_path),
-            "tau_limit_nm": tau_limits(mj_model, self.joint_names),
-        }
-        run.update(metadata or {})
-        setup = {
-            "compression": compression,
-            "n_joints": n_joints,
-            "body_names": names,
-            "nq": int(mj_model.nq),
-            "nv": int(mj_model.nv),
-            "metadata": {
-                "scenario": {"path": str(scenario_path), "text": str(scenario_text)},
-                "versions": _versions(),
-                "git": _git_info(),
-                "run": _json_values(run),
-            },
-        }
-        self._send(_SETUP, 0, json.dumps(setup).encode())
-        from sim.log.scene import static_scene
+    def _status_line(self, timeout_s: float) -> str:
+        import selectors
 
-        try:
-            scene = static_scene(mj_model, plan, t_ns=0)
-        except Exception as exc:  # leave a finished file that says why, then report it
-            self.close({"ended": "error", "error": f"static scene: {exc!r}"})
-            raise LogError(f"{self.path}: cannot build the static scene: {exc}") from exc
-        self._send(_RAW, 0, b"\x00" + json.dumps(scene, separators=(",", ":")).encode())
+        out = self._proc.stdout
+        with selectors.DefaultSelector() as sel:
+            sel.register(out, selectors.EVENT_READ)
+            if not sel.select(timeout_s):
+                return ""
+        line = b""
+        while not line.endswith(b"\n"):
+            chunk = os.read(out.fileno(), 1)
+            if not chunk:
+                break
+            line += chunk
+        return line.decode(errors="replace").strip()
 
-    # -- writing ------------------------------------------------------------------------
-    def _send(self, kind: int, t_ns: int, payload: bytes) -> None:
-        """Queue one frame; tick rows are written in batches (see :meth:`_flush`)."""
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def send(self, kind: int, t_ns: int, payload: bytes, flush: bool = True) -> None:
+        """Queue one frame and write the queue unless ``flush`` is False and it is small."""
         if self._closed:
-            raise LogError(f"{self.path}: the logger is closed")
+            raise LogError("the log writer is closed")
         self._buf += _HEADER.pack(kind, len(payload), t_ns)
         self._buf += payload
-        if kind != _ROW or len(self._buf) >= _FLUSH_BYTES:
-            self._flush()
+        if flush or len(self._buf) >= _FLUSH_BYTES:
+            self.flush()
 
-    def _flush(self) -> None:
+    def flush(self) -> None:
         """Write the queued frames to the pipe.
 
         Batching (one write per ~10 ticks instead of per tick) matters on a busy machine:
@@ -320,20 +281,164 @@ class McapLogger:
             except OSError as exc:
                 self._closed = True
                 code = self._proc.wait()
-                raise LogError(f"{self.path}: the log writer stopped (exit code {code})") from exc
+                raise LogError(f"the log writer stopped (exit code {code})") from exc
+
+    def close(self, timeout_s: float = 120.0) -> int:
+        """End the input (after the queued frames) and wait for the child; its exit code."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self.flush()
+            except LogError:
+                pass
+            with contextlib.suppress(OSError):
+                self._pipe.close()
+        try:
+            code = self._proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            code = self._proc.wait()
+        with contextlib.suppress(OSError):
+            self._proc.stdout.close()
+        return code
+
+
+class McapLogger:
+    """Writes a run to an MCAP file and/or the live view (see the module docstring).
+
+    Args:
+        path: output ``.mcap`` file (its directory must exist), or None for the live view only.
+        mj_model: the simulated ``mujoco.MjModel`` (bodies for ``/tf``, geoms for ``/scene``).
+        scenario_text, scenario_path: the scenario file's text and path.
+        plan: the :class:`planner.plan.Plan` (footprints and reference paths), or None.
+        joint_names: actuated joint names in the order of ``TickRecord.q``.
+        rate_hz: rate of ``/tf``, ``/sim/state`` and the ``/scene/markers`` (>= 100 Hz; at
+            most once per tick; the ``/ts`` time series are written every tick).
+        metadata: extra run facts (robot, sole, qp_backend, ...) stored in the ``run`` record.
+        process: a started :class:`WriterProcess` (the live view's, started before planning);
+            None starts one.
+        pace: called with each tick's simulated time before it returns (the live view's
+            real-time pacing, :class:`sim.viewer.live.RealTimePacer`); it returns the seconds
+            to wait, which the logger waits after handing the queued messages to the child.
+
+    Use as a context manager, or call :meth:`close` with the run summary (in a ``finally``).
+    Leaving the ``with`` block on an exception without a prior ``close`` writes a summary
+    with ``ended = "interrupted"`` (KeyboardInterrupt) or ``"error"``.
+    """
+
+    def __init__(
+        self,
+        path: str | Path | None,
+        *,
+        mj_model: mujoco.MjModel,
+        scenario_text: str,
+        scenario_path: str | Path,
+        plan: Any,
+        joint_names: Sequence[str],
+        rate_hz: float = 100.0,
+        metadata: dict[str, Any] | None = None,
+        compression: str = "zstd",
+        process: WriterProcess | None = None,
+        pace: Any = None,
+    ) -> None:
+        if not rate_hz >= MIN_RATE_HZ:
+            raise LogError(
+                f"McapLogger: rate_hz: {rate_hz} not allowed; allowed: >= {MIN_RATE_HZ:g} Hz "
+                "(states and poses are logged at most once per tick)"
+            )
+        if compression not in ("zstd", "lz4", "none"):
+            raise LogError(f"McapLogger: compression: {compression!r}; allowed zstd, lz4, none")
+        if path is None and process is None:
+            raise LogError("McapLogger: nothing to write to: give a path or a live view's process")
+        self.path = Path(path) if path is not None else None
+        self.rate_hz = float(rate_hz)
+        self.joint_names = list(joint_names)
+        self._last_state_k = -1
+        self._last_state_ns = -1
+        self._last_data: Any = None
+        self._last_t = -math.inf
+        self._closed = False
+        self._pace = pace
+        self.n_ticks = 0
+        n_joints = len(self.joint_names)
+        self._row_len = sum(f.size for fs in ts_fields(n_joints).values() for f in fs)
+        log_path = None
+        if self.path is not None:
+            try:  # created (or emptied) here, so that a bad path fails in this process
+                os.close(os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644))
+            except OSError as exc:
+                raise LogError(
+                    f"{self.path}: cannot open the log for writing: {exc.strerror}"
+                ) from exc
+            log_path = str(self.path.resolve())
+        self._proc = process if process is not None else WriterProcess()
+        import mujoco
+
+        self._mj_model = mj_model
+        self._kin_data = mujoco.MjData(mj_model)
+        names = body_names(mj_model)
+        run = {
+            "joint_names": self.joint_names,
+            "body_names": names,
+            "rate_hz": self.rate_hz,
+            "timestep_s": float(mj_model.opt.timestep),
+            "nq": int(mj_model.nq),
+            "nv": int(mj_model.nv),
+            "scenario_path": str(scenario_path),
+            "tau_limit_nm": tau_limits(mj_model, self.joint_names),
+        }
+        run.update(metadata or {})
+        setup = {
+            "log_path": log_path,
+            "compression": compression,
+            "n_joints": n_joints,
+            "body_names": names,
+            "nq": int(mj_model.nq),
+            "nv": int(mj_model.nv),
+            "metadata": {
+                "scenario": {"path": str(scenario_path), "text": str(scenario_text)},
+                "versions": _versions(),
+                "git": _git_info(),
+                "run": _json_values(run),
+            },
+        }
+        self._send(_SETUP, 0, json.dumps(setup).encode())
+        from sim.log.scene import static_scene
+
+        try:
+            scene = static_scene(mj_model, plan, t_ns=0).encode()
+        except Exception as exc:  # leave a finished file that says why, then report it
+            self.close({"ended": "error", "error": f"static scene: {exc!r}"})
+            raise LogError(f"{self._name}: cannot build the static scene: {exc}") from exc
+        self._send(_RAW, 0, b"\x00" + scene)
+
+    @property
+    def _name(self) -> str:
+        return str(self.path) if self.path is not None else "live view"
+
+    # -- writing ------------------------------------------------------------------------
+    def _send(self, kind: int, t_ns: int, payload: bytes) -> None:
+        """Queue one frame; tick rows are written in batches (see :meth:`WriterProcess.flush`)."""
+        if self._closed:
+            raise LogError(f"{self._name}: the logger is closed")
+        try:
+            self._proc.send(kind, t_ns, payload, flush=kind != _ROW)
+        except LogError as exc:
+            self._closed = True
+            raise LogError(f"{self._name}: {exc}") from exc
 
     def tick(self, record: TickRecord, mj_data: Any) -> None:
         """Log one control tick (time series), and the state and poses at ``rate_hz``."""
         t = float(record.t)
         if not t >= self._last_t:
-            raise LogError(f"{self.path}: tick time {t} s is before the previous {self._last_t} s")
+            raise LogError(f"{self._name}: tick time {t} s is before the previous {self._last_t} s")
         self._last_t = t
         t_ns = round(t * 1e9)
         row = record_row(record)
         if row.shape[0] != self._row_len:
             raise LogError(
-                f"{self.path}: tick record has {row.shape[0]} values, expected {self._row_len} "
-                f"for {len(self.joint_names)} joints"
+                f"{self._name}: tick record has {row.shape[0]} values, expected "
+                f"{self._row_len} for {len(self.joint_names)} joints"
             )
         self._send(_ROW, t_ns, row.tobytes())
         self.n_ticks += 1
@@ -342,6 +447,11 @@ class McapLogger:
         if k > self._last_state_k:
             self._last_state_k = k
             self._log_state(mj_data)
+        if self._pace is not None:
+            wait = self._pace(float(mj_data.time))
+            if wait > 0.0:
+                self._proc.flush()  # what is queued is published while the loop waits
+                time.sleep(wait)
 
     def _log_state(self, mj_data: Any) -> None:
         """``/tf``, ``/sim/state`` and ``/scene`` markers, stamped with the state's own time.
@@ -375,7 +485,8 @@ class McapLogger:
         self._send(_META, 0, json.dumps({"name": name, "data": _json_values(data)}).encode())
 
     def close(self, summary: dict[str, Any] | None = None, timeout_s: float = 120.0) -> None:
-        """Write the run summary and finish the file (summary section and index)."""
+        """Write the run summary and finish the file (summary section and index); the live
+        view's server stops."""
         if self._closed:
             return
         summary = dict(summary or {})
@@ -385,17 +496,12 @@ class McapLogger:
             if self._last_data is not None:
                 self._log_state(self._last_data)  # the final state, if not logged yet
             self._send(_FINISH, 0, json.dumps(_json_values(summary)).encode())
-            self._pipe.close()
         except (LogError, OSError):
             pass
         self._closed = True
-        try:
-            code = self._proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self._proc.kill()
-            code = self._proc.wait()
+        code = self._proc.close(timeout_s)
         if code != 0:
-            raise LogError(f"{self.path}: the log writer failed (exit code {code})")
+            raise LogError(f"{self._name}: the log writer failed (exit code {code})")
 
     def __enter__(self) -> McapLogger:
         return self
@@ -482,8 +588,38 @@ def _has_summary(f) -> bool:
         f.seek(0)
 
 
+class _Decoders:
+    """Message decoders by schema: JSON (``json.loads``, a dict) or protobuf (the message
+    class built from the schema's FileDescriptorSet by ``mcap-protobuf-support``)."""
+
+    def __init__(self) -> None:
+        self._by_schema: dict[int, Any] = {}
+        self._protobuf: Any = None
+
+    def __call__(self, schema: Any, channel: Any, data: bytes) -> Any:
+        if channel.message_encoding == "json":
+            return json.loads(data)
+        sid = schema.id if schema is not None else 0
+        decode = self._by_schema.get(sid)
+        if decode is None:
+            if self._protobuf is None:
+                from mcap_protobuf.decoder import DecoderFactory
+
+                self._protobuf = DecoderFactory()
+            decode = self._protobuf.decoder_for(channel.message_encoding, schema)
+            if decode is None:
+                raise LogError(
+                    f"channel {channel.topic}: message encoding {channel.message_encoding!r} "
+                    "not readable; readable: json, protobuf"
+                )
+            self._by_schema[sid] = decode
+        return decode(data)
+
+
 def iter_messages(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[tuple]:
-    """``(topic, schema_name, log_time_ns, decoded_json)`` in log-time order.
+    """``(topic, schema_name, log_time_ns, message)`` in log-time order: ``message`` is a dict
+    for JSON channels and a protobuf message for protobuf ones (:func:`as_dict` turns it into
+    a dict).
 
     A file without its summary section (the writer was killed) is read from the start up to
     its last complete chunk, in file order (which is log-time order for our logs).
@@ -491,26 +627,60 @@ def iter_messages(path: str | Path, topics: Sequence[str] | None = None) -> Iter
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader, SeekingReader
 
+    decode = _Decoders()
     path = Path(path)
     with open(path, "rb") as f:
         if _has_summary(f):
             for schema, ch, msg in SeekingReader(f).iter_messages(topics=topics):
-                yield ch.topic, schema.name if schema else "", msg.log_time, json.loads(msg.data)
+                name = schema.name if schema else ""
+                yield ch.topic, name, msg.log_time, decode(schema, ch, msg.data)
             return
         n = 0
         try:
             it = NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False)
             for schema, ch, msg in it:
                 n += 1
-                yield ch.topic, schema.name if schema else "", msg.log_time, json.loads(msg.data)
+                name = schema.name if schema else ""
+                yield ch.topic, name, msg.log_time, decode(schema, ch, msg.data)
         except McapError:
             if n == 0 and f.tell() < 64:  # not even a header: not an MCAP file
                 raise
 
 
+def as_dict(message: Any) -> dict[str, Any]:
+    """A decoded message as a dict: JSON messages as they are, protobuf ones with their field
+    names (every field present; times as ``{"sec", "nsec"}``, as in Foxglove's JSON)."""
+    if isinstance(message, dict):
+        return message
+    from google.protobuf.json_format import MessageToDict
+
+    doc = MessageToDict(message, preserving_proto_field_name=True,
+                        always_print_fields_with_no_presence=True)  # fmt: skip
+    return _times_as_sec_nsec(message, doc)
+
+
+def _times_as_sec_nsec(message: Any, doc: Any) -> Any:
+    """Replace ``google.protobuf.Timestamp``/``Duration`` strings (what ``MessageToDict``
+    writes) with ``{"sec", "nsec"}``."""
+    full = message.DESCRIPTOR.full_name
+    if full in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+        return {"sec": int(message.seconds), "nsec": int(message.nanos)}
+    for fd in message.DESCRIPTOR.fields:
+        if fd.message_type is None or fd.name not in doc:
+            continue
+        value = getattr(message, fd.name)
+        if fd.is_repeated:
+            doc[fd.name] = [_times_as_sec_nsec(v, d) for v, d in zip(value, doc[fd.name],
+                                                                      strict=True)]  # fmt: skip
+        else:
+            doc[fd.name] = _times_as_sec_nsec(value, doc[fd.name])
+    return doc
+
+
 @dataclass(frozen=True)
 class ChannelInfo:
-    """One channel of a log: topic, encodings, schema name and JSON schema, message count."""
+    """One channel of a log: topic, encodings, schema name, JSON schema (empty for protobuf
+    channels), message count."""
 
     topic: str
     message_encoding: str
@@ -537,13 +707,14 @@ def channels(path: str | Path) -> list[ChannelInfo]:
     out = []
     for cid, ch in sorted(summary.channels.items()):
         sch = summary.schemas.get(ch.schema_id)
+        json_schema = sch is not None and sch.encoding == "jsonschema" and sch.data
         out.append(
             ChannelInfo(
                 topic=ch.topic,
                 message_encoding=ch.message_encoding,
                 schema_name=sch.name if sch else "",
                 schema_encoding=sch.encoding if sch else "",
-                schema=json.loads(sch.data) if sch and sch.data else {},
+                schema=json.loads(sch.data) if json_schema else {},
                 count=int(counts.get(cid, 0)),
             )
         )
@@ -577,8 +748,36 @@ def _as_array(values: list[Any], f: Field) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
+#: Fields of ``/ts`` that logs written before them lack, and the value they read back as.
+ADDED_FIELDS = {"push_force": 0.0, "push_point": 0.0}
+
+
+def _tf_poses(msg: Any) -> tuple[list[str], list[list[float]]]:
+    """Child frame names and (x, y, z, qw, qx, qy, qz) rows of a FrameTransforms message
+    (protobuf, or a dict in logs written before the SDK)."""
+    if isinstance(msg, dict):
+        tfs = msg["transforms"]
+        names = [tr["child_frame_id"] for tr in tfs]
+        rows = [
+            [tr["translation"][k] for k in "xyz"] + [tr["rotation"][k] for k in "wxyz"]
+            for tr in tfs
+        ]
+        return names, rows
+    names = [tr.child_frame_id for tr in msg.transforms]
+    rows = [
+        [tr.translation.x, tr.translation.y, tr.translation.z,
+         tr.rotation.w, tr.rotation.x, tr.rotation.y, tr.rotation.z]
+        for tr in msg.transforms
+    ]  # fmt: skip
+    return names, rows
+
+
 def read_log(path: str | Path) -> RunLog:
-    """Read a whole log into a :class:`RunLog` (raises :class:`LogError` on a bad file)."""
+    """Read a whole log into a :class:`RunLog` (raises :class:`LogError` on a bad file).
+
+    Reads logs written before the SDK too: JSON ``/tf``, ``/sim/state`` time named ``t``,
+    and ``/ts`` without the :data:`ADDED_FIELDS` (read back as zeros).
+    """
     from mcap.exceptions import McapError
 
     path = Path(path)
@@ -592,6 +791,7 @@ def read_log(path: str | Path) -> RunLog:
         raw: dict[str, dict[str, list[Any]]] = {
             t: {f.key: [] for f in fs} for t, fs in fields.items()
         }
+        absent: dict[str, set[str]] = {}
         state_t: list[float] = []
         qpos: list[list[float]] = []
         qvel: list[list[float]] = []
@@ -603,38 +803,35 @@ def read_log(path: str | Path) -> RunLog:
             counts[topic] = counts.get(topic, 0) + 1
             if topic in raw:
                 cols = raw[topic]
+                if topic not in absent:
+                    absent[topic] = {k for k in ADDED_FIELDS if k in cols and k not in msg}
+                missing = absent[topic]
                 for key, col in cols.items():
-                    col.append(msg[key])
+                    if key not in missing:
+                        col.append(msg[key])
             elif topic == STATE_TOPIC:
-                state_t.append(msg["t"])
+                state_t.append(msg["time"] if "time" in msg else msg["t"])
                 qpos.append(msg["qpos"])
                 qvel.append(msg["qvel"])
             elif topic == TF_TOPIC:
-                tfs = msg["transforms"]
+                frames, rows = _tf_poses(msg)
                 if not names:
-                    names = [tr["child_frame_id"] for tr in tfs]
+                    names = frames
                 tf_t.append(t_ns * 1e-9)
-                tf_pose.append(
-                    [
-                        [
-                            tr["translation"]["x"],
-                            tr["translation"]["y"],
-                            tr["translation"]["z"],
-                            tr["rotation"]["w"],
-                            tr["rotation"]["x"],
-                            tr["rotation"]["y"],
-                            tr["rotation"]["z"],
-                        ]
-                        for tr in tfs
-                    ]
-                )
+                tf_pose.append(rows)
     except McapError as exc:
         raise LogError(f"{path}: not a readable MCAP log: {exc}") from exc
-    except (KeyError, json.JSONDecodeError) as exc:
+    except (KeyError, TypeError, json.JSONDecodeError) as exc:
         raise LogError(f"{path}: unexpected message content: {exc!r}") from exc
-    series = {
-        topic: {f.key: _as_array(raw[topic][f.key], f) for f in fs} for topic, fs in fields.items()
-    }
+    series = {}
+    for topic, fs in fields.items():
+        n = counts.get(topic, 0)
+        series[topic] = {
+            f.key: np.full((n, f.size) if f.size > 1 else n, ADDED_FIELDS[f.key])
+            if f.key in absent.get(topic, ())
+            else _as_array(raw[topic][f.key], f)
+            for f in fs
+        }
     poses = np.array(tf_pose, dtype=float).reshape(len(tf_t), len(names), 7)
     nq, nv = int(run.get("nq", 0)), int(run.get("nv", 0))
     return RunLog(

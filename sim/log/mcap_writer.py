@@ -1,9 +1,14 @@
-"""The MCAP log layout and the writer process (``python -m sim.log.mcap_writer``).
+"""The log layout and the writer process (``python -m sim.log.mcap_writer``).
 
 :mod:`sim.log.mcap_log` holds the logger the run loop uses and the readers; this module holds
 what the writer child needs (topics, fields, message formatting, the wire protocol and the
 writer itself), and imports neither MuJoCo nor the planner, so the child starts fast.
 Frames from the logger: a header ``(kind, payload bytes, log time ns)`` then the payload.
+
+The child publishes every message through Foxglove's SDK: to an MCAP file (the SDK's writer)
+and/or to the SDK's WebSocket server (the live view, ``--live-port``), the same channels on
+both. ``/tf``, ``/scene`` and ``/scene/markers`` are the SDK's own message types (protobuf);
+``/ts`` and ``/sim/state`` are JSON with a JSON schema on SDK channels.
 """
 
 from __future__ import annotations
@@ -97,6 +102,13 @@ def _body_fields() -> list[Field]:
     ]
 
 
+def _push_fields() -> list[Field]:
+    return [
+        Field("push_force", 3, unit="N, world frame; zeros when no push acts"),
+        Field("push_point", 3, unit="m, world frame: the pushed body's origin"),
+    ]
+
+
 def _joint_fields(n_joints: int) -> list[Field]:
     return [
         Field("q", n_joints, unit="rad"),
@@ -110,7 +122,7 @@ def _joint_fields(n_joints: int) -> list[Field]:
 
 def ts_fields(n_joints: int) -> dict[str, list[Field]]:
     """The time-series topics and their fields, in row order."""
-    return {TS_TOPIC: _contact_fields() + _body_fields() + _joint_fields(n_joints)}
+    return {TS_TOPIC: _contact_fields() + _body_fields() + _joint_fields(n_joints) + _push_fields()}
 
 
 TS_SCHEMA_NAMES = {TS_TOPIC: "heeltoe.TickSample"}
@@ -162,6 +174,8 @@ def record_row(rec: TickRecord) -> np.ndarray:
             rec.tau_des,
             rec.tau_applied,
             (_QP_CODE[rec.qp_status], rec.qp_solve_time_s),
+            rec.push_force,
+            rec.push_point,
         ),
         dtype=np.float64,
     )
@@ -196,16 +210,17 @@ def ts_message_schema(topic: str, fields: Sequence[Field]) -> dict[str, Any]:
     }
 
 
+#: ``/sim/state``; logs written before the SDK-based writer name the time ``t``.
 SIM_STATE_SCHEMA = {
     "title": "heeltoe.SimState",
     "description": "Exact MuJoCo state: time (s), qpos (nq,), qvel (nv,)",
     "type": "object",
     "properties": {
-        "t": {"type": "number"},
+        "time": {"type": "number"},
         "qpos": {"type": "array", "items": {"type": "number"}},
         "qvel": {"type": "array", "items": {"type": "number"}},
     },
-    "required": ["t", "qpos", "qvel"],
+    "required": ["time", "qpos", "qvel"],
     "additionalProperties": False,
 }
 
@@ -290,6 +305,10 @@ _NONFINITE = re.compile(r"(?<=[:\[,])(-?inf|nan|NaN|-?Infinity)")
 # Frames from the logger to the writer child: header (kind, payload bytes, log time ns).
 _HEADER = struct.Struct("<BIq")
 _SETUP, _ROW, _STATE, _RAW, _META, _FINISH = range(6)
+#: The child's first line on its stdout: ``ready [PORT]``, or ``error MESSAGE`` (then it exits).
+READY, FAILED = "ready", "error"
+#: Exit code of a child that could not start its live server.
+EXIT_NO_SERVER = 4
 #: Scheduling niceness of the writer child: it must not preempt the control loop.
 WRITER_NICENESS = 10
 
@@ -306,34 +325,125 @@ MARKER_STYLES = (
     ("com_meas", fx.color(0.0, 0.6, 0.0), 0.05),
 )
 COM_GROUND_STYLE = ("com_ground", fx.color(0.0, 0.6, 0.0, 0.5), 0.03)
+#: The push arrow in ``/scene/markers``: its head at the pushed body's origin, along the force,
+#: ``PUSH_M_PER_N`` metres per newton, clipped to ``PUSH_LENGTH_M``.
+PUSH_COLOR = fx.color(1.0, 0.45, 0.0)
+PUSH_M_PER_N = 0.004
+PUSH_LENGTH_M = (0.1, 1.0)
+#: The live server listens on the loopback interface only.
+LIVE_HOST = "127.0.0.1"
+#: zstd level of the file's chunks: level 1 is ~1.5x faster than the default (3) on these logs
+#: for ~2 % more bytes (benchmarks/bench_log.py).
+ZSTD_LEVEL = 1
 
 
-class _Zstd1:
-    """``zstandard`` as mcap's writer sees it, with ``compress`` at level 1.
+def push_arrow(force: np.ndarray, point: np.ndarray) -> Any:
+    """The ``ArrowPrimitive`` of a push (None when the force is zero or not finite)."""
+    n = float(np.linalg.norm(force))
+    if not n > 0.0 or not math.isfinite(n) or not np.all(np.isfinite(point)):
+        return None
+    length = min(max(n * PUSH_M_PER_N, PUSH_LENGTH_M[0]), PUSH_LENGTH_M[1])
+    return fx.arrow_to(point, force, length, PUSH_COLOR)
 
-    The writer compresses each chunk with ``zstandard.compress`` (level 3); on these logs
-    level 1 is ~1.6x faster and compresses as well (measured: 9.4 vs 5.9 ms per MiB chunk,
-    331 vs 319 KiB). Other attributes pass through to the real module.
+
+class _Topic:
+    """One topic published on every sink: the MCAP file's context and the live server's."""
+
+    def __init__(self, topic: str, sinks: _Sinks, schema: Any, encoding: str) -> None:
+        from foxglove import Channel
+
+        def make(ctx: Any) -> Any:
+            return Channel(topic, schema=schema, message_encoding=encoding, context=ctx)
+
+        self.file = make(sinks.file_ctx) if sinks.file_ctx is not None else None
+        self.live = make(sinks.live_ctx) if sinks.live_ctx is not None else None
+
+    def log(self, data: bytes, t_ns: int) -> None:
+        if self.file is not None:
+            self.file.log(data, log_time=t_ns)
+        if self.live is not None:
+            self.live.log(data, log_time=t_ns)
+
+
+def _json_topic(topic: str, sinks: _Sinks, schema: dict[str, Any]) -> _Topic:
+    from foxglove import Schema
+
+    data = json.dumps(schema).encode()
+    return _Topic(topic, sinks, Schema(name=schema["title"], encoding="jsonschema", data=data),
+                  "json")  # fmt: skip
+
+
+def _sdk_topic(topic: str, sinks: _Sinks, name: str) -> _Topic:
+    return _Topic(topic, sinks, fx.schema(name), "protobuf")
+
+
+class _Sinks:
+    """Where the child publishes: an MCAP file (opened at set-up) and/or the live server.
+
+    The server is also the listener of its own events: a client that subscribes to ``/scene``
+    after the static scene was published gets it again (:attr:`scene_wanted`).
     """
 
-    def __init__(self, zstandard: Any) -> None:
-        self._z = zstandard
-        self.compress = zstandard.ZstdCompressor(level=1).compress
+    def __init__(self, live_port: int | None) -> None:
+        import threading
 
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._z, name)
+        self.file_ctx: Any = None
+        self.writer: Any = None
+        self.live_ctx: Any = None
+        self.server: Any = None
+        self.scene_wanted = threading.Event()
+        if live_port is not None:
+            import foxglove
+            from foxglove.websocket import Capability
+
+            self.live_ctx = foxglove.Context()
+            self.server = foxglove.start_server(
+                name="heeltoe", host=LIVE_HOST, port=live_port, context=self.live_ctx,
+                capabilities=[Capability.Time], server_listener=self,
+            )  # fmt: skip
+
+    # ServerListener protocol (foxglove.websocket.ServerListener)
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        if channel.topic == SCENE_TOPIC:
+            self.scene_wanted.set()
+
+    def open_file(self, path: str, compression: str, metadata: dict[str, dict[str, str]]):
+        import foxglove
+        from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+        comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
+        options = MCAPWriteOptions(
+            compression=comp[compression], compression_level=ZSTD_LEVEL if compression == "zstd"
+            else 0, compression_threads=0, chunk_size=1 << 20, profile="",
+        )  # fmt: skip
+        self.file_ctx = foxglove.Context()
+        self.writer = foxglove.open_mcap(
+            path, allow_overwrite=True, context=self.file_ctx, writer_options=options
+        )
+        for name, data in metadata.items():
+            self.writer.write_metadata(name, data)
+
+    def time(self, t_ns: int) -> None:
+        if self.server is not None:
+            self.server.broadcast_time(t_ns)
+
+    def close(self, summary: dict[str, str] | None) -> None:
+        """Finish the file with the run summary (a record even if the run never started)."""
+        if self.writer is not None:
+            if summary is None:
+                note = "the run loop stopped without closing the log"
+                summary = {"ended": json.dumps("aborted"), "note": json.dumps(note)}
+            self.writer.write_metadata("summary", summary)
+            self.writer.close()
+            self.writer = None
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
 
 
-def _writer_main(fd: int) -> int:
-    """Read frames from stdin and write the MCAP file on ``fd`` (the child process)."""
-    import mcap.writer
-    from mcap.writer import CompressionType, Writer
-
-    if getattr(mcap.writer, "zstandard", None) is not None:
-        mcap.writer.zstandard = _Zstd1(mcap.writer.zstandard)
-
-    inp = sys.stdin.buffer
-    out = os.fdopen(fd, "wb", buffering=1 << 20)
+def _writer_main(sinks: _Sinks, inp: Any = None) -> int:
+    """Read frames from ``inp`` (stdin) and publish them to ``sinks`` (the child process)."""
+    inp = sys.stdin.buffer if inp is None else inp
 
     def read_frame() -> tuple[int, int, bytes] | None:
         head = inp.read(_HEADER.size)
@@ -346,26 +456,22 @@ def _writer_main(fd: int) -> int:
         return kind, t_ns, payload
 
     frame = read_frame()
-    if frame is None or frame[0] != _SETUP:
-        out.close()
+    if frame is None:  # the parent closed before the set-up (e.g. planning failed)
+        sinks.close(None)
+        return 0
+    if frame[0] != _SETUP:
+        sinks.close(None)
         return 3
     setup = json.loads(frame[2])
-    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-    writer = Writer(out, compression=comp[setup["compression"]], chunk_size=1 << 20)
-    writer.start(profile="", library="heeltoe")
-    for name, data in setup["metadata"].items():
-        writer.add_metadata(name, data)
-
-    def channel(topic: str, schema: dict[str, Any]) -> int:
-        sid = writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
-        return writer.register_channel(topic, "json", sid)
+    if setup.get("log_path"):
+        sinks.open_file(setup["log_path"], setup["compression"], setup["metadata"])
 
     fields = ts_fields(setup["n_joints"])
     formatters = []
     offset = 0
     for topic, fs in fields.items():
         fmt = _TopicFormatter(fs, offset)
-        formatters.append((channel(topic, ts_message_schema(topic, fs)), fmt))
+        formatters.append((_json_topic(topic, sinks, ts_message_schema(topic, fs)), fmt))
         offset = fmt.stop
     index = {}
     offset = 0
@@ -373,36 +479,33 @@ def _writer_main(fd: int) -> int:
         for f in fs:
             index.setdefault(f.key, offset)
             offset += f.size
-    scene_ch = channel(SCENE_TOPIC, fx.scene_update_schema())
-    markers_ch = channel(MARKERS_TOPIC, fx.scene_update_schema())
-    tf_ch = channel(TF_TOPIC, fx.frame_transforms_schema())
-    state_ch = channel(STATE_TOPIC, SIM_STATE_SCHEMA)
+    scene = _sdk_topic(SCENE_TOPIC, sinks, fx.SCENE_UPDATE)
+    markers_topic = _sdk_topic(MARKERS_TOPIC, sinks, fx.SCENE_UPDATE)
+    tf = _sdk_topic(TF_TOPIC, sinks, fx.FRAME_TRANSFORMS)
+    state = _json_topic(STATE_TOPIC, sinks, SIM_STATE_SCHEMA)
     names = setup["body_names"]
     nb, nq = len(names), setup["nq"]
     nv = setup["nv"]
     # %.17g round-trips every double exactly (and is faster than repr here)
     state_template = (
-        '{"t":%.17g,"qpos":[' + ",".join(["%.17g"] * nq) + '],"qvel":['
+        '{"time":%.17g,"qpos":[' + ",".join(["%.17g"] * nq) + '],"qvel":['
         + ",".join(["%.17g"] * nv) + "]}"
     )  # fmt: skip
-    tf_fixed = fx.frame_transform_template(names, number="%de-9")
-    tf_float = fx.frame_transform_template(names)
-    raw_channels = [scene_ch]
-    seq = {"n": 0}
+    raw_topics = [scene]
+    scene_msg: tuple[bytes, int] | None = None
     last_row: np.ndarray | None = None
-
-    def add(ch: int, t_ns: int, data: bytes) -> None:
-        seq["n"] += 1
-        writer.add_message(ch, t_ns, data, t_ns, seq["n"])
 
     marker_keys = [k for k, _rgba, _d in MARKER_STYLES]
     marker_idx = np.array([np.arange(index[k], index[k] + 3) for k in marker_keys])
     com_idx = np.arange(index["com_meas"], index["com_meas"] + 3)
-    marker_json = fx.SphereMarkers("markers", [*MARKER_STYLES, COM_GROUND_STYLE])
+    force_idx = np.arange(index["push_force"], index["push_force"] + 3)
+    point_idx = np.arange(index["push_point"], index["push_point"] + 3)
+    marker_msg = fx.Markers("markers", [*MARKER_STYLES, COM_GROUND_STYLE])
 
     def markers(row: np.ndarray, t_ns: int) -> bytes:
         com_ground = row[com_idx] * (1.0, 1.0, 0.0)
-        return marker_json(t_ns, np.vstack((row[marker_idx], com_ground))).encode()
+        arrow = push_arrow(row[force_idx], row[point_idx])
+        return marker_msg(t_ns, np.vstack((row[marker_idx], com_ground)), arrow).encode()
 
     summary: dict[str, str] | None = None
     while True:
@@ -412,67 +515,67 @@ def _writer_main(fd: int) -> int:
         kind, t_ns, payload = frame
         if kind == _ROW:
             row = np.frombuffer(payload, dtype=np.float64)
-            for ch, fmt in formatters:
-                add(ch, t_ns, fmt(row).encode())
+            for topic, fmt in formatters:
+                topic.log(fmt(row).encode(), t_ns)
             last_row = row
         elif kind == _STATE:
             v = np.frombuffer(payload, dtype=np.float64)
-            t_sim = v[0]
             xpos = v[1 : 1 + 3 * nb].reshape(nb, 3)
             xquat = v[1 + 3 * nb : 1 + 7 * nb].reshape(nb, 4)
-            sec, nsec = divmod(t_ns, 1_000_000_000)
-            poses = np.hstack((xpos, xquat[:, 1:], xquat[:, :1]))
-            stamp = np.tile([sec, nsec], (nb, 1))
-            if np.all(np.abs(poses) < _FIXED_LIMIT):
-                vals = np.hstack((stamp, np.rint(poses * 1e9).astype(np.int64))).ravel().tolist()
-                add(tf_ch, t_ns, (tf_fixed % tuple(vals)).encode())
-            else:
-                rows = zip(stamp.tolist(), poses.tolist(), strict=True)
-                vals = [x for st, pose in rows for x in (*st, *pose)]
-                add(tf_ch, t_ns, _NONFINITE.sub("null", tf_float % tuple(vals)).encode())
-            text = state_template % (t_sim, *v[1 + 7 * nb :].tolist())
+            tf.log(fx.frame_transforms(names, t_ns, xpos, xquat).encode(), t_ns)
+            text = state_template % (v[0], *v[1 + 7 * nb :].tolist())
             if not np.isfinite(v).all():
                 text = _NONFINITE.sub("null", text)
-            add(state_ch, t_ns, text.encode())
+            state.log(text.encode(), t_ns)
             if last_row is not None:
-                add(markers_ch, t_ns, markers(last_row, t_ns))
+                markers_topic.log(markers(last_row, t_ns), t_ns)
+            sinks.time(t_ns)
         elif kind == _RAW:
-            add(raw_channels[payload[0]], t_ns, payload[1:])
+            raw_topics[payload[0]].log(payload[1:], t_ns)
+            if raw_topics[payload[0]] is scene:
+                scene_msg = (payload[1:], t_ns)
         elif kind == _META:
             meta = json.loads(payload)
-            writer.add_metadata(meta["name"], meta["data"])
+            if sinks.writer is not None:
+                sinks.writer.write_metadata(meta["name"], meta["data"])
         elif kind == _FINISH:
             summary = json.loads(payload)
             break
-    if summary is None:
-        note = "the run loop stopped without closing the log"
-        summary = {"ended": json.dumps("aborted"), "note": json.dumps(note)}
-    writer.add_metadata("summary", summary)
-    writer.finish()
-    out.close()
+        if scene_msg is not None and scene.live is not None and sinks.scene_wanted.is_set():
+            sinks.scene_wanted.clear()  # a client subscribed to /scene: send it the scene again
+            scene.live.log(scene_msg[0], log_time=scene_msg[1])
+    sinks.close(summary)
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 2 or args[0] != "--writer-fd":
-        print(
-            "usage: python -m sim.log.mcap_writer --writer-fd FD (internal: the log writer)",
-            file=sys.stderr,
-        )
-        return 2
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="python -m sim.log.mcap_writer",
+        description="internal: the log writer and live server of heeltoe run",
+    )
+    ap.add_argument("--live-port", type=int, help="serve the live view on 127.0.0.1:PORT")
+    args = ap.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
     t0 = time.perf_counter()
+    try:
+        sinks = _Sinks(args.live_port)
+    except RuntimeError as exc:  # the SDK's FoxgloveError, e.g. the port is in use
+        print(f"{FAILED} {exc}".replace("\n", " "), flush=True)
+        return EXIT_NO_SERVER
+    port = sinks.server.port if sinks.server is not None else ""
+    print(f"{READY} {port}".strip(), flush=True)
     profile = os.environ.get("HEELTOE_LOG_PROFILE")  # file for cProfile stats of the writer
     if profile:
         import cProfile
 
         prof = cProfile.Profile()
-        code = prof.runcall(_writer_main, int(args[1]))
+        code = prof.runcall(_writer_main, sinks)
         prof.dump_stats(profile)
     else:
-        code = _writer_main(int(args[1]))
+        code = _writer_main(sinks)
     if os.environ.get("HEELTOE_LOG_DEBUG"):
         cpu = time.process_time()
         print(

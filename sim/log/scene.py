@@ -1,8 +1,10 @@
 """The static 3D scene of a run as a ``foxglove.SceneUpdate`` (ground, robot, soles, plan).
 
+Built from the SDK's message types (:mod:`sim.log.foxglove`) and written as protobuf.
+
 Every robot entity is locked to its MuJoCo body's frame (named as in ``/tf``), so Foxglove
 moves it with the logged transforms. Visual meshes become their convex hulls (Talos's
-visual meshes have ~150 000 triangles, too many for a JSON log); the curved soles are the
+visual meshes have ~150 000 triangles, too many for a log); the curved soles are the
 exact collision meshes the simulation uses; boxes, cylinders, spheres and capsules become
 Foxglove primitives. The plan adds its footprints (sole outline at each footstep) and the
 reference CoM and ZMP paths.
@@ -24,7 +26,7 @@ SOLE_GROUP = 2
 PATH_DT_S = 0.01
 
 
-def _geom_rgba(m: mujoco.MjModel, g: int) -> dict[str, float]:
+def _geom_rgba(m: mujoco.MjModel, g: int) -> Any:
     mat = int(m.geom_matid[g])
     rgba = m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
     return fx.color(*rgba)
@@ -58,7 +60,7 @@ def convex_hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pts, faces
 
 
-def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[dict[str, Any]]]:
+def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[Any]]:
     """Foxglove primitives of one geom, in its body's frame."""
     pos, quat, size = m.geom_pos[g], m.geom_quat[g], m.geom_size[g]
     rgba = _geom_rgba(m, g)
@@ -77,14 +79,7 @@ def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[dict[str, Any]
         return {"spheres": [fx.sphere(pos, 2 * size[0], rgba)]}
     if t in (G.mjGEOM_CYLINDER, G.mjGEOM_CAPSULE):
         r, h = float(size[0]), float(size[1])
-        cyl = {
-            "pose": fx.pose_msg(pos, quat),
-            "size": {"x": 2 * r, "y": 2 * r, "z": 2 * h},
-            "bottom_scale": 1.0,
-            "top_scale": 1.0,
-            "color": rgba,
-        }
-        out: dict[str, list[dict[str, Any]]] = {"cylinders": [cyl]}
+        out: dict[str, list[Any]] = {"cylinders": [fx.cylinder(pos, quat, r, 2 * h, rgba)]}
         if t == G.mjGEOM_CAPSULE:
             axis = np.zeros(3)
             mujoco.mju_rotVecQuat(axis, np.array([0.0, 0.0, h]), quat)
@@ -93,9 +88,9 @@ def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[dict[str, Any]
     return {}
 
 
-def robot_entities(m: mujoco.MjModel, t_ns: int = 0) -> list[dict[str, Any]]:
+def robot_entities(m: mujoco.MjModel, t_ns: int = 0) -> list[Any]:
     """One entity per body with drawn geoms, locked to the body frame."""
-    per_body: dict[int, dict[str, list[dict[str, Any]]]] = {}
+    per_body: dict[int, dict[str, list[Any]]] = {}
     for g in range(m.ngeom):
         body = int(m.geom_bodyid[g])
         if body == 0 or int(m.geom_group[g]) not in DRAWN_GROUPS:
@@ -142,7 +137,7 @@ def _plan_footsteps(plan: Any) -> list[Any]:
     return list(steps or [])
 
 
-def plan_entities(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> list[dict[str, Any]]:
+def plan_entities(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> list[Any]:
     """Footprints of the plan's footsteps and its reference CoM / ZMP paths (world frame)."""
     lines = []
     colors = {"right": fx.color(0.9, 0.2, 0.2), "left": fx.color(0.2, 0.4, 0.9)}
@@ -192,7 +187,7 @@ def ground_entity(x_range: tuple[float, float], y_range: tuple[float, float], t_
     return fx.scene_entity("ground", t_ns, cubes=[slab], lines=[grid])
 
 
-def static_scene(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> dict[str, Any]:
+def static_scene(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> Any:
     """The ``foxglove.SceneUpdate`` written once at the start of a run."""
     xs, ys = [-1.0, 2.0], [-1.0, 1.0]
     for step in _plan_footsteps(plan) if plan is not None else []:
@@ -202,4 +197,4 @@ def static_scene(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> dict[str, Any]:
     if plan is not None:
         entities += plan_entities(m, plan, t_ns)
     entities += robot_entities(m, t_ns)
-    return fx.scene_update(entities)
+    return fx.SceneUpdate(entities=entities)
