@@ -6,6 +6,7 @@ whole path scenario file -> planner -> controller -> MuJoCo -> summary (and MCAP
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
@@ -54,11 +55,17 @@ def run_scenario(
     progress: bool = True,
     log_rate_hz: float = 100.0,
     filter_passes: int | None = None,
+    live: bool = False,
+    live_port: int = 8765,
+    live_fast: bool = False,
 ) -> dict[str, Any]:
     """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md).
 
     ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``;
     ``filter_passes`` overrides the passes of the plan's dynamics filter (None: default).
+    ``live``: serve the run to Foxglove on 127.0.0.1:``live_port`` (started before planning,
+    its address printed on stderr; :mod:`sim.viewer.live`), paced at real time unless
+    ``live_fast``.
     """
     from dataclasses import replace
 
@@ -81,36 +88,44 @@ def run_scenario(
         controller = replace(controller, qp_backend=qp)
     backend = controller.qp_backend
     make_backend(backend)  # unknown name: one-line error before planning
-    pl = make_plan(sc)
-    options = RunOptions(controller=controller, dynamics_filter=dyn)
-    sim = Simulation(pl, robot, sc.sole, options)
+    live_view = start_live_view(live_port, live_fast) if live else None  # before planning
     logger = None
-    if log:
-        from sim.log.mcap_log import McapLogger
-
-        logger = McapLogger(
-            log,
-            mj_model=sim.mj_model,
-            scenario_text=sc.text,
-            scenario_path=sc.path,
-            plan=sim.plan,
-            joint_names=sim.jmap.joint_names,
-            rate_hz=log_rate_hz,
-            metadata={"robot": robot.name, "qp_backend": backend},
-        )
-    summary: dict[str, Any] = {"scenario": sc.path, "robot": robot.name, "qp_backend": backend}
     try:
-        res = sim.run(
-            logger=logger,
-            progress=progress,
-            step_period_s=sc.timing.ssp + sc.timing.dsp,
-        )
-        summary.update(res)
-    except Exception:
-        if logger is not None:
-            logger.close({**summary, "ended": "error"})
-            logger = None
-        raise
+        pl = make_plan(sc)
+        options = RunOptions(controller=controller, dynamics_filter=dyn)
+        sim = Simulation(pl, robot, sc.sole, options)
+        if log or live_view is not None:
+            from sim.log.mcap_log import McapLogger
+
+            logger = McapLogger(
+                log or None,
+                mj_model=sim.mj_model,
+                scenario_text=sc.text,
+                scenario_path=sc.path,
+                plan=sim.plan,
+                joint_names=sim.jmap.joint_names,
+                rate_hz=log_rate_hz,
+                metadata={"robot": robot.name, "qp_backend": backend},
+                process=live_view.process if live_view is not None else None,
+                pace=live_view.pace if live_view is not None else None,
+            )
+        summary: dict[str, Any] = {"scenario": sc.path, "robot": robot.name,
+                                   "qp_backend": backend}  # fmt: skip
+        try:
+            res = sim.run(
+                logger=logger,
+                progress=progress,
+                step_period_s=sc.timing.ssp + sc.timing.dsp,
+            )
+            summary.update(res)
+        except Exception:
+            if logger is not None:
+                logger.close({**summary, "ended": "error"})
+                logger = None
+            raise
+    finally:
+        if live_view is not None and sys.exc_info()[0] is not None:
+            live_view.close()  # the run failed or never started: stop the server
     summary["longest_step_m"] = float(np.max(np.abs(step_lengths(sc.footsteps))))
     summary["dynamics_filter_mm"] = sim.dynamics_filter_mm
     order = (
@@ -137,5 +152,15 @@ def run_scenario(
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:
-        logger.close(summary)
+        logger.close(summary)  # finishes the file and stops the live view's server
     return summary
+
+
+def start_live_view(port: int, fast: bool) -> Any:
+    """The live view of ``heeltoe run --live`` (:class:`sim.viewer.live.LiveView`), its
+    address printed on stderr."""
+    from sim.viewer.live import LiveView
+
+    view = LiveView(port, fast=fast)
+    print(f"heeltoe run: {view.banner()}", file=sys.stderr, flush=True)
+    return view

@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -24,7 +25,7 @@ from models.pinocchio_model import build_pinocchio, reference_configuration
 from planner.scenario import load_scenario
 from sim.contact import ContactMeasure
 from sim.convert import JointMap
-from sim.log.mcap_log import McapLogger
+from sim.log.mcap_log import McapLogger, WriterProcess
 from sim.mjmodel import build_mujoco_model
 from sim.record import TickRecord
 
@@ -166,8 +167,11 @@ def stand(
     raise_at: int | None = None,
     exc: BaseException | None = None,
     push: Push | None = None,
+    process: WriterProcess | None = None,
+    pace: Any = None,
 ) -> StandingRun:
-    """Simulate ``n_ticks`` ms of standing (pushed by ``push``) and log them to ``path``.
+    """Simulate ``n_ticks`` ms of standing (pushed by ``push``) and log them to ``path``
+    (None: only to the live view whose ``process`` and ``pace`` are given).
 
     ``raise_at``: raise ``exc`` inside the ``with McapLogger`` block at that tick (the
     logger's context manager must then leave a complete file).
@@ -189,6 +193,8 @@ def stand(
         joint_names=out.joint_names,
         rate_hz=rate_hz,
         metadata={"robot": robot.name, "qp_backend": "none"},
+        process=process,
+        pace=pace,
     ) as log:
         log.add_metadata("controller", {"kp": KP, "kd": KD, "joints": out.joint_names[:2]})
         for k, (rec, d) in enumerate(standing_ticks(n_ticks, push)):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from log_fixtures import stand, talos, walk_log
+from log_fixtures import stand, stand_old_format, talos, walk_log
 
 from sim.log.mcap_log import LogError, McapLogger, read_log
 from sim.viewer.replay import Replay
@@ -39,27 +39,79 @@ def test_replayed_states_give_the_logged_body_poses(tmp_path, which):
         assert base[-1, 0] - base[0, 0] > 0.1
 
 
-def test_video_has_the_frames_and_shows_motion(tmp_path):
-    # the MP4 encoder (ffmpeg in the imageio-ffmpeg wheel) is an optional dependency
-    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
-    path, _summary = walk_log()
-    out = tmp_path / "walk.mp4"
-    fps, max_s = 5.0, 3.0
-    cmd = [sys.executable, "-m", "sim.cli", "replay", str(path), "--video", str(out),
-           "--fps", str(fps), "--width", "192", "--height", "128",
-           "--max-seconds", str(max_s)]  # fmt: skip
-    env = {k: v for k, v in __import__("os").environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+def _render(path, out, *extra):
+    """``heeltoe replay PATH --video OUT ...`` without a display (EGL); the frames read back."""
+    import os
+
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")  # the MP4 encoder (ffmpeg)
+    cmd = [sys.executable, "-m", "sim.cli", "replay", str(path), "--video", str(out), *extra]
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "MUJOCO_GL=egl" in proc.stdout
     reader = imageio_ffmpeg.read_frames(str(out))
-    meta = next(reader)
-    assert tuple(meta["size"]) == (192, 128)
-    frames = [np.frombuffer(f, np.uint8).reshape(128, 192, 3) for f in reader]
-    assert len(frames) == int(max_s * fps) + 1  # t = 0, 0.2, ..., 3.0 s
-    assert all(f.std() > 10 for f in frames)  # not blank
-    # the camera tracks the base: the floor pattern moves under the walking robot
-    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 2
+    w, h = next(reader)["size"]
+    return [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader], proc.stdout
+
+
+def test_video_window_size_slow_motion_and_cameras(tmp_path):
+    """--start/--end and --slow-motion set the frames (one per 1 / (fps x slow) simulated
+    seconds), --size the pixels; the default side view and the quarter view show the
+    walking robot differently, and the side view follows it (the frames are not blank and
+    the floor moves under it)."""
+    path, _summary = walk_log()
+    fps, slow = 5.0, 2.0
+    side, out = _render(path, tmp_path / "side.mp4", "--fps", str(fps), "--size", "160x96",
+                        "--start", "1.0", "--end", "2.5", "--slow-motion", str(slow))  # fmt: skip
+    assert side[0].shape == (96, 160, 3)
+    assert len(side) == int(1.5 * fps * slow) + 1  # t = 1.0, 1.1, ..., 2.5 s
+    assert "side camera, t = 1.00 .. 2.50 s simulated, slow motion x2" in out
+    assert all(f.std() > 10 for f in side)  # not blank
+    assert np.abs(side[0].astype(int) - side[-1].astype(int)).mean() > 2  # the robot walked
+    quarter, _ = _render(path, tmp_path / "quarter.mp4", "--fps", str(fps), "--size",
+                         "160x96", "--start", "1.0", "--end", "2.5", "--slow-motion",
+                         str(slow), "--camera", "quarter")  # fmt: skip
+    assert len(quarter) == len(side)
+    assert np.abs(side[0].astype(int) - quarter[0].astype(int)).mean() > 10  # another view
+
+
+def test_video_frame_times_follow_the_window():
+    from sim.viewer.replay import Replay
+
+    replay = Replay.open(walk_log()[0])
+    times = replay.frame_times(10.0, 4.0, 0.5, 1.0)
+    np.testing.assert_allclose(times, 0.5 + np.arange(21) * 0.025)
+    assert len(replay.frame_times(30.0)) == int(replay.duration_s * 30 + 1e-9) + 1
+    with pytest.raises(LogError, match="--start 9 s"):
+        replay.frame_times(30.0, 1.0, 9.0)
+
+
+def test_bad_video_options_are_one_line_errors(tmp_path, capsys):
+    from sim.cli import main
+
+    path = tmp_path / "s.mcap"
+    stand(path, 20)
+    for extra, msg in [
+        (["--size", "640"], "--size: '640' not allowed"),
+        (["--size", "8x8"], "--size: '8x8' not allowed"),
+        (["--slow-motion", "0"], "--slow-motion and --fps must be > 0"),
+        (["--live", "--start", "1"], "--start applies to the video and the viewer"),
+        (["--live-port", "1"], "--live-port needs --live"),
+    ]:
+        assert main(["replay", str(path), *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert msg in err and len(err.splitlines()) == 1, err
+
+
+def test_old_logs_replay(tmp_path):
+    """A log in the layout written before the SDK replays: the model rebuilt from its
+    scenario, its states (``t``) giving its JSON /tf poses."""
+    path = tmp_path / "old.mcap"
+    stand_old_format(path, 60)
+    replay = Replay.open(path)
+    assert len(replay.log.state_t) == 7
+    for i, d in enumerate(replay.states()):
+        np.testing.assert_allclose(d.xpos[1:], replay.log.tf_pos[i], rtol=0, atol=1e-12)
 
 
 def test_log_without_states_or_scenario_is_a_clear_error(tmp_path):

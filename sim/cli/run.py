@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import scenarios
 from sim.run import run_scenario
@@ -57,6 +58,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "the /ts time series are always logged every 1 ms tick)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    # live view (sim.viewer.live)
+    p.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the run live to Foxglove (WebSocket on 127.0.0.1, started before planning, "
+        "paced at real time); works with --log",
+    )
+    p.add_argument(
+        "--live-port",
+        metavar="PORT",
+        type=int,
+        default=None,
+        help="port of the live view (default 8765; 0: a free port)",
+    )
+    p.add_argument(
+        "--live-fast",
+        action="store_true",
+        help="live view as fast as the simulation runs (not paced at real time)",
+    )
     p.set_defaults(func=run_command)
 
 
@@ -81,6 +101,18 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def live_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """``run_scenario``'s live-view keywords from ``--live``, ``--live-port``, ``--live-fast``
+    (a one-line error when the last two come without ``--live``)."""
+    from planner.errors import HeeltoeError
+    from sim.viewer.live import DEFAULT_PORT, check_port
+
+    if not args.live and (args.live_port is not None or args.live_fast):
+        raise HeeltoeError("--live-port and --live-fast need --live")
+    port = DEFAULT_PORT if args.live_port is None else check_port(args.live_port)
+    return {"live": args.live, "live_port": port, "live_fast": args.live_fast}
+
+
 def run_command(args: argparse.Namespace) -> int:
     summary = run_scenario(
         scenarios.resolve(args.scenario),
@@ -89,6 +121,7 @@ def run_command(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         log_rate_hz=args.log_rate,
         filter_passes=filter_passes(args),
+        **live_arguments(args),
     )
     text = json.dumps(summary, indent=2)
     print(text)

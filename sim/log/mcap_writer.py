@@ -332,6 +332,8 @@ PUSH_M_PER_N = 0.004
 PUSH_LENGTH_M = (0.1, 1.0)
 #: The live server listens on the loopback interface only.
 LIVE_HOST = "127.0.0.1"
+#: How long the live server stays up after the last message, to send what it queued (s).
+LIVE_LINGER_S = 0.3
 #: zstd level of the file's chunks: level 1 is ~1.5x faster than the default (3) on these logs
 #: for ~2 % more bytes (benchmarks/bench_log.py).
 ZSTD_LEVEL = 1
@@ -437,6 +439,7 @@ class _Sinks:
             self.writer.close()
             self.writer = None
         if self.server is not None:
+            time.sleep(LIVE_LINGER_S)  # the server sends what it queued, then stops
             self.server.stop()
             self.server = None
 

@@ -91,25 +91,93 @@ class Replay:
         i = np.searchsorted(self.log.state_t, np.asarray(t) + 1e-9, side="right") - 1
         return np.clip(i, 0, len(self.log.state_t) - 1)
 
-    def frame_times(self, fps: float, speed: float = 1.0, max_s: float | None = None):
-        """Simulated times of the video frames: ``speed`` simulated seconds per second."""
-        t0 = float(self.log.state_t[0])
-        span = self.duration_s if max_s is None else min(self.duration_s, max_s)
-        n = int(np.floor(span * fps / speed + 1e-9)) + 1
-        return t0 + np.arange(n) * speed / fps
+    def span(self, start_s: float | None = None, end_s: float | None = None):
+        """(start, end) simulated times (s) within the log; a one-line LogError when the
+        window is empty or outside the logged states."""
+        t0, t1 = float(self.log.state_t[0]), float(self.log.state_t[-1])
+        a = t0 if start_s is None else float(start_s)
+        b = t1 if end_s is None else min(float(end_s), t1)
+        if not t0 <= a < b:
+            raise LogError(
+                f"--start {a:g} s / --end {b:g} s: not a window of the logged states; "
+                f"allowed: {t0:g} <= start < end, start < {t1:g} s"
+            )
+        return a, b
+
+    def frame_times(
+        self,
+        fps: float,
+        slow_motion: float = 1.0,
+        start_s: float | None = None,
+        end_s: float | None = None,
+    ) -> np.ndarray:
+        """Simulated times of the video frames from ``start_s`` to ``end_s``: one frame per
+        ``1 / (fps * slow_motion)`` simulated seconds (``slow_motion`` 4: a quarter of real
+        speed)."""
+        a, b = self.span(start_s, end_s)
+        step = 1.0 / (fps * slow_motion)
+        n = int(np.floor((b - a) / step + 1e-9)) + 1
+        return a + np.arange(n) * step
 
 
-def _camera(model: Any) -> Any:
+@dataclass(frozen=True)
+class CameraView:
+    """A replay camera: MuJoCo's tracking camera on the base (``track``), or a free camera
+    whose look-at point follows the base's x and y at the height ``lookat_z_m``.
+
+    ``azimuth_deg`` 90 looks along +y (from the robot's right side at a walk along +x);
+    ``elevation_deg`` < 0 looks down.
+    """
+
+    description: str
+    distance_m: float
+    azimuth_deg: float
+    elevation_deg: float
+    lookat_z_m: float = 0.8
+    track: bool = False
+
+
+#: The cameras of ``--camera``; the first is the default.
+CAMERAS = {
+    "side": CameraView("tracking side view of the whole robot", 2.6, 90.0, -4.0, 0.55),
+    "feet": CameraView(
+        "close side view of the feet (heel strike, toe-off)", 1.2, 90.0, -6.0, 0.12
+    ),  # fmt: skip
+    "quarter": CameraView(
+        "three-quarter front view, tracking the base", 3.2, 120.0, -12.0, 0.8, track=True
+    ),  # fmt: skip
+}
+DEFAULT_CAMERA = "side"
+
+
+def camera_view(name: str) -> CameraView:
+    """The camera called ``name``; a one-line LogError listing the choices otherwise."""
+    try:
+        return CAMERAS[name]
+    except KeyError:
+        raise LogError(f"--camera: {name!r} not allowed; allowed: " + ", ".join(CAMERAS)) from None
+
+
+def _camera(view: CameraView) -> Any:
     import mujoco
 
     cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = 1  # the floating base
-    cam.distance = 3.2
-    cam.azimuth = 120.0
-    cam.elevation = -12.0
-    cam.lookat[:] = (0.0, 0.0, 0.8)
+    if view.track:
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = 1  # the floating base
+    else:
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance = view.distance_m
+    cam.azimuth = view.azimuth_deg
+    cam.elevation = view.elevation_deg
+    cam.lookat[:] = (0.0, 0.0, view.lookat_z_m)
     return cam
+
+
+def _follow(cam: Any, view: CameraView, data: Any) -> None:
+    """A free camera's look-at point follows the base (body 1) in x and y."""
+    if not view.track:
+        cam.lookat[:] = (data.xpos[1, 0], data.xpos[1, 1], view.lookat_z_m)
 
 
 def render_video(
@@ -117,13 +185,17 @@ def render_video(
     out: str | Path,
     *,
     fps: float = 30.0,
-    speed: float = 1.0,
-    width: int = 640,
-    height: int = 360,
-    max_s: float | None = None,
+    slow_motion: float = 1.0,
+    size: tuple[int, int] = (640, 360),
+    start_s: float | None = None,
+    end_s: float | None = None,
+    camera: str = DEFAULT_CAMERA,
     shadows: bool = False,
 ) -> int:
     """Render the replay offscreen to an MP4 (H.264); returns the number of frames.
+
+    ``size``: (width, height) pixels; ``camera``: a name of :data:`CAMERAS`; frames from
+    ``start_s`` to ``end_s`` (simulated s), ``slow_motion`` times slower than real time.
 
     Shadows and reflections are off by default: with software OpenGL (Mesa llvmpipe through
     EGL) they make a frame ~5x slower (measured: 1.37 s vs 0.27 s at 640x360 for Talos).
@@ -139,9 +211,12 @@ def render_video(
     out = Path(out)
     if not out.parent.is_dir():
         raise LogError(f"--video {out}: directory {out.parent} does not exist")
+    view = camera_view(camera)
+    times = replay.frame_times(fps, slow_motion, start_s, end_s)
     m = replay.model
-    width = min(width, int(m.vis.global_.offwidth))
-    height = min(height, int(m.vis.global_.offheight))
+    width, height = size
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
     try:
         renderer = mujoco.Renderer(m, height=height, width=width)
     except Exception as exc:  # no GL context (no display and no EGL/OSMesa)
@@ -149,7 +224,7 @@ def render_video(
             f"cannot render offscreen with MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: {exc}; "
             "install libegl1 libegl-mesa0 (MUJOCO_GL=egl) or libosmesa6 (MUJOCO_GL=osmesa)"
         ) from exc
-    cam = _camera(m)
+    cam = _camera(view)
     writer = imageio_ffmpeg.write_frames(
         str(out), (width, height), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
         macro_block_size=1, output_params=["-loglevel", "error"],
@@ -157,8 +232,9 @@ def render_video(
     writer.send(None)
     n = 0
     try:
-        for i in replay.index_at(replay.frame_times(fps, speed, max_s)):
+        for i in replay.index_at(times):
             d = replay.set_state(int(i))
+            _follow(cam, view, d)
             renderer.update_scene(d, camera=cam)
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = shadows
@@ -170,8 +246,16 @@ def render_video(
     return n
 
 
-def play_viewer(replay: Replay, speed: float = 1.0, loop: bool = False) -> None:
-    """Play the states in MuJoCo's interactive viewer at ``speed`` times real time.
+def play_viewer(
+    replay: Replay,
+    slow_motion: float = 1.0,
+    loop: bool = False,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    camera: str = DEFAULT_CAMERA,
+) -> None:
+    """Play the states from ``start_s`` to ``end_s`` in MuJoCo's interactive viewer,
+    ``slow_motion`` times slower than real time, with the ``camera`` view to begin with.
 
     Without ``loop`` the last state stays on screen until the window is closed. The viewer
     runs in its own thread: it is closed and waited for before returning (leaving while it
@@ -190,24 +274,29 @@ def play_viewer(replay: Replay, speed: float = 1.0, loop: bool = False) -> None:
         deferred.__exit__(None, None, None)
         raise
     ui_threads = set(threading.enumerate()) - before
-    t0 = float(replay.log.state_t[0])
+    view = camera_view(camera)
+    a, b = replay.span(start_s, end_s)
+    first, last = (int(i) for i in replay.index_at(np.array([a, b])))
+    t0 = float(replay.log.state_t[first])
     try:
         deferred.__exit__(None, None, None)  # a Ctrl-C during the start is raised here
         with viewer.lock():  # follow the robot, as the video does
-            cam = _camera(replay.model)
+            cam = _camera(view)
             viewer.cam.type, viewer.cam.trackbodyid = cam.type, cam.trackbodyid
             viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = (
                 cam.distance, cam.azimuth, cam.elevation,
             )  # fmt: skip
+            viewer.cam.lookat[:] = cam.lookat
         while viewer.is_running():
             start = time.perf_counter()
-            for i in range(len(replay.log.state_t)):
+            for i in range(first, last + 1):
                 if not viewer.is_running():
                     break
                 with viewer.lock():
-                    replay.set_state(i)
+                    d = replay.set_state(i)
+                    _follow(viewer.cam, view, d)
                 viewer.sync()
-                lag = (replay.log.state_t[i] - t0) / speed - (time.perf_counter() - start)
+                lag = (replay.log.state_t[i] - t0) * slow_motion - (time.perf_counter() - start)
                 if lag > 0:
                     time.sleep(lag)
             while not loop and viewer.is_running():
