@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--start", metavar="S", type=float, help="from this simulated time (s)")
     p.add_argument("--end", metavar="S", type=float, help="up to this simulated time (s)")
     p.add_argument(
-        "--size", metavar="WxH", default="640x360", help="video size in pixels (default 640x360)"
+        "--size", metavar="WxH", default="1280x720", help="video size in pixels (default 1280x720)"
     )
     p.add_argument(
         "--slow-motion",

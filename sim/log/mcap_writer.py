@@ -394,6 +394,7 @@ class _Sinks:
         self.live_ctx: Any = None
         self.server: Any = None
         self.scene_wanted = threading.Event()
+        self.subscriptions = 0
         if live_port is not None:
             import foxglove
             from foxglove.websocket import Capability
@@ -406,8 +407,12 @@ class _Sinks:
 
     # ServerListener protocol (foxglove.websocket.ServerListener)
     def on_subscribe(self, client: Any, channel: Any) -> None:
+        self.subscriptions += 1
         if channel.topic == SCENE_TOPIC:
             self.scene_wanted.set()
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        self.subscriptions -= 1
 
     def open_file(self, path: str, compression: str, metadata: dict[str, dict[str, str]]):
         import foxglove
@@ -439,7 +444,8 @@ class _Sinks:
             self.writer.close()
             self.writer = None
         if self.server is not None:
-            time.sleep(LIVE_LINGER_S)  # the server sends what it queued, then stops
+            if self.subscriptions > 0:
+                time.sleep(LIVE_LINGER_S)  # the server sends what it queued, then stops
             self.server.stop()
             self.server = None
 

@@ -139,9 +139,9 @@ class CameraView:
 
 #: The cameras of ``--camera``; the first is the default.
 CAMERAS = {
-    "side": CameraView("tracking side view of the whole robot", 2.6, 90.0, -4.0, 0.55),
+    "side": CameraView("tracking side view of the whole robot", 3.3, 90.0, -5.0, 0.85),
     "feet": CameraView(
-        "close side view of the feet (heel strike, toe-off)", 1.2, 90.0, -6.0, 0.12
+        "close side view of the legs and feet (heel strike, toe-off)", 1.5, 90.0, -8.0, 0.28
     ),  # fmt: skip
     "quarter": CameraView(
         "three-quarter front view, tracking the base", 3.2, 120.0, -12.0, 0.8, track=True
@@ -186,7 +186,7 @@ def render_video(
     *,
     fps: float = 30.0,
     slow_motion: float = 1.0,
-    size: tuple[int, int] = (640, 360),
+    size: tuple[int, int] = (1280, 720),
     start_s: float | None = None,
     end_s: float | None = None,
     camera: str = DEFAULT_CAMERA,
