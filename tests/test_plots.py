@@ -96,3 +96,17 @@ def test_plot_command(tmp_path, capsys):
     assert main(["plot", str(path), "--out", str(blocker)]) == 2
     err = capsys.readouterr().err.strip()
     assert "not a directory" in err and len(err.splitlines()) == 1
+
+
+def test_plots_of_a_log_written_before_the_sdk(tmp_path):
+    """The layout written before the SDK (JSON channels, no push fields) still plots, and
+    the figures draw what it holds."""
+    from log_fixtures import stand_old_format
+
+    path = tmp_path / "old.mcap"
+    run = stand_old_format(path, 150)
+    paths = write_plots(path, tmp_path / "plots", dpi=40)
+    assert [p.name for p in paths] == [f"{n}.png" for n in FIGURES]
+    old = read_log(path)
+    w = _line(fig11(old).axes[0], "measured")
+    np.testing.assert_allclose(w.get_ydata(), [r.w_r_meas for r in run.records])
