@@ -55,7 +55,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate")
     p.add_argument(
-        "--shadows", action="store_true", help="video: shadows and reflections (~5x slower)"
+        "--shadows",
+        action="store_true",
+        help="video: shadows and reflections (several times slower)",
     )
     p.add_argument("--loop", action="store_true", help="viewer: play again until closed")
     # live view (sim.viewer.live)

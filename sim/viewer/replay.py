@@ -198,7 +198,7 @@ def render_video(
     ``start_s`` to ``end_s`` (simulated s), ``slow_motion`` times slower than real time.
 
     Shadows and reflections are off by default: with software OpenGL (Mesa llvmpipe through
-    EGL) they make a frame ~5x slower (measured: 1.37 s vs 0.27 s at 640x360 for Talos).
+    EGL) they make a frame several times slower.
     """
     try:
         import imageio_ffmpeg
