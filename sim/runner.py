@@ -37,9 +37,9 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
+from sim import model_cache
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
-from sim.mjmodel import build_mujoco_model
 from sim.progress import Progress
 from sim.record import TickRecord
 from sim.summary import RunTrace, summarize
@@ -101,8 +101,7 @@ class Simulation:
         self.options = opt = options or RunOptions()
         say = status or (lambda _text: None)
         say(f"building the {robot.name} models (Pinocchio, MuJoCo with the {sole.kind} soles)")
-        self.pin_model = models.build_pinocchio(robot)
-        self.mj_model = build_mujoco_model(robot, sole)
+        self.pin_model, self.mj_model = model_cache.models(robot, sole)
         self.mj_data = mujoco.MjData(self.mj_model)
         self.dt = float(self.mj_model.opt.timestep)
         self.jmap = JointMap(self.mj_model, self.pin_model)
