@@ -11,6 +11,7 @@ from pathlib import Path
 VERSIONED = (
     "heeltoe", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "numba",
     "qpsolvers", "daqp", "osqp", "proxsuite", "clarabel", "mcap", "matplotlib",
+    "foxglove-sdk", "mcap-protobuf-support",
 )  # fmt: skip
 
 
