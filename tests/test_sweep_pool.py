@@ -59,6 +59,16 @@ base = "talos_short"
 "walk.initial_dsp" = 0.5
 "walk.final_dsp" = 0.4
 [[runs]]
+"walk.step_lengths" = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.0]
+                                                # 82 s simulated: far past the time limit (first,
+                                                # so that its limit runs beside the others)
+[[runs]]
 "walk.step_lengths" = [0.15, 0.0]               # walks
 [[runs]]
 "planner.zmp_margin_y" = 0.07                   # wider than half the sole: the planner fails
@@ -66,32 +76,29 @@ base = "talos_short"
 "planner.l_flat" = 2.0                          # a 0.9 m flat-footed step: falls
 "walk.step_lengths" = [0.9, 0.0]
 [[runs]]
-"walk.step_lengths" = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
-                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
-                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.0]
-                                                # 33 s simulated: past the time limit
-[[runs]]
 "walk.step_lengths" = [0.2, 0.0]                # walks
 """
 
 
 def test_failed_fallen_and_timed_out_runs_are_rows_the_others_intact(tmp_path, capsys):
+    # the limit leaves the short walks twice the longest wall time seen on a loaded host
+    # (13 s, a worker's first run); the long walk needs more than 30 s even on an idle one
     sweep = write_sweep(tmp_path, FAILING, "failing.toml")
     out = tmp_path / "rows.csv"
-    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--timeout", "12",
+    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--timeout", "30",
                      "--no-progress"])  # fmt: skip
     assert code == 0
     assert "5 of 5 rows" in capsys.readouterr().out
     rows = read_rows(out)
     assert [r["run"] for r in rows] == [0, 1, 2, 3, 4]
-    ok0, err, fell, slow, ok4 = rows
+    slow, ok1, err, fell, ok4 = rows
     assert err["status"] == "error" and err["reason"].startswith("PlannerError: ZMP bounds")
     assert err["ended"] is None and err["zmp_rms_mm.all"] is None
     assert fell["status"] == "fell" and fell["fell"] is True
     assert fell["reason"] == fell["fall_reason"] and fell["reason"]
-    assert slow["status"] == "timeout" and slow["reason"] == "no result within 12 s"
-    assert slow["ended"] is None and slow["wall_s"] >= 12
-    for r in (ok0, ok4):
+    assert slow["status"] == "timeout" and slow["reason"] == "no result within 30 s"
+    assert slow["ended"] is None and slow["wall_s"] >= 30
+    for r in (ok1, ok4):
         assert r["status"] == "completed" and r["fell"] is False and r["zmp_rms_mm.all"] > 0
-    assert ok0["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
+    assert ok1["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
     assert len(load_sweep(sweep).runs) == 5
