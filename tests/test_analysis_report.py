@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -61,3 +62,54 @@ def test_missing_rows_of_a_chosen_experiment_are_an_error(tmp_path):
     with pytest.raises(ReportError, match=r"--only nope: no such experiment; allowed: reach_talos"):
         write_report(SWEEPS, tmp_path / "docs", only=("nope",))
     assert not (tmp_path / "docs" / "results.md").exists()
+
+
+def test_push_section_from_known_rows(tmp_path):
+    """Largest survived impulse per direction and phase, by gait and loop, from made rows."""
+    import scenarios
+    from sim.analysis.report import Context, analyse_pushes, gait_phase
+    from sim.sweep.spec import Run, Sweep
+    from sim.sweep.toml_write import dumps
+
+    base = tomllib.loads(scenarios.path("talos_short").read_text())
+    runs, rows = [], []
+    # talos_short's plan: double support to 0.9 s, then SSP 0.7 s: 0.5 s DSP, 1.25 s mid-SSP
+    limit = {("flat", False): 10, ("flat", True): 20, ("ht", False): 20, ("ht", True): 30}
+    for t in (0.5, 1.25):
+        for axis in (0, 1):
+            for newton in (100.0, 200.0, 300.0):
+                for gait, l_flat in (("flat", 2.0), ("ht", 0.1)):
+                    for replan in (False, True):
+                        force = [0.0, 0.0, 0.0]
+                        force[axis] = newton
+                        doc = {**base, "planner": {**base["planner"], "l_flat": l_flat}}
+                        doc["disturbances"] = [{"kind": "push", "t": t, "duration": 0.1,
+                                                "force": force}]  # fmt: skip
+                        i = len(runs)
+                        runs.append(Run(i, (), dumps(doc), f"p#{i}"))
+                        walked = newton * 0.1 <= limit[(gait, replan)] + 1e-9
+                        status = "completed" if walked else "fell"
+                        rows.append({"run": i, "status": status, "planner.l_flat": l_flat,
+                                     "options.replan": replan, "longest_step_m": 0.2,
+                                     "wall_s": 6.0, "commit": "abc"})  # fmt: skip
+    sweep = Sweep("p.toml", "talos_short.toml", "pushes", (), tuple(runs))
+    ctx = Context("pushes", sweep, rows, tmp_path / "logs", tmp_path / "figures")
+    s = analyse_pushes(ctx)
+    assert s.table.splitlines()[0] == (
+        "| push | phase | flat contact, open loop | flat contact, replanning | "
+        "heel-to-toe, open loop | heel-to-toe, replanning |"
+    )
+    assert ("| forward | double support | 10 N s (falls from 20) | 20 N s (falls from 30) | "
+            "20 N s (falls from 30) | 30 N s |") in s.table  # fmt: skip
+    assert "| left | single support, 50 % |" in s.table
+    assert "flat contact: replanning survives a larger push in 4 of 4 cases (median change +10" in (
+        s.difference
+    )
+    assert "open loop: heel-to-toe against flat contact, median +10 N s" in s.difference
+    assert s.figure.exists() and s.figure.stat().st_size < 300_000
+    from planner.plan import plan
+    from planner.scenario import load_scenario
+
+    p = plan(load_scenario(scenarios.path("talos_short")))
+    assert gait_phase(p, 0.5) == "double support"
+    assert gait_phase(p, 1.25) == "single support, 50 %"

@@ -126,3 +126,23 @@ def knee_figure(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def push_figure(path: Path, groups: list[str], bars: dict[str, list[float]]) -> Path:
+    """The largest push survived (N s) per push direction and phase (``groups``), one bar per
+    gait and loop (``bars[label]``: a value per group)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(SIZE[0], SIZE[1] + 0.4))
+    n = max(len(bars), 1)
+    width = 0.8 / n
+    x = np.arange(len(groups))
+    for j, (label, values) in enumerate(bars.items()):
+        gait = label.split(",")[0]
+        hatch = "//" if "replanning" in label else None
+        ax.bar(x + (j - (n - 1) / 2) * width, values, width, label=label,
+               color=GAIT_COLORS.get(gait), alpha=0.85, hatch=hatch)  # fmt: skip
+    ax.set_xticks(x, groups, rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("largest push survived (N s)")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=8)
+    return _save(fig, path)

@@ -25,12 +25,6 @@ from sim.sweep.execute import log_path
 from sim.sweep.spec import Sweep, load_sweep
 from sim.sweep.table import read_rows
 
-#: Experiments whose sweeps cannot be written yet, and why.
-PENDING = (
-    "Pushes: the largest impulse survived per direction and gait phase, flat contact and "
-    "heel-to-toe, with and without replanning; waits for the scenarios' `[[disturbances]]` "
-    "and replanning.",
-)
 #: The command that regenerates the whole document (run from the repository's root).
 COMMAND = "heeltoe report scenarios/sweeps/ --out docs/ --rerun --workers 2"
 SHORT_KIND = {FLAT: "flat", HEEL_OFF_DSP: "DSP", HEEL_OFF_SSP: "SSP", EARLY: "early"}
@@ -89,6 +83,8 @@ class Experiment:
     analyse: Callable[[Context], Section]
     #: the paper's claim in a few words, for the summary table at the top
     paper_short: str = ""
+    #: what its sweep needs that may not exist yet (said when the sweep file is absent)
+    requires: str = ""
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -400,6 +396,104 @@ def analyse_knee(ctx: Context) -> Section:
     return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
+# ------------------------------------------------------------------------------ 6: pushes
+def push_direction(force: list[float]) -> str:
+    """forward / backward / left / right: the larger horizontal component's sign (world)."""
+    fx, fy = float(force[0]), float(force[1])
+    if abs(fx) >= abs(fy):
+        return "forward" if fx >= 0 else "backward"
+    return "left" if fy >= 0 else "right"
+
+
+def gait_phase(plan: Any, t: float, dt: float = 1e-3) -> str:
+    """``double support`` or ``single support, NN %`` of the plan at ``t`` (s)."""
+    phase = plan.sample(t).phase
+    if phase == "D":
+        return "double support"
+    start = t
+    while start - dt >= 0.0 and plan.sample(start - dt).phase == phase:
+        start -= dt
+    end = t
+    while end + dt <= plan.duration and plan.sample(end + dt).phase == phase:
+        end += dt
+    frac = (t - start) / max(end - start, dt)
+    return f"single support, {100 * frac:.0f} %"
+
+
+def analyse_pushes(ctx: Context) -> Section:
+    import tomllib
+
+    from planner.plan import plan as make_plan
+    from planner.scenario import parse_scenario
+    from sim.sweep.toml_write import dumps
+
+    plans: dict[str, Any] = {}
+    cells: dict[tuple[str, str], dict[str, list[tuple[float, bool, dict]]]] = {}
+    columns: list[str] = []
+    for r in ctx.rows:
+        run = ctx.sweep.runs[r["run"]]
+        doc = tomllib.loads(run.text)
+        (push,) = doc["disturbances"]
+        doc.pop("disturbances")
+        key = dumps(doc)
+        if key not in plans:  # the walk without its push: the plan the push meets
+            plans[key] = make_plan(parse_scenario(key, run.label))
+        force = push["force"]
+        impulse = float(np.linalg.norm(force)) * float(push.get("duration", 0.1))
+        where = (push_direction(force), gait_phase(plans[key], float(push["t"])))
+        loop = "replanning" if r.get("options.replan") else "open loop"
+        col = f"{gait_of(r, ctx.rows)}, {loop}"
+        if col not in columns:
+            columns.append(col)
+        cells.setdefault(where, {}).setdefault(col, []).append(
+            (impulse, r["status"] == "completed", r)
+        )
+    columns.sort()
+    best: dict[tuple[tuple[str, str], str], float] = {}
+    body = []
+    for where in sorted(cells):
+        row = [where[0], where[1]]
+        for col in columns:
+            pts = sorted(cells[where].get(col, []), key=lambda x: x[0])
+            ok = [i for i, survived, _ in pts if survived]
+            bad = [i for i, survived, _ in pts if not survived]
+            b = max(ok, default=0.0)
+            best[(where, col)] = b
+            text = f"{b:.0f} N s" if ok else "none"
+            if bad:
+                text += f" (falls from {min(bad):.0f})"
+            row.append(text)
+        body.append(row)
+    fig = figures.push_figure(
+        ctx.figure(),
+        [f"{d}, {p}" for d, p in sorted(cells)],
+        {c: [best[(w, c)] for w in sorted(cells)] for c in columns},
+    )
+    parts = []
+    for gait in ("flat contact", "heel-to-toe"):
+        o, rp = f"{gait}, open loop", f"{gait}, replanning"
+        if o in columns and rp in columns:
+            gains = [best[(w, rp)] - best[(w, o)] for w in cells]
+            better = sum(g > 0 for g in gains)
+            parts.append(
+                f"{gait}: replanning survives a larger push in {better} of {len(gains)} cases "
+                f"(median change {np.median(gains):+.0f} N s)"
+            )
+    for loop in ("open loop", "replanning"):
+        f, h = f"flat contact, {loop}", f"heel-to-toe, {loop}"
+        if f in columns and h in columns:
+            d = [best[(w, h)] - best[(w, f)] for w in cells]
+            parts.append(
+                f"{loop}: heel-to-toe against flat contact, median {np.median(d):+.0f} N s"
+            )
+    diff = "Here: " + "; ".join(parts) + ". The paper has no push experiment."
+    short = "; ".join(
+        f"{c}: median largest {np.median([best[(w, c)] for w in cells]):.0f} N s" for c in columns
+    )
+    header = ["push", "phase", *columns]
+    return Section(_here(ctx), fig, table(header, body), diff, short)
+
+
 EXPERIMENTS = (
     Experiment(
         "reach_talos",
@@ -450,6 +544,16 @@ EXPERIMENTS = (
         lambda ctx: analyse_reach(ctx, None),
         "(no G1 in the paper)",
     ),
+    Experiment(
+        "pushes",
+        "Pushes",
+        "Not in the paper. The largest push (impulse on the upper torso) survived per direction "
+        "and gait phase, flat contact against heel-to-toe, with and without replanning.",
+        False,
+        analyse_pushes,
+        "(no push experiment)",
+        "the scenarios' [[disturbances]] and replanning in the run loop (options.replan)",
+    ),
 )
 
 
@@ -489,7 +593,8 @@ def write_report(
         csv = results / f"{e.name}.csv"
         selected = not only or e.name in only
         if not sweep_file.exists():
-            missing.append(f"{number}. {e.title}: no sweep file `{sweep_file.name}` yet.")
+            needs = f" (it needs {e.requires})" if e.requires else ""
+            missing.append(f"{number}. {e.title}: no sweep file `{sweep_file.name}` yet{needs}.")
             continue
         sweep = load_sweep(sweep_file)
         logs_dir = logs / e.name
@@ -520,7 +625,6 @@ def write_report(
         sections.append(_section(number, e, s, sweep_file, out))
         summary.append([str(number), f"[{e.title}](#{_anchor(number, e.title)})",
                         e.paper_short, s.short])  # fmt: skip
-    missing += [f"{len(EXPERIMENTS) + k + 1}. {p}" for k, p in enumerate(PENDING)]
     doc = _document(sections, missing, summary)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.md"
