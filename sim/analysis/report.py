@@ -360,20 +360,23 @@ def analyse_knee(ctx: Context) -> Section:
             continue
         t0 = held[0].touchdown_t - 0.1
         t1 = max(s.touchdown_t or 0.0 for s in held) + 0.1
-        t, knee, contact = knee_trace(lg, "right")
-        kc = knee_cycles(t, knee, contact, t_range=(t0, t1))
-        if not kc.cycles_rad.shape[0]:
+        legs = [knee_cycles(*knee_trace(lg, foot), t_range=(t0, t1)) for foot in ("right", "left")]
+        cycles = np.concatenate([kc.cycles_rad for kc in legs])
+        if not cycles.shape[0]:
             continue
-        lo = float(np.mean(kc.liftoff_phase))
-        mn = float(np.degrees(np.mean(kc.min_near_liftoff_rad)))
+        phase = legs[0].phase
+        mean = cycles.mean(axis=0)
+        lo = float(np.mean(np.concatenate([kc.liftoff_phase for kc in legs])))
+        near = np.concatenate([kc.min_near_liftoff_rad for kc in legs])
+        mn = float(np.degrees(np.mean(near)))
         mins[(L, gait)] = mn
         style = "-" if L == held_all[-1] else "--"
-        curves.append((f"{gait}, {L:.1f} m", kc.phase, np.degrees(kc.mean_rad), lo, style))
+        curves.append((f"{gait}, {L:.1f} m", phase, np.degrees(mean), lo, style))
         body.append([f"{L:.1f}", gait, outcome(r), f"{mn:.1f}",
-                     f"{np.degrees(kc.mean_rad.min()):.1f}", f"{100 * lo:.0f}",
-                     str(kc.cycles_rad.shape[0])])  # fmt: skip
+                     f"{np.degrees(mean.min()):.1f}", f"{100 * lo:.0f}",
+                     str(cycles.shape[0])])  # fmt: skip
     fig = figures.knee_figure(
-        ctx.figure(), curves, "Right knee over the gait cycle (held steps, Talos)"
+        ctx.figure(), curves, "Knee over the gait cycle, both legs' held cycles (Talos)"
     )
     parts = []
     for L in held_all:
@@ -389,7 +392,8 @@ def analyse_knee(ctx: Context) -> Section:
         " heel-to-toe, much less near lift-off."
     )
     header = ["held step (m)", "gait", "result", "min knee near lift-off (deg)",
-              "min knee over the cycle (deg)", "lift-off (% of cycle)", "cycles"]  # fmt: skip
+              "min knee over the cycle (deg)", "lift-off (% of cycle)",
+              "cycles (both legs)"]  # fmt: skip
     L = held_all[-1] if held_all else 0.0
     a, b = mins.get((L, "flat contact")), mins.get((L, "heel-to-toe"))
     short = f"min knee near lift-off at {L:.1f} m: flat {_f(a)} deg, heel-to-toe {_f(b)} deg"
