@@ -603,12 +603,13 @@ def write_report(
         sweep = load_sweep(sweep_file)
         logs_dir = logs / e.name
         if selected and (run or rerun):
-            complete = csv.exists() and len(read_rows(csv)) == len(sweep.runs)
+            ours = _rows_of(csv, sweep)  # None: no file, or another sweep's (or version's) rows
+            complete = ours is not None and ours == len(sweep.runs)
             have_logs = not e.needs_logs or all(
                 Path(log_path(logs_dir, r.index, len(sweep.runs))).exists() for r in sweep.runs
             )
             if rerun or not complete or not have_logs:
-                fresh = rerun or not have_logs
+                fresh = rerun or not have_logs or ours is None
                 say(f"running {sweep_file} ({len(sweep.runs)} runs) -> {csv}")
                 outcome = run_sweep(
                     sweep, csv, workers=workers, ray_address=ray_address, timeout_s=timeout_s,
@@ -636,11 +637,28 @@ def write_report(
     return path
 
 
+def _rows_of(csv: Path, sweep: Sweep) -> int | None:
+    """How many of ``sweep``'s rows ``csv`` holds; None when it does not exist or is not this
+    sweep's table (other runs or columns)."""
+    from sim.sweep.table import ResultTable, TableError
+
+    if not csv.exists():
+        return None
+    try:
+        return len(ResultTable(csv, sweep, resume=True).rows)
+    except TableError:
+        return None
+
+
 def _context(
     e: Experiment, sweep: Sweep, sweep_file: Path, csv: Path, logs_dir: Path, out: Path
 ) -> Context:
     if not csv.exists():
         raise ReportError(f"{csv}: no rows for {e.name}; --run runs its sweep ({sweep_file})")
+    if _rows_of(csv, sweep) is None:
+        raise ReportError(
+            f"{csv}: not the rows of {sweep_file} as it is now; --rerun --only {e.name} runs it"
+        )
     rows = read_rows(csv)
     if len(rows) < len(sweep.runs):
         raise ReportError(f"{csv}: {len(rows)} of {len(sweep.runs)} rows; --run completes it")
