@@ -173,6 +173,21 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
         if lh is not None:
             diff += f" Heel-to-toe reaches {lh - ht_reach:+.2f} m against the paper's reach"
             diff += f" and {th - ht_speed:+.2f} km/h against its top speed." if th else "."
+    reasons = Counter(
+        re.sub(r"[0-9.]+ (m|deg) (below|beyond)", r"\2", str(r["reason"]))
+        for r in ctx.rows
+        if r["status"] == "fell"
+    )
+    if reasons:
+        diff += " The falls: " + ", ".join(f"{why} ({n})" for why, n in reasons.most_common()) + "."
+    if any(why.startswith("base height") for why in reasons):
+        from sim.runner import FallCriteria
+
+        diff += (
+            f" A fall by base height is the base below {FallCriteria().min_base_height_m:g} m "
+            f"(sim.runner.FallCriteria, the same for every robot); {robot}'s base stands "
+            f"{standing_base_height(robot):.2f} m above its soles in its reference posture."
+        )
     if len(gaits) == 2 and best["flat contact"][0] is not None and best["heel-to-toe"][0]:
         gain = best["heel-to-toe"][0] - best["flat contact"][0]
         diff += f" Heel-to-toe adds {gain:+.2f} m of held step over flat contact"
@@ -183,6 +198,21 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
         for g in gaits
     )
     return Section(_here(ctx), fig, table(["held step (m)", *gaits], body), diff, short)
+
+
+def standing_base_height(robot_name: str) -> float:
+    """Height (m) of a robot's base above its soles in its reference posture (Pinocchio)."""
+    import pinocchio as pin
+
+    import models
+
+    robot = models.get_robot(robot_name)
+    model = models.build_pinocchio(robot)
+    q = models.reference_configuration(robot, model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    soles = [data.oMf[model.getFrameId(f.sole_frame)].translation[2] for f in robot.feet]
+    return float(q[2] - np.mean(soles))
 
 
 def _here(ctx: Context) -> str:

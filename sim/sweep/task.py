@@ -104,15 +104,34 @@ def run_task(task: Task) -> dict[str, Any]:
 _commit: str | None = None
 
 
+#: What counts as the code for ``code_commit``'s ``+`` (not the docs a sweep writes).
+CODE_PATHS = ("planner", "control", "sim", "models", "scenarios", "pyproject.toml")
+
+
 def code_commit() -> str:
-    """The git commit of the heeltoe code in this process (``+``: with uncommitted changes;
-    "unavailable" for an installed wheel), looked up once per process."""
+    """The git commit of the heeltoe code in this process, ``+`` when its packages had
+    uncommitted changes (results written into docs/ do not count); "unavailable" for an
+    installed wheel. Looked up once per process."""
     global _commit
     if _commit is None:
+        import subprocess
+        from pathlib import Path
+
         from sim.versions import git_info
 
         g = git_info()
-        _commit = g["commit"][:12] + ("+" if g.get("dirty") == "true" else "")
+        _commit = g["commit"][:12]
+        if g["commit"] != "unavailable":
+            root = Path(__file__).resolve().parents[2]
+            try:
+                st = subprocess.run(
+                    ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no",
+                     "--", *CODE_PATHS],
+                    capture_output=True, text=True, timeout=5,
+                )  # fmt: skip
+                _commit += "+" if st.stdout.strip() else ""
+            except (OSError, subprocess.SubprocessError):
+                pass
     return _commit
 
 
