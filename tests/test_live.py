@@ -20,6 +20,7 @@ import struct
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -179,6 +180,8 @@ def test_run_live_serves_the_run_and_its_summary_is_unchanged(tmp_path):
     for key in walked:
         if key != "real_time_factor":
             assert summary[key] == walked[key], key
+    # paced: never faster than real time (unpaced, this walk runs at x1.4-2 here)
+    assert summary["real_time_factor"] <= 1.01
     log = read_log(log_path)
     assert log.summary == {**summary, "log_ticks": log.counts[TS_TOPIC]}
     # the transforms: decoded with the advertised schema, the simulated base pose
@@ -253,6 +256,7 @@ def test_ctrl_c_stops_the_live_server_cleanly(tmp_path):
     log_path = tmp_path / "int.mcap"
 
     async def scenario():
+        t0 = time.perf_counter()
         proc = await asyncio.create_subprocess_exec(
             sys.executable, "-c", script, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
             cwd=ROOT,
@@ -264,23 +268,24 @@ def test_ctrl_c_stops_the_live_server_cleanly(tmp_path):
             await client.wait_for_channels([TF_TOPIC])
             await client.subscribe([TF_TOPIC])
             await client.receive(TF_TOPIC, 20)  # 0.2 s at real time
+            await asyncio.sleep(0.5)
             proc.send_signal(signal.SIGINT)
+            wall_s = time.perf_counter() - t0
             await client.receive_until_closed(timeout_s=60)
             code = await proc.wait()
         finally:
             if proc.returncode is None:
                 proc.kill()
                 await proc.wait()
-        return client, code
+        return client, code, wall_s
 
-    client, code = asyncio.run(scenario())
+    client, code, wall_s = asyncio.run(scenario())
     assert code != 0  # KeyboardInterrupt ended the script
     log = read_log(log_path)
     assert log.complete and log.summary["ended"] == "interrupted"
     n = len(client.messages[TF_TOPIC])
     assert 20 <= n <= log.counts[TF_TOPIC]
-    # paced at real time: the simulated time served is about the wall time it took
-    assert log.state_t[-1] < 30.0
+    assert 0.2 <= log.state_t[-1] <= wall_s
 
 
 @pytest.mark.parametrize("layout", ["sdk", "before the sdk"])
