@@ -239,7 +239,12 @@ def serve_log(
                                     context=ctx)  # fmt: skip
         if notify is not None:
             wait = ", waiting for a client" if wait_for_client else ""
-            notify(f"serving {path.name} on {url(server.port)}{wait} (Ctrl-C stops)")
+            from sim.viewer.layout import LAYOUT_PATH
+
+            notify(
+                f"serving {path.name} on {url(server.port)}{wait} (Ctrl-C stops): in Foxglove, "
+                f"Open connection > Foxglove WebSocket; layout to import: {LAYOUT_PATH}"
+            )
         while wait_for_client and not listener.subscribed.wait(0.1):
             pass
         scene: tuple[Any, bytes, int] | None = None
