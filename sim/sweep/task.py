@@ -59,7 +59,13 @@ def worker_setup() -> None:
     from sim import model_cache
 
     model_cache.enable()
-    import sim.run  # noqa: F401  (the heavy imports, once)
+    # the imports run_scenario makes on first use (scipy.signal alone ~1 s), once per worker
+    import control.qp  # noqa: F401
+    import planner.plan  # noqa: F401
+    import sim.controller_config  # noqa: F401
+    import sim.log.mcap_log  # noqa: F401
+    import sim.run  # noqa: F401
+    import sim.runner  # noqa: F401
 
 
 def run_task(task: Task) -> dict[str, Any]:
