@@ -113,3 +113,18 @@ def test_push_section_from_known_rows(tmp_path):
     p = plan(load_scenario(scenarios.path("talos_short")))
     assert gait_phase(p, 0.5) == "double support"
     assert gait_phase(p, 1.25) == "single support, 50 %"
+
+
+def test_every_shipped_sweep_validates_or_waits_for_what_it_needs():
+    from planner.errors import ScenarioError
+    from sim.analysis.report import EXPERIMENTS
+
+    names = {p.stem for p in SWEEPS.glob("*.toml")}
+    assert {e.name for e in EXPERIMENTS} == names  # one sweep file per experiment
+    for e in EXPERIMENTS:
+        try:
+            sweep = load_sweep(SWEEPS / f"{e.name}.toml")
+        except ScenarioError:
+            assert e.requires, e.name  # only an experiment that says what it waits for
+            continue
+        assert sweep.runs and sweep.description

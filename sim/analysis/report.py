@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import HeeltoeError
+from planner.errors import HeeltoeError, ScenarioError
 from sim.analysis import figures
 from sim.analysis.gait import EARLY, FLAT, HEEL_OFF_DSP, HEEL_OFF_SSP, classify_steps
 from sim.sweep.execute import log_path
@@ -630,7 +630,14 @@ def write_report(
             needs = f" (it needs {e.requires})" if e.requires else ""
             missing.append(f"{number}. {e.title}: no sweep file `{sweep_file.name}` yet{needs}.")
             continue
-        sweep = load_sweep(sweep_file)
+        try:
+            sweep = load_sweep(sweep_file)
+        except ScenarioError as exc:
+            if not e.requires:
+                raise
+            # written ahead of what it needs: not measured until the loader takes it
+            missing.append(f"{number}. {e.title}: it needs {e.requires}; here: {exc}")
+            continue
         logs_dir = logs / e.name
         if selected and (run or rerun):
             ours = _rows_of(csv, sweep)  # None: no file, or another sweep's (or version's) rows
