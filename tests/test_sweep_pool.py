@@ -102,3 +102,33 @@ def test_failed_fallen_and_timed_out_runs_are_rows_the_others_intact(tmp_path, c
         assert r["status"] == "completed" and r["fell"] is False and r["zmp_rms_mm.all"] > 0
     assert ok1["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
     assert len(load_sweep(sweep).runs) == 5
+
+
+def test_a_worker_that_dies_is_a_crashed_row_and_is_replaced(tmp_path):
+    import multiprocessing as mp
+
+    from sim.sweep.pool import run_pool
+    from sim.sweep.task import Task
+
+    p = write_sweep(
+        tmp_path,
+        'base = "talos_short"\n[[runs]]\n"walk.step_lengths" = [0.15, 0.0]\n'
+        '[[runs]]\n"walk.ssp" = 0.7\n'  # the whole talos_short: 5.4 s simulated, still running
+        '[[runs]]\n"walk.step_lengths" = [0.2, 0.0]\n',
+        "three.toml",
+    )
+    runs = load_sweep(p).runs
+    results = {}
+
+    def on_result(task, result):
+        if not results:  # the first short run is done: kill every worker (the long run's too)
+            for child in mp.active_children():
+                child.kill()
+        results[task.index] = result
+
+    run_pool([Task(r.index, r.text, r.label) for r in runs], on_result, workers=2)
+    assert results[0]["status"] == "completed"
+    assert results[1]["status"] == "crashed"
+    assert results[1]["reason"] == "worker died (signal SIGKILL)"
+    assert results[2]["status"] == "completed"  # on a new worker
+    assert results[2]["stats"]["pid"] not in {results[0]["stats"]["pid"]}

@@ -4,7 +4,8 @@ Each worker is a spawned Python process that imports the simulation once, caches
 (:mod:`sim.model_cache`) and then takes runs over a pipe until told to stop. The parent hands a
 run to each idle worker and waits on all of them; a worker that does not answer within the
 run's time limit plus :data:`sim.sweep.task.HARD_KILL_GRACE_S` is killed and replaced (the run
-is a ``timeout`` row), one that dies is replaced (a ``crashed`` row with its exit code).
+is a ``timeout`` row), one that dies is replaced (a ``crashed`` row with its exit code; a run
+it had not yet taken goes to another worker).
 
 Workers run in their own session, so Ctrl-C on the terminal reaches only the parent, which
 then stops them; on Linux they also die with the parent (``PR_SET_PDEATHSIG``), so a killed
@@ -65,6 +66,10 @@ def _worker_main(conn: Connection, parent_pid: int) -> None:
             return
         if task is _STOP:
             return
+        try:
+            conn.send(("started", task.index))
+        except (BrokenPipeError, OSError):
+            return
         result = run_task(task)
         try:
             conn.send(("result", result))
@@ -79,11 +84,13 @@ class _Worker:
         self.process.start()
         child.close()
         self.task: Task | None = None
+        self.started = False  # the worker has the task (it said so)
         self.deadline = float("inf")
         self.ready = False
 
     def give(self, task: Task) -> None:
         self.task = task
+        self.started = False
         limit = task.timeout_s
         self.deadline = float("inf") if limit is None else time.monotonic() + limit
         self.deadline += HARD_KILL_GRACE_S if limit is not None else 0.0
@@ -121,6 +128,7 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
     queue = list(reversed(tasks))
     pool = [_Worker(ctx) for _ in range(n)]
     failed_starts = 0
+    retries: dict[int, int] = {}
     try:
         while queue or any(w.task is not None for w in pool):
             for w in pool:
@@ -141,6 +149,8 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
                     kind = "died"
                 if kind == "ready":
                     w.ready, failed_starts = True, 0
+                elif kind == "started":
+                    w.started = True
                 elif kind == "result":
                     task, w.task = w.task, None
                     on_result(task, payload)
@@ -154,7 +164,11 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
                         if failed_starts > 2 * n:
                             raise PoolError(f"sweep workers exit before they start ({_exit(code)})")
                     pool[i] = _Worker(ctx)
-                    if task is not None:
+                    if task is not None and not w.started and retries.get(task.index, 0) < 2:
+                        # it died before it had the run: the run goes to another worker
+                        retries[task.index] = retries.get(task.index, 0) + 1
+                        queue.append(task)
+                    elif task is not None:
                         on_result(task, _failure(task, "crashed", f"worker died ({_exit(code)})"))
                 elif w.task is not None and time.monotonic() > w.deadline:
                     task = w.task
