@@ -21,7 +21,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(the sweep files in SWEEPS_DIR, rows in DIR/results/); --run runs the sweeps that "
         "have no rows yet, --rerun all of them.",
     )
-    p.add_argument("sweeps", metavar="SWEEPS_DIR", help="directory of the experiments' sweeps")
+    p.add_argument(
+        "sweeps",
+        metavar="SWEEPS_DIR",
+        nargs="?",
+        help="directory of the experiments' sweeps (default: the shipped scenarios/sweeps)",
+    )
     p.add_argument("--out", metavar="DIR", required=True, help="where results.md goes")
     p.add_argument("--results", metavar="DIR", help="sweep tables (default: DIR/results)")
     p.add_argument(
@@ -50,8 +55,10 @@ def report_command(args: argparse.Namespace) -> int:
         if not args.no_progress:
             print(f"heeltoe report: {time.perf_counter() - t0:6.1f} s  {text}", file=sys.stderr)
 
+    import scenarios
+
     path = write_report(
-        args.sweeps,
+        args.sweeps or scenarios.directory() / "sweeps",
         args.out,
         results=args.results,
         logs=args.logs,
