@@ -66,8 +66,7 @@ base = "talos_short"
                        0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
                        0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
                        0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.0]
-                                                # 82 s simulated: far past the time limit (first,
-                                                # so that its limit runs beside the others)
+                                                # 82 s simulated: far past the time limit
 [[runs]]
 "walk.step_lengths" = [0.15, 0.0]               # walks
 [[runs]]
@@ -81,11 +80,11 @@ base = "talos_short"
 
 
 def test_failed_fallen_and_timed_out_runs_are_rows_the_others_intact(tmp_path, capsys):
-    # the limit leaves the short walks twice the longest wall time seen on a loaded host
-    # (13 s, a worker's first run); the long walk needs more than 30 s even on an idle one
+    # one worker: the long walk comes first and takes the worker's first-run costs; the short
+    # walks after it took at most 7.5 s on a loaded host, the long one needs over 18 s idle
     sweep = write_sweep(tmp_path, FAILING, "failing.toml")
     out = tmp_path / "rows.csv"
-    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--timeout", "30",
+    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "1", "--timeout", "15",
                      "--no-progress"])  # fmt: skip
     assert code == 0
     assert "5 of 5 rows" in capsys.readouterr().out
@@ -96,8 +95,8 @@ def test_failed_fallen_and_timed_out_runs_are_rows_the_others_intact(tmp_path, c
     assert err["ended"] is None and err["zmp_rms_mm.all"] is None
     assert fell["status"] == "fell" and fell["fell"] is True
     assert fell["reason"] == fell["fall_reason"] and fell["reason"]
-    assert slow["status"] == "timeout" and slow["reason"] == "no result within 30 s"
-    assert slow["ended"] is None and slow["wall_s"] >= 30
+    assert slow["status"] == "timeout" and slow["reason"] == "no result within 15 s"
+    assert slow["ended"] is None and slow["wall_s"] >= 15
     for r in (ok1, ok4):
         assert r["status"] == "completed" and r["fell"] is False and r["zmp_rms_mm.all"] > 0
     assert ok1["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
