@@ -100,9 +100,10 @@ def urdf_effort_limits(urdf: str | Path) -> dict[str, float]:
     for j in root.findall("joint"):
         if j.get("type") in ("revolute", "prismatic", "continuous"):
             lim = j.find("limit")
-            if lim is None or lim.get("effort") is None:
-                raise HeeltoeError(f"{urdf}: joint {j.get('name')!r}: no <limit effort>")
-            out[j.get("name")] = float(lim.get("effort"))
+            name, effort = j.get("name"), None if lim is None else lim.get("effort")
+            if name is None or effort is None:
+                raise HeeltoeError(f"{urdf}: joint {name!r}: no <limit effort>")
+            out[name] = float(effort)
     return out
 
 

@@ -174,11 +174,11 @@ def make_sole_parts(
         v, f = extrude_profile(prof[sel], sole.width, thickness)
         parts.append(SoleMesh(vertices=v, faces=f, profile=prof[sel], profile_d=d[sel]))
     flat_len = sole.l_heel + sole.l_toe
+    centre: np.ndarray | None = None
+    half: np.ndarray | None = None
     if flat_len > 1e-9:
         centre = np.array([0.5 * (sole.l_toe - sole.l_heel), 0.0, 0.5 * thickness])
         half = np.array([0.5 * flat_len, 0.5 * sole.width, 0.5 * thickness])
-    else:
-        centre = half = None
     return SoleParts(heel=parts[0], toe=parts[1], flat_center=centre, flat_half_size=half)
 
 

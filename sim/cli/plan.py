@@ -126,9 +126,11 @@ def run(args: argparse.Namespace) -> int:
         fmt = plot.suffix.lstrip(".").lower()
         _write_atomic(plot, lambda f: save_plot(p, f, fmt=fmt))
         print(f"wrote      {plot}")
-    if out is not None:
-        _write_atomic(out, lambda f: np.savez(f, **arrays))
-        print(f"wrote      {out} ({len(arrays['t'])} samples every {args.dt * 1e3:g} ms)")
+    if out is not None and arrays is not None:
+        npz = arrays
+        # numpy's stub types **kwds against savez's allow_pickle: bool
+        _write_atomic(out, lambda f: np.savez(f, **npz))  # type: ignore[arg-type]
+        print(f"wrote      {out} ({len(npz['t'])} samples every {args.dt * 1e3:g} ms)")
     if not p.converged:
         print("warning: stage 1 did not converge; the plan may violate its ZMP bounds")
     return 0
