@@ -136,13 +136,13 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
     for L in lengths:
         cells = [f"{L:.2f}"]
         for g in gaits:
-            r = by_gait[g].get(L)
-            if r is None:
+            hit = by_gait[g].get(L)
+            if hit is None:
                 cells.append("-")
-            elif r["status"] == "completed":
-                cells.append(f"walks, {r['peak_speed_kmh']:.2f} km/h")
+            elif hit["status"] == "completed":
+                cells.append(f"walks, {hit['peak_speed_kmh']:.2f} km/h")
             else:
-                cells.append(outcome(r))
+                cells.append(outcome(hit))
         body.append(cells)
     best: dict[str, tuple[float | None, float | None, float | None]] = {}
     for g in gaits:
@@ -267,8 +267,8 @@ def analyse_gait(ctx: Context) -> Section:
     body = []
     for L in lengths_all:
         row = [f"{L:.1f}"]
-        for k in order:
-            c = cols[k].get(L)
+        for key in order:
+            c = cols[key].get(L)
             cell = ", ".join(f"{SHORT_KIND[x]} {n}" for x, n in sorted(c.items())) if c else "-"
             row.append(cell)
         body.append(row)

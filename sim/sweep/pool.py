@@ -139,7 +139,7 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
             timeout = max(0.0, min(next_deadline - now, 1.0))
             ready = wait([w.conn for w in pool] + [w.process.sentinel for w in pool], timeout)
             for i, w in enumerate(pool):
-                kind, payload = "", None
+                kind, payload = "", {}
                 if w.conn in ready:
                     try:
                         kind, payload = w.conn.recv()
@@ -151,12 +151,12 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
                     w.ready, failed_starts = True, 0
                 elif kind == "started":
                     w.started = True
-                elif kind == "result":
+                elif kind == "result" and w.task is not None:
                     task, w.task = w.task, None
                     on_result(task, payload)
                 elif kind == "died":
                     # its run (if any) is a crashed row; a new worker takes its place
-                    task, was_ready = w.task, w.ready
+                    lost, was_ready = w.task, w.ready
                     w.stop(kill=True)
                     code = w.process.exitcode
                     if not was_ready:
@@ -164,12 +164,12 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
                         if failed_starts > 2 * n:
                             raise PoolError(f"sweep workers exit before they start ({_exit(code)})")
                     pool[i] = _Worker(ctx)
-                    if task is not None and not w.started and retries.get(task.index, 0) < 2:
+                    if lost is not None and not w.started and retries.get(lost.index, 0) < 2:
                         # it died before it had the run: the run goes to another worker
-                        retries[task.index] = retries.get(task.index, 0) + 1
-                        queue.append(task)
-                    elif task is not None:
-                        on_result(task, _failure(task, "crashed", f"worker died ({_exit(code)})"))
+                        retries[lost.index] = retries.get(lost.index, 0) + 1
+                        queue.append(lost)
+                    elif lost is not None:
+                        on_result(lost, _failure(lost, "crashed", f"worker died ({_exit(code)})"))
                 elif w.task is not None and time.monotonic() > w.deadline:
                     task = w.task
                     w.stop(kill=True)

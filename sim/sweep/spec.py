@@ -133,7 +133,7 @@ def apply_override(doc: dict[str, Any], name: str, value: Any) -> None:
     """
     path = parse_name(name)
     node: Any = doc
-    walked: list[str] = []
+    walked: list[str | int] = []
 
     def where() -> str:
         return "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in walked).lstrip(".")
