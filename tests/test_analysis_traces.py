@@ -56,3 +56,24 @@ def test_knee_cycles_of_the_right_leg(log):
     assert 0.3 < kc.liftoff_phase[0] < 0.9
     # a flat walk at CoM 0.88 m keeps the knee bent (half_sitting bends it ~0.6 rad)
     assert 0.1 < kc.min_near_liftoff_rad[0] < np.max(kc.cycles_rad[0])
+
+
+def test_the_plans_own_traces_match_its_logged_reference(log):
+    from log_fixtures import SCENARIO_PATH
+
+    from planner.plan import plan
+    from planner.scenario import load_scenario
+    from sim.analysis.traces import plan_gait_traces
+
+    lg, _ = log
+    p = plan_gait_traces(plan(load_scenario(SCENARIO_PATH)))
+    r = gait_traces(lg, reference=True)
+    a = classify_steps(p.t, p.contact, p.pitch, p.foot_x)
+    b = classify_steps(r.t, r.contact, r.pitch, r.foot_x)
+    assert [s.kind for s in a] == [s.kind for s in b] and len(a) == 4
+    for x, y in zip(a, b, strict=True):
+        assert (
+            abs(x.liftoff_t - y.liftoff_t) <= 1.5e-3
+            and abs(x.touchdown_t - y.touchdown_t) <= 1.5e-3
+        )
+        assert x.length_m == pytest.approx(y.length_m, abs=1e-6)
