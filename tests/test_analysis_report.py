@@ -99,8 +99,8 @@ def test_push_section_from_known_rows(tmp_path):
         "| push | phase | flat contact, open loop | flat contact, replanning | "
         "heel-to-toe, open loop | heel-to-toe, replanning |"
     )
-    assert ("| forward | double support | 10 N s (falls from 20) | 20 N s (falls from 30) | "
-            "20 N s (falls from 30) | 30 N s |") in s.table  # fmt: skip
+    assert ("| forward | double support | 10 N s (falls at 20, 30) | 20 N s (falls at 30) | "
+            "20 N s (falls at 30) | 30 N s |") in s.table  # fmt: skip
     assert "| left | single support, 50 % |" in s.table
     assert "flat contact: replanning survives a larger push in 4 of 4 cases (median change +10" in (
         s.difference

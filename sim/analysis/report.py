@@ -494,8 +494,8 @@ def analyse_pushes(ctx: Context) -> Section:
             b = max(ok, default=0.0)
             best[(where, col)] = b
             text = f"{b:.0f} N s" if ok else "none"
-            if bad:
-                text += f" (falls from {min(bad):.0f})"
+            if bad:  # every impulse it fell at (not always all above the largest walked)
+                text += " (falls at " + ", ".join(f"{x:.0f}" for x in sorted(set(bad))) + ")"
             row.append(text)
         body.append(row)
     fig = figures.push_figure(
