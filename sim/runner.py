@@ -13,8 +13,9 @@ plan, ZMPs, weights and feet as planned). Then every tick k (t = k dt):
 4. measure per-foot contact (MuJoCo contact forces), fill a :class:`sim.record.TickRecord`,
    check for a fall.
 
-A fall is: base height below ``min_base_height_m``, base tilt beyond ``max_tilt_deg``, or a
-body other than the soles touching the floor.
+A fall is: the base lower than ``min_base_height_fraction`` of its height in the robot's
+reference posture (Talos: 0.703 m of 1.019 m; the G1: 0.537 m of 0.778 m), base tilt beyond
+``max_tilt_deg``, or a body other than the soles touching the floor.
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ from sim.torque_stats import TorqueTrace, group_columns
 class FallCriteria:
     """When the run counts as a fall."""
 
-    min_base_height_m: float = 0.70
+    #: of the base's height in the robot's reference posture (standing)
+    min_base_height_fraction: float = 0.69
     max_tilt_deg: float = 35.0
     non_sole_contact: bool = True
     #: check the (slower) contact list every this many ticks
@@ -183,6 +185,8 @@ class Simulation:
         self._ctrl = d.ctrl
         self._site_arrays = (d.site_xmat, d.site_xpos)
         self._cos_max_tilt = math.cos(math.radians(opt.fall.max_tilt_deg))
+        #: the base height below which the run is a fall (m)
+        self.min_base_height_m = opt.fall.min_base_height_fraction * float(q_ref[2])
         self.k = 0
         self.fell = False
         self.fall_time_s: float | None = None
@@ -374,8 +378,8 @@ class Simulation:
     def _check_fall(self, t: float, q: np.ndarray) -> None:
         f = self.options.fall
         reason = ""
-        if q[2] < f.min_base_height_m:
-            reason = f"base height {q[2]:.3f} m below {f.min_base_height_m} m"
+        if q[2] < self.min_base_height_m:
+            reason = f"base height {q[2]:.3f} m below {self.min_base_height_m:.3f} m"
         else:
             # tilt of the base z axis from R_zz = 1 - 2 (x^2 + y^2), entry (2, 2) of the base
             # rotation; the arccos only near or past the limit

@@ -271,3 +271,13 @@ def test_osqp_backend_walks():
     assert not sim.fell
     assert sim.controller.qp.failures == 0
     assert sim.trace.contact_meas[:2400, 0].min() == 0  # the right foot did lift off
+
+
+def test_fall_height_is_a_fraction_of_the_standing_base_height(recorded):
+    """The base height that counts as a fall scales with the robot: a fraction of the base's
+    height over the soles as the robot stands at the start of the walk (measured)."""
+    _, sim, _ = recorded
+    r0 = sim.records[0]
+    standing = r0.base_pos[2] - 0.5 * (r0.ref.foot_r_pos[2] + r0.ref.foot_l_pos[2])
+    fraction = sim.options.fall.min_base_height_fraction
+    assert sim.min_base_height_m == pytest.approx(fraction * standing, abs=0.01)

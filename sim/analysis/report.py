@@ -183,10 +183,12 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
     if any(why.startswith("base height") for why in reasons):
         from sim.runner import FallCriteria
 
+        standing = standing_base_height(robot)
+        fraction = FallCriteria().min_base_height_fraction
         diff += (
-            f" A fall by base height is the base below {FallCriteria().min_base_height_m:g} m "
-            f"(sim.runner.FallCriteria, the same for every robot); {robot}'s base stands "
-            f"{standing_base_height(robot):.2f} m above its soles in its reference posture."
+            f" A fall by base height is the base below {fraction:g} of its standing height "
+            f"(sim.runner.FallCriteria): {fraction * standing:.2f} m for {robot}, whose base "
+            f"stands {standing:.2f} m above its soles in its reference posture."
         )
     if len(gaits) == 2 and best["flat contact"][0] is not None and best["heel-to-toe"][0]:
         gain = best["heel-to-toe"][0] - best["flat contact"][0]
