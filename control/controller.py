@@ -86,11 +86,13 @@ class ContactParams:
     ``rolling_pitch_rad``: above this planned |pitch| a foot's contact region is its contact
     line instead of the flat rectangle; ``rolling_blend_rad`` > 0: the region shrinks from the
     rectangle to the line over this much more pitch (linearly in |pitch|), so that the
-    contact's constraints change continuously instead of switching in one tick."""
+    contact's constraints change continuously instead of switching in one tick (0: switch;
+    0.02 rad: talos_heeltoe / talos_fast_hold ZMP RMS 10.7 / 19.6 -> 10.5 / 17.3 mm with the
+    legs' bounds at 1.5)."""
 
     early_touchdown: bool = True
     rolling_pitch_rad: float = 0.005
-    rolling_blend_rad: float = 0.0
+    rolling_blend_rad: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -118,8 +120,14 @@ class ControllerParams:
 
 
 #: the ID QP's torque bounds by joint group, as shares of the motors' limits (groups not
-#: listed: no bound; the drive clips at the limits anyway)
-QP_TORQUE_LIMITS: dict[str, float] = {}
+#: listed: no bound; the drive clips at the limits anyway). The legs plan with up to twice
+#: their limits: bounded at 1.0, talos_fast_hold and six variants of it fall (the plan asks
+#: the stance hip for more than its motor gives), at 1.5 they walk with talos_fast_hold's
+#: ZMP RMS 17.3 mm instead of 14.6, at 2.0 with 13.8. The arms are not bounded: the arm
+#: swing the IK asks for is beyond their motors, and bounded at 1.0 (4.0) talos_heeltoe's
+#: ZMP RMS goes from 10.3 to 20.7 mm and four (one) of the shipped walks fall
+#: (docs/controller.md, "Torques within the motors' limits").
+QP_TORQUE_LIMITS: dict[str, float] = {"legs": 2.0, "torso": 1.0}
 
 
 def qp_torque_bounds(

@@ -58,47 +58,52 @@ FLAT = ("talos_short", "talos_short_circular")
 HEELTOE = ("talos_short_heeltoe", "talos_short_heeltoe_circular")
 SCENARIOS = FLAT + HEELTOE
 
-# Measured 2026-12-13, fourth session (daqp back end, default ControllerParams: dynamics
-# filter of the plan's CoM, torso pitch held by the IK, arms within 50 rad/s^2 in the IK, base
-# angular accelerations weighted 100 in the ID QP; ZMP of a support foot measured in its
-# measured sole frame against the reference in the reference sole frame), value -> bound
-# (bound = the larger of value x 1.3 and value + 2 mm, or + 0.01 for weights):
+# Measured with the daqp back end and the default ControllerParams (dynamics filter of the
+# plan's CoM, torso pitch held by the IK, arms within 50 rad/s^2 in the IK, base angular
+# accelerations weighted 100 in the ID QP, the ID QP's torques bounded for the legs and the
+# torso (control.controller.QP_TORQUE_LIMITS), contact band blended over 0.02 rad of pitch;
+# ZMP of a support foot measured in its measured sole frame against the reference in the
+# reference sole frame), value -> bound (bound = the larger of value x 1.3 and value + 2 mm,
+# or + 0.01 for weights; tick counts x 1.3 rounded up):
 #                      zmp_rms_mm all / right / left   zmp_peak_mm all   weight_rms   weight_peak
 # talos_short          1.408 / 1.594 / 1.192           8.253             0.00735      0.0842
 # talos_short_circular 1.504 / 1.662 / 1.327           9.156             0.00699      0.0845
-# talos_short_heeltoe  3.011 / 3.627 / 2.383           30.32             0.01095      (0.141)
-# ..._heeltoe_circular 2.856 / 2.929 / 2.795           62.41             0.01539      (0.189)
+# talos_short_heeltoe  2.951 / 3.534 / 2.360           30.32             0.01074      (0.138)
+# ..._heeltoe_circular 2.818 / 2.926 / 2.724           62.38             0.01582      (0.199)
 # heel-to-toe instead of weight_peak: peak |weight error| > 50 ms from planned contact
-# changes 0.0091 / 0.0088; ticks with |weight error| > 0.1: 12 / 50.
+# changes 0.0091 / 0.0088; ticks with |weight error| > 0.1: 11 / 55.
+# The torque bounds and the blended contact band changed the heel-to-toe walks only (the flat
+# ones never reach a bound nor roll): RMS 3.011 / 2.856 mm, weight RMS 0.01095 / 0.01539 and
+# 12 / 50 ticks above 0.1 before (the blend moves the rolling feet's CoP bounds over a few
+# ticks instead of one); the bounds follow the new values.
 # The circular heel-to-toe walk's ZMP peak is one tick (t = 2.561 s) in which the left sole,
 # rolling down from its heel, lands flat: its measured ZMP jumps ~62 mm forward for that tick
-# and is back within 12 mm at the next. The second session's controller peaked at 32.82 mm
-# there with 37 ticks above 0.1, and had RMS errors 3.708 / 2.832 mm (heel-to-toe) against
-# 3.011 / 2.856 now.
-# (Before the dynamics filter, first session: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 /
-# 62.8 mm, weight peak 0.755 / 0.911.)
+# and is back within 12 mm at the next. An earlier controller peaked at 32.82 mm there with 37
+# ticks above 0.1, and had RMS errors 3.708 / 2.832 mm (heel-to-toe).
+# (Before the dynamics filter: heel-to-toe ZMP RMS 7.25 / 4.99 mm, peak 59.7 / 62.8 mm, weight
+# peak 0.755 / 0.911.)
 ZMP_RMS_MM = {  # (all, right, left)
     "talos_short": (3.41, 3.59, 3.19),
     "talos_short_circular": (3.50, 3.66, 3.33),
-    "talos_short_heeltoe": (5.01, 5.63, 4.38),
-    "talos_short_heeltoe_circular": (4.86, 4.93, 4.80),
+    "talos_short_heeltoe": (4.95, 5.53, 4.36),
+    "talos_short_heeltoe_circular": (4.82, 4.93, 4.72),
 }
 ZMP_PEAK_MM = {
     "talos_short": 10.73,
     "talos_short_circular": 11.90,
     "talos_short_heeltoe": 39.42,
-    "talos_short_heeltoe_circular": 81.13,
+    "talos_short_heeltoe_circular": 81.09,
 }
 WEIGHT_RMS = {
     "talos_short": 0.0174,
     "talos_short_circular": 0.0170,
-    "talos_short_heeltoe": 0.0210,
-    "talos_short_heeltoe_circular": 0.0254,
+    "talos_short_heeltoe": 0.0207,
+    "talos_short_heeltoe_circular": 0.0258,
 }
 WEIGHT_PEAK = {"talos_short": 0.1095, "talos_short_circular": 0.1099}
 #: heel-to-toe: peak weight error away from planned contact changes, and ticks above 0.1
 WEIGHT_PEAK_AWAY = {"talos_short_heeltoe": 0.0191, "talos_short_heeltoe_circular": 0.0188}
-WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 16, "talos_short_heeltoe_circular": 65}
+WEIGHT_SPIKE_TICKS = {"talos_short_heeltoe": 15, "talos_short_heeltoe_circular": 72}
 #: window around each planned touch-down / lift-off excluded from WEIGHT_PEAK_AWAY (s)
 CONTACT_EVENT_WINDOW_S = 0.05
 WEIGHT_SPIKE = 0.1
@@ -267,10 +272,10 @@ def test_summary_equals_recomputation_from_records(walks, name):
     assert s["weight_peak"] == pytest.approx(again["weight_peak"], rel=1e-12)
 
 
-#: talos_short_heeltoe's torque figures (sim.torque_stats; default controller, the ID QP
-#: without torque rows), measured 0.018 / 0 / 2.93 % of ticks at a limit and 0.007 / 0.120 /
-#: 0.052 of the variance above 20 Hz (legs / torso / arms); bounds x 1.3, or + 0.5 % and
-#: + 0.01 where larger
+#: talos_short_heeltoe's torque figures (sim.torque_stats; default controller), measured
+#: 0.018 / 0 / 2.93 % of ticks at a limit and 0.007 / 0.119 / 0.052 of the variance above
+#: 20 Hz (legs / torso / arms; the same as without the ID QP's torque bounds, which this walk
+#: reaches in no tick); bounds x 1.3, or + 0.5 % and + 0.01 where larger
 TORQUE_SATURATION_PCT = {"legs": 0.52, "torso": 0.5, "arms": 3.81}
 TORQUE_HF_SHARE = {"legs": 0.017, "torso": 0.156, "arms": 0.068}
 
@@ -286,6 +291,10 @@ def test_heel_to_toe_torques_within_bounds(walks):
     print(f"\n{s['torque_saturation_pct']} {s['torque_hf_share']} {s['torque_demand_peak']}")
     for g, bound in TORQUE_SATURATION_PCT.items():
         assert s["torque_saturation_pct"][g] < bound, g
+        # the drive's clip acts only where a joint is then applied at its limit (a tick
+        # later: one tick's share of slack at the end of the record)
+        one_tick = 100.0 / (w.n_ticks - round(SKIP_S / 1e-3))
+        assert s["torque_clip_pct"][g] <= s["torque_saturation_pct"][g] + one_tick, g
     for g, bound in TORQUE_HF_SHARE.items():
         assert s["torque_hf_share"][g] < bound, g
     robot = models.get_robot("talos")
