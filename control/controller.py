@@ -87,8 +87,8 @@ class ContactParams:
     line instead of the flat rectangle; ``rolling_blend_rad`` > 0: the region shrinks from the
     rectangle to the line over this much more pitch (linearly in |pitch|), so that the
     contact's constraints change continuously instead of switching in one tick (0: switch;
-    0.02 rad: talos_heeltoe / talos_fast_hold ZMP RMS 10.7 / 19.6 -> 10.5 / 17.3 mm with the
-    legs' bounds at 1.5)."""
+    0.02 rad against 0: talos_heeltoe / talos_fast_hold ZMP RMS 10.7 / 13.5 -> 10.5 / 13.8 mm,
+    torque variance above 20 Hz unchanged)."""
 
     early_touchdown: bool = True
     rolling_pitch_rad: float = 0.005
@@ -136,7 +136,7 @@ def qp_torque_bounds(
     tau_limit: np.ndarray,
     params: ControllerParams,
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """The ID QP's torque bounds (n_j,) (N m; 1e9 where a joint's group has none) and the PD
+    """The ID QP's torque bounds (n_j,) (N m; inf where a joint's group has none) and the PD
     torque they keep room for (n_j,) (``IdQpParams.pd_share`` of the limits where bounded,
     0 elsewhere), from ``QP_TORQUE_LIMITS`` with ``params.qp_torque_limits``; (None, None)
     when no joint is bounded. ``names``: the joints, in the order of ``tau_limit``."""
@@ -146,7 +146,7 @@ def qp_torque_bounds(
     bounded = share > 0.0
     if not bounded.any():
         return None, None
-    bounds = np.where(bounded, share * tau_limit, 1e9)
+    bounds = np.where(bounded, share * tau_limit, np.inf)
     room = np.where(bounded, params.qp.pd_share * tau_limit, 0.0)
     return bounds, room
 

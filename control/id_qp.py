@@ -2,10 +2,10 @@
 
 Variables x = [qdd (nv,); w_r (6,); w_l (6,)]: generalized accelerations and the contact
 wrenches of both feet (world axes, moment about each measured sole-frame origin, see
-:mod:`control.wrench`), and, with torque bounds, the slacks s_r, s_l (6,) of the feet's
-contact accelerations. The number of variables is fixed so that back ends with a fixed
-sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of contact
-is bounded to zero.
+:mod:`control.wrench`); the problem that lets the contacts give way (below) adds the slacks
+s_r, s_l (6,) of the feet's contact accelerations. The number of variables is fixed so that
+back ends with a fixed sparsity pattern (native OSQP) can be updated in place; the wrench of
+a foot out of contact is bounded to zero.
 
     min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2 + w_s sum_i |s_i|^2
     s.t. M_b qdd + h_b = sum_i J_i,b^T w_i                (6 floating-base rows)
@@ -24,9 +24,9 @@ band that shrinks from the rectangle to the line as the foot starts to roll).
 Output: tau = (M qdd + h - sum_i J_i^T w_i) on the actuated rows.
 
 Priorities with torque bounds: the floating-base rows, the cones and the torque bounds are
-hard; the contact accelerations are hard too (slacks fixed at 0) unless no torque within the
-bounds meets them: then the tick is solved again with the slacks free at the large weight w_s,
-a problem feasible on every tick (any tau within the bounds and any wrench in the cones, with
+hard; the contact accelerations are hard too unless no torque within the bounds meets them:
+then the tick is solved again with the slacks, weighted w_s (large), a problem feasible on
+every tick (any tau within the bounds and any wrench in the cones, with
 qdd from the equations of motion, satisfies the hard rows); then the balance wrenches and the
 accelerations, by their weights. The bounds are never dropped. They keep room for the PD
 feedback that the drive adds on top: per joint [max(-L, -L - p), min(L, L - p)], L the bound
@@ -36,6 +36,7 @@ within L too.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +64,7 @@ class IdQpParams:
     line_tolerance_m: float = 0.003  # half-width of the CoP band on a rolling foot's line
     #: weight of the contact-acceleration slacks with torque bounds ((m/s^2)^-2, (rad/s^2)^-2),
     #: in the ticks whose bounds leave no torque that meets the contacts exactly
-    w_contact_slack: float = 1.0e6
+    w_contact_slack: float = 1.0e5
     #: share of each motor limit the PD feedback may take from the QP's torque bounds (its
     #: torque is clipped to this for the bounds; the drive's clip handles the rest)
     pd_share: float = 0.3
@@ -248,15 +249,22 @@ class IdQp:
     ) -> None:
         """``leg_dofs``: the v indices that each foot's Jacobian depends on besides the base
         (structural sparsity for back ends with a fixed pattern; None: dense).
-        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows, with
-        soft contact accelerations (None: no torque rows, hard contact rows; the PD output is
-        clipped anyway)."""
+        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows, one per
+        joint with a finite bound, with contact accelerations that give way when the bounds
+        leave no other choice (None: no torque rows; the PD output is clipped anyway)."""
         self.nv = nv
-        self.tau_limit = None if tau_limit is None else np.asarray(tau_limit, float)
-        self.n_tau = 0 if tau_limit is None else nv - 6
+        #: (k,) the bounded joints (indices into the actuated joints) and their bounds
+        self.tau_joints = np.zeros(0, dtype=np.int64)
+        self.tau_limit: np.ndarray | None = None
+        if tau_limit is not None:
+            lim = np.asarray(tau_limit, float)
+            self.tau_joints = np.flatnonzero(np.isfinite(lim))
+            self.tau_limit = lim[self.tau_joints]
+        self.n_tau = self.tau_joints.size
         self.leg_dofs = leg_dofs
-        self.n_slack = 0 if tau_limit is None else 12
-        self.n = nv + 12 + self.n_slack
+        #: the contact slacks of the problem solved when the torque bounds leave no choice
+        self.n_slack = 12 if self.n_tau else 0
+        self.n = nv + 12
         self.backend = backend
         self._params = params or IdQpParams()
         p = self._params
@@ -272,8 +280,20 @@ class IdQp:
         #: ticks whose contact accelerations gave way to the torque bounds (solved again with
         #: the slacks free)
         self.contact_relaxed = 0
+        #: the contact slacks (12,) of the last tick solved with them (m/s^2, rad/s^2)
+        self.last_slack = np.zeros(self.n_slack)
         self.last_result: QpSolution | None = None
-        backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
+        pattern = self._structure_pattern()
+        backend.set_pattern(np.eye(self.n, dtype=bool), pattern)
+        self._soft_backend: QpBackend | None = None
+        if self.n_slack:
+            # the same back end, for the larger problem (its own solver state and pattern)
+            self._soft_backend = copy.copy(backend)
+            self._soft_backend._reset()
+            soft = np.zeros((self.m, self.n + self.n_slack), bool)
+            soft[:, : self.n] = pattern
+            soft[6:18, self.n :] = np.eye(12, dtype=bool)
+            self._soft_backend.set_pattern(np.eye(self.n + self.n_slack, dtype=bool), soft)
 
     @property
     def params(self) -> IdQpParams:
@@ -297,11 +317,8 @@ class IdQp:
             if self.leg_dofs is not None:
                 mask[6 + 6 * i : 12 + 6 * i, :6] = True
                 mask[6 + 6 * i : 12 + 6 * i, self.leg_dofs[i]] = True
-            if self.n_slack:
-                s0 = nv + 12 + 6 * i
-                mask[6 + 6 * i : 12 + 6 * i, s0 : s0 + 6] |= np.eye(6, dtype=bool)
             mask[18 + N_CONE_ROWS * i : 18 + N_CONE_ROWS * (i + 1), cols] = True
-        mask[18 + 2 * N_CONE_ROWS :, : nv + 12] = True  # torque rows (dense)
+        mask[18 + 2 * N_CONE_ROWS :, :] = True  # torque rows (dense)
         return mask
 
     def _alloc(self) -> None:
@@ -310,21 +327,28 @@ class IdQp:
         self._P = np.zeros((n, n))
         self._Pd = self._P.reshape(-1)[:: n + 1]  # view on the diagonal
         self._Pd[:nv] = self._wq
-        self._Pd[nv + 12 :] = self.params.w_contact_slack
         self._neg_wq = -self._wq
         self._neg_wf = -self._wf
         self._q = np.zeros(n)
         self._C = np.zeros((m, n))
-        for i in range(self.n_slack // 6):  # J_i qdd - s_i = a_des - J' v
-            s0 = nv + 12 + 6 * i
-            self._C[6 + 6 * i : 12 + 6 * i, s0 : s0 + 6] = -np.eye(6)
         # bounds stacked as [lb; lo] and [ub; hi] (the layout daqp takes), used through views
         self._lower = np.full(n + m, -np.inf)
         self._upper = np.full(n + m, np.inf)
         self._lb, self._lo = self._lower[:n], self._lower[n:]
         self._ub, self._hi = self._upper[:n], self._upper[n:]
-        self._lb[nv + 12 :] = 0.0
-        self._ub[nv + 12 :] = 0.0
+        if self.n_slack:
+            # the problem with the contact slacks: [x; s], rows J_i qdd - s_i = a_des - J' v
+            k = self.n_slack
+            self._P_soft = np.zeros((n + k, n + k))
+            self._P_soft[range(n, n + k), range(n, n + k)] = self.params.w_contact_slack
+            self._q_soft = np.zeros(n + k)
+            self._C_soft = np.zeros((m, n + k))
+            self._C_soft[6:18, n:] = -np.eye(k)
+            self._lower_soft = np.full(n + k + m, -np.inf)
+            self._upper_soft = np.full(n + k + m, np.inf)
+            self._soft = QpProblem(
+                self._P_soft, self._q_soft, self._C_soft, self._lower_soft, self._upper_soft
+            )
         self._loaded_prev: list[bool | None] = [None, None]
         self._problem = QpProblem(self._P, self._q, self._C, self._lower, self._upper)
 
@@ -376,14 +400,12 @@ class IdQp:
             cone = C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6]
             write_cone_rows(cone, self._cone_S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
             hi[r0] = -p.f_min
-        if self.tau_limit is not None:
+        if self.n_tau:
             # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within the bounds
-            C[tau_rows:, :nv] = inp.M[6:]
-            for i in range(2):
-                if inp.loaded[i]:
-                    c0 = nv + 6 * i
-                    np.negative(inp.J[i][:, 6:].T, out=C[tau_rows:, c0 : c0 + 6])
-            torque_row_bounds(self.tau_limit, inp.h, inp.tau_offset, lo[tau_rows:], hi[tau_rows:])
+            write_torque_rows(
+                C[tau_rows:], lo[tau_rows:], hi[tau_rows:], self.tau_joints, self.tau_limit,
+                inp.M, inp.h, inp.J[0], inp.J[1], inp.loaded[0], inp.loaded[1], inp.tau_offset,
+            )  # fmt: skip
         return P, q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpSolution]:
@@ -393,13 +415,12 @@ class IdQp:
         ticks whose contact accelerations gave way are counted in ``contact_relaxed``."""
         self.build(inp)
         res = self.backend.solve(self._problem)
-        if res.status != "solved" and self.n_slack:
-            s0 = self.nv + 12
-            self._lb[s0:], self._ub[s0:] = -np.inf, np.inf
-            res = self.backend.solve(self._problem)
-            self._lb[s0:], self._ub[s0:] = 0.0, 0.0
-            if res.status == "solved":
+        if res.status != "solved" and self._soft_backend is not None:
+            soft = self._solve_soft()
+            if soft.status == "solved" and soft.x is not None:
                 self.contact_relaxed += 1
+                self.last_slack = soft.x[self.n :].copy()
+                res = QpSolution(soft.x[: self.n].copy(), "solved", soft.solve_time_s)
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x
@@ -415,6 +436,20 @@ class IdQp:
             return x, res
         return self.last_x, res
 
+    def _solve_soft(self) -> QpSolution:
+        """The built problem with the contact slacks (:meth:`_alloc`), solved by the soft
+        back end."""
+        n, k = self.n, self.n_slack
+        self._P_soft[:n, :n] = self._P
+        self._q_soft[:n] = self._q
+        self._C_soft[:, :n] = self._C
+        self._lower_soft[:n] = self._lb
+        self._upper_soft[:n] = self._ub
+        self._lower_soft[n + k :] = self._lo
+        self._upper_soft[n + k :] = self._hi
+        assert self._soft_backend is not None
+        return self._soft_backend.solve(self._soft)
+
     def torques(self, inp: IdQpInput, x: np.ndarray) -> np.ndarray:
         """(nv,) generalized forces M qdd + h - sum_i J_i^T w_i (rows 6: are the joints)."""
         J_r, J_l = inp.J
@@ -424,12 +459,24 @@ class IdQp:
 
 
 @njit(cache=True)
-def torque_row_bounds(limit, h, offset, lo, hi) -> None:
-    """The torque rows' bounds (nv - 6,) on M_j qdd - J_j^T w: the joint torque within
-    [max(-L, -L - p), min(L, L - p)] (L = ``limit``, p = ``offset``, None: 0), minus h_j."""
-    n = limit.shape[0]
-    for j in range(n):
-        L = limit[j]
-        p = 0.0 if offset is None else offset[j]
-        lo[j] = -L - min(p, 0.0) - h[6 + j]
-        hi[j] = L - max(p, 0.0) - h[6 + j]
+def write_torque_rows(C, lo, hi, joints, limit, M, h, J_r, J_l, loaded_r, loaded_l, offset):
+    """The torque rows (k, n) of the bounded ``joints`` (k,) (actuated-joint indices) and
+    their bounds: row r is M_j qdd - sum_i J_i,j^T w_i for j = 6 + joints[r] (the wrench
+    columns of an unloaded foot are left as they are: zero), within
+    [max(-L, -L - p), min(L, L - p)] - h_j (L = ``limit[r]``, p = ``offset[joints[r]]``,
+    offset None: 0)."""
+    nv = M.shape[0]
+    for r in range(joints.shape[0]):
+        j = 6 + joints[r]
+        for c in range(nv):
+            C[r, c] = M[j, c]
+        if loaded_r:
+            for k in range(6):
+                C[r, nv + k] = -J_r[k, j]
+        if loaded_l:
+            for k in range(6):
+                C[r, nv + 6 + k] = -J_l[k, j]
+        L = limit[r]
+        p = 0.0 if offset is None else offset[joints[r]]
+        lo[r] = -L - min(p, 0.0) - h[j]
+        hi[r] = L - max(p, 0.0) - h[j]

@@ -298,7 +298,8 @@ def test_torque_bounds_keep_room_for_the_feedback(talos):
     assert np.any(np.abs(tau + offset) >= limit - eps)
 
 
-def test_contact_gives_way_when_no_torque_within_the_bounds_meets_it(talos):
+@pytest.mark.parametrize("backend", ["daqp", "osqp", "qpsolvers:proxqp"])
+def test_contact_gives_way_when_no_torque_within_the_bounds_meets_it(talos, backend):
     """Limits no torque can meet together with the contacts (joint torques of 0.05 N m: the
     contact wrenches that give the soles their accelerations leave the friction pyramid of
     mu = 0.01). The torque bounds stay (they are never dropped): the tick is solved again
@@ -309,19 +310,22 @@ def test_contact_gives_way_when_no_torque_within_the_bounds_meets_it(talos):
     q, v, data, inp = make_input(model, q0, feet, seed=7)
     params = IdQpParams(mu=0.01)
     limit = np.full(model.nv - 6, 0.05)
-    qp = IdQp(model.nv, make_backend("daqp"), params, legs, limit)
+    qp = IdQp(model.nv, make_backend(backend), params, legs, limit)
     x, res = qp.solve(inp)
     assert res.status == "solved" and qp.failures == 0 and qp.contact_relaxed == 1
-    tau = check_solution(model, q, v, data, inp, x, params, feet, contact=False)[6:]
-    assert np.all(np.abs(tau) <= limit + 1e-6)
+    # first-order and interior-point back ends: tolerances relative to rows of 100s of N m
+    tol = 1e-6 if backend == "daqp" else 3e-5
+    tau = check_solution(model, q, v, data, inp, x, params, feet, tol, contact=False)[6:]
+    assert np.all(np.abs(tau) <= limit + (1e-6 if backend == "daqp" else 1e-2))
     acc = sole_accelerations(model, q, v, x[: model.nv], feet)
     miss = max(np.abs(acc[i] - inp.a_des[i]).max() for i in range(2))
     assert miss > 1e-3
     # the slacks are the soles' misses (J qdd + J' v - a_des = s)
-    s = x[model.nv + 12 :]
-    np.testing.assert_allclose(np.concatenate(acc) - np.concatenate(inp.a_des), s, atol=1e-6)
+    s = qp.last_slack
+    atol = 1e-6 if backend == "daqp" else 1e-3
+    np.testing.assert_allclose(np.concatenate(acc) - np.concatenate(inp.a_des), s, atol=atol)
     # the next tick, whose bounds leave room, is solved with hard contact again
     qp.tau_limit[:] = 1e4
     x, res = qp.solve(inp)
     assert res.status == "solved" and qp.contact_relaxed == 1
-    check_solution(model, q, v, data, inp, x, params, feet)
+    check_solution(model, q, v, data, inp, x, params, feet, tol)
