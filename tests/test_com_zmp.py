@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import planner.com_zmp as cz
+import planner.penalised_lq as lq
 from planner.com_zmp import ComZmpParams, solve_com_zmp
 from planner.errors import PlannerError
 from planner.footsteps import Footstep, step_lengths, straight_walk
@@ -294,12 +295,12 @@ def test_banded_lq_solve_equals_dense_for_coupled_and_separable() -> None:
         ph = make_phases(fs, 0.5, 0.1, 1.0, 1.0)
         bounds = cz.zmp_bounds(fs, ph, SOLE, PARAMS)
         prob = cz._build_problem(fs, ph, bounds, time_constant(H), PARAMS)
-        active = rng.random((2, *prob.b_lo.shape)) < 0.3
-        Q, q = cz._model(prob, active, PARAMS.penalty_weight)
-        banded = cz._BandedSolver(prob)
+        active = rng.random((2, *prob.lo.shape)) < 0.3
+        Q, q = lq.model(prob, active, PARAMS.penalty_weight)
+        banded = lq.BandedSolver(prob)
         assert banded.separable == all(f.yaw == 0.0 for f in fs)
         Xb, Ub = banded.solve(Q, q)
-        Xd, Ud = cz._solve_lq_dense(prob, Q, q)
+        Xd, Ud = lq.solve_lq_dense(prob, Q, q)
         np.testing.assert_allclose(Xb, Xd, atol=1e-6)
         np.testing.assert_allclose(Ub, Ud, atol=1e-5)
 
@@ -312,7 +313,7 @@ def test_solution_is_a_minimum() -> None:
     prob = cz._build_problem(fs, ph, tr.bounds, tr.T, PARAMS)
     X = np.concatenate([tr.x[:, [0, 1, 3, 4, 6, 7, 9, 10]]], 1)
     U = tr.u[:, [0, 1, 3, 4]]
-    c0 = cz._cost(prob, X, U)
+    c0 = lq.cost(prob, X, U)
     assert c0 == pytest.approx(tr.cost, rel=1e-12)
     rng = np.random.default_rng(11)
     for scale in (1e-6, 1e-4, 1e-2):
@@ -321,7 +322,7 @@ def test_solution_is_a_minimum() -> None:
             dX = np.zeros_like(X)
             for k in range(prob.n_phases):  # keep x_{k+1} = A x_k + B u_k
                 dX[k + 1] = prob.A[k] @ dX[k] + prob.B[k] @ dU[k]
-            assert cz._cost(prob, X + dX, U + dU) >= c0 * (1 - 1e-12)
+            assert lq.cost(prob, X + dX, U + dU) >= c0 * (1 - 1e-12)
 
 
 def test_fifty_step_walk_structured_solve() -> None:
