@@ -41,11 +41,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from planner.blend import fade, rise
 from planner.errors import PlannerError
 from planner.footsteps import FOOTS, Footstep, rot_z
 from planner.phases import Phase, phase_index
@@ -175,6 +176,103 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+@dataclass(frozen=True)
+class SwingCorrection:
+    """A change of a swing's touchdown made by a replan at ``t_start`` (s).
+
+    Over [t_start, t_land] the footbase moves by ``dbase`` (3,) (m) and the pitch by
+    ``dpitch`` (rad) with an extra end rate ``dpitch_rate`` (rad/s), along
+    :func:`planner.blend.rise` (zero change, rate and acceleration at ``t_start``).
+    """
+
+    t_start: float
+    dbase: np.ndarray
+    dpitch: float
+    dpitch_rate: float
+
+
+@dataclass(frozen=True)
+class SwingContinuation:
+    """One swing of one foot, as planned at lift-off plus the corrections of later replans.
+
+    The footbase follows eqs. (15)-(16) (or :func:`swing_progress`) from ``base0`` to
+    ``base0 + dbase`` over [t_lift, t_land], the yaw from ``yaw0`` by ``dyaw``, the pitch the
+    polynomial ``coef`` in s = (t - t_lift) / (t_land - t_lift); each correction adds its
+    rise. A replanned plan whose first phase is a cut swing continues the swing with this.
+
+    Attributes:
+        foot: 0 right, 1 left.
+        t_lift, t_land: lift-off and touchdown times (s).
+        base0, dbase: (3,) footbase at lift-off and its planned displacement (m).
+        yaw0, dyaw: yaw at lift-off and its change (rad).
+        coef: (6,) pitch polynomial coefficients.
+        ramp: ``swing_ramp_fraction``; h_lift: swing height (m).
+        corrections: the replans' corrections, oldest first.
+    """
+
+    foot: int
+    t_lift: float
+    t_land: float
+    base0: np.ndarray
+    dbase: np.ndarray
+    yaw0: float
+    dyaw: float
+    coef: np.ndarray
+    ramp: float
+    h_lift: float
+    corrections: tuple[SwingCorrection, ...] = ()
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, ...]:
+        """(base (S, 3), base_vel (S, 3), yaw (S,), yaw_rate, pitch, pitch_rate) at t (S)."""
+        t = np.asarray(t, dtype=float)
+        T = self.t_land - self.t_lift
+        s = np.clip((t - self.t_lift) / T, 0.0, 1.0)
+        c_h, c_v, dc_h, dc_v = _swing_progress_and_height(s, self.ramp)
+        up = np.array([0.0, 0.0, 1.0])
+        base = self.base0 + c_h[..., None] * self.dbase + (c_v * self.h_lift)[..., None] * up
+        vel = ((dc_h / T)[..., None] * self.dbase) + ((dc_v / T) * self.h_lift)[..., None] * up
+        yaw = self.yaw0 + c_h * self.dyaw
+        yaw_rate = dc_h / T * self.dyaw
+        pitch, pitch_rate = _polynomial(self.coef, s, T)
+        for c in self.corrections:
+            w = self.t_land - c.t_start
+            P, dP, _, V, dV, _ = rise((t - c.t_start) / w)
+            base = base + P[..., None] * c.dbase
+            vel = vel + (dP / w)[..., None] * c.dbase
+            pitch = pitch + c.dpitch * P + c.dpitch_rate * w * V
+            pitch_rate = pitch_rate + c.dpitch * dP / w + c.dpitch_rate * dV
+        return base, vel, yaw, yaw_rate, pitch, pitch_rate
+
+    def touchdown(self) -> tuple[np.ndarray, float, float]:
+        """(footbase (3,), pitch, pitch rate) at t_land."""
+        base, _, _, _, pitch, rate = self.evaluate(np.array([self.t_land]))
+        return base[0], float(pitch[0]), float(rate[0])
+
+    def shifted(self, delta: ArrayLike) -> SwingContinuation:
+        """The same swing translated by ``delta`` (3,) (m)."""
+        return replace(self, base0=self.base0 + np.asarray(delta, dtype=float))
+
+    def corrected(self, correction: SwingCorrection) -> SwingContinuation:
+        """The swing with one more correction."""
+        return replace(self, corrections=(*self.corrections, correction))
+
+
+def _swing_progress_and_height(s: np.ndarray, ramp: float) -> tuple[np.ndarray, ...]:
+    """(c_h, c_v, dc_h/ds, dc_v/ds): eqs. (15)-(16), with the cruising c_h for ramp < 1/2."""
+    c_h, c_v, dc_h, dc_v = cycloid(s)
+    if ramp != CYCLOID_RAMP_FRACTION:
+        c_h, dc_h = swing_progress(s, ramp)
+    return c_h, c_v, dc_h, dc_v
+
+
+def _polynomial(coef: np.ndarray, s: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """sum_n c_n s^n and its time derivative (s = t / T) for coefficients (..., 6)."""
+    n = np.arange(6)
+    sp = s[..., None] ** n
+    dsp = np.concatenate([np.zeros_like(sp[..., :1]), sp[..., :-1]], -1) * n
+    return np.sum(coef * sp, -1), np.sum(coef * dsp, -1) / T
+
+
 class FootTrajectories:
     """Sole-frame trajectories of both feet for a phase sequence and its per-foot ZMP.
 
@@ -205,6 +303,8 @@ class FootTrajectories:
         swing_pitch_order: int = 5,
         support_blend_s: float = 0.0,
         swing_ramp_fraction: float = CYCLOID_RAMP_FRACTION,
+        first_swing: SwingContinuation | None = None,
+        support_start: tuple[ArrayLike, ArrayLike, float] | None = None,
     ) -> None:
         swing_progress(0.0, swing_ramp_fraction)  # validates it
         self.swing_ramp_fraction = float(swing_ramp_fraction)
@@ -238,8 +338,10 @@ class FootTrajectories:
                 hold[k, i] = ph.foothold(foot)
                 swing[k, i] = ph.swing_foot == foot
                 dest[k, i] = ph.swing_to if swing[k, i] else hold[k, i]
-        if swing[0].any() or swing[-1].any():
+        if swing[-1].any() or (swing[0].any() and first_swing is None):
             raise PlannerError("feet: the first and the last phase must be double support")
+        if swing[0].any() and not swing[0, first_swing.foot]:
+            raise PlannerError("feet: first_swing is not the foot that swings in the first phase")
         self._swing = swing
         base0 = np.stack([fx[hold], fy[hold], np.zeros_like(fx[hold])], -1)
         base1 = np.stack([fx[dest], fy[dest], np.zeros_like(fx[dest])], -1)
@@ -272,6 +374,8 @@ class FootTrajectories:
         self._coef = np.zeros((N, 2, 6))
         self.swing_boundaries: list[tuple[int, str, float, float, float, float]] = []
         for k, i in zip(*np.nonzero(swing), strict=True):
+            if k == 0:
+                continue  # continued from first_swing (below)
             d_end = self._d0[k - 1, i] + self._dd[k - 1, i] * self._tau[k - 1]
             phi0 = float(sole.phi(d_end))
             rate0 = float(sole.dphi_dd(d_end)) * self._dd[k - 1, i]
@@ -283,16 +387,33 @@ class FootTrajectories:
             )
             self.swing_boundaries.append((int(k), FOOTS[i], phi0, rate0, phi1, rate1))
 
-    def evaluate(self, t: ArrayLike) -> FeetSample:
-        """Both feet at times ``t`` (any shape S; clipped to [0, duration])."""
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        k = phase_index(self.phases, t)
-        dt = t - self._t0[k]
-        tau = self._tau[k]
-        s = (dt / tau)[..., None]  # (S, 1)
-        sw = self._swing[k]  # (S, 2)
+        # a replanned first phase: the swing continues, corrected towards this plan's
+        # touchdown (footstep position, and the pitch and rate of the next support's start)
+        self.first_swing = None
+        if swing[0].any():
+            i = first_swing.foot
+            base1 = np.array([fx[dest[0, i]], fy[dest[0, i]], 0.0])
+            end, phi_end, rate_end = first_swing.touchdown()
+            phi1 = float(sole.phi(self._d0[1, i]))
+            rate1 = float(sole.dphi_dd(self._d0[1, i])) * self._dd[1, i]
+            corr = SwingCorrection(float(t_knots[0]), base1 - end, phi1 - phi_end, rate1 - rate_end)
+            self.first_swing = first_swing.corrected(corr)
+        # a replanned first phase: each support foot's d starts at the given value and rate
+        # and fades into eq. (17) over a window (planner.blend.fade)
+        self._start = None
+        if support_start is not None:
+            d_start, rate_start, window = support_start
+            h = min(float(window), 0.5 * float(self._tau[0]))
+            e0 = np.asarray(d_start, dtype=float) - self._d0[0]
+            e1 = np.asarray(rate_start, dtype=float) - self._dd[0]
+            if h > 0.0:
+                self._start = (h, np.where(swing[0], 0.0, e0), np.where(swing[0], 0.0, e1))
 
-        # support foot: d linear in time (eqs. (10), (17)), phi = phi(d)
+    def _support_d(
+        self, t: np.ndarray, k: np.ndarray, dt: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(d, d rate) (S, 2) of each foot as a support foot in phase k at times t."""
+        # d linear in time (eqs. (10), (17)), phi = phi(d)
         dd = self._dd[k]
         d_sup = self._d0[k] + dd * dt[..., None]
         dd_sup = dd
@@ -305,6 +426,54 @@ class FootTrajectories:
                 dv = self._blend_dv[knot]
                 d_sup = d_sup + dv * gap**2 / (4.0 * hs)
                 dd_sup = dd_sup + sign * dv * gap / (2.0 * hs)
+        if self._start is not None:
+            h, e0, e1 = self._start
+            H0, dH0, _, H1, dH1, _ = fade((t - self.t_knots[0]) / h)
+            d_sup = d_sup + e0 * H0[..., None] + e1 * h * H1[..., None]
+            dd_sup = dd_sup + e0 * (dH0 / h)[..., None] + e1 * dH1[..., None]
+        return d_sup, dd_sup
+
+    def support_contact(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(d (2,), d rate (2,)) of each foot at time t as eq. (17) (with the blends) gives
+        it for a support foot (m, m/s); meaningless for a foot that swings at t."""
+        tt = np.array([min(max(float(t), self.t_knots[0]), self.duration)])
+        k = phase_index(self.phases, tt)
+        d, dd = self._support_d(tt, k, tt - self._t0[k], self._tau[k])
+        return d[0], dd[0]
+
+    def swing_at(self, t: float) -> SwingContinuation | None:
+        """The swing in progress at time t (the first one's continuation, or the one of the
+        phase at t as planned), or None in double support."""
+        k = int(phase_index(self.phases, np.array(float(t))))
+        if not self._swing[k].any():
+            return None
+        if k == 0 and self.first_swing is not None:
+            return self.first_swing
+        i = int(np.nonzero(self._swing[k])[0][0])
+        return SwingContinuation(
+            i,
+            float(self._t0[k]),
+            float(self._t0[k] + self._tau[k]),
+            self._base0[k, i].copy(),
+            self._dbase[k, i].copy(),
+            float(self._yaw0[k, i]),
+            float(self._dyaw[k, i]),
+            self._coef[k, i].copy(),
+            self.swing_ramp_fraction,
+            self.h_lift,
+        )
+
+    def evaluate(self, t: ArrayLike) -> FeetSample:
+        """Both feet at times ``t`` (any shape S; clipped to [t_0, duration], t_0 = 0 unless
+        replanned)."""
+        t = np.clip(np.asarray(t, dtype=float), self.t_knots[0], self.duration)
+        k = phase_index(self.phases, t)
+        dt = t - self._t0[k]
+        tau = self._tau[k]
+        s = (dt / tau)[..., None]  # (S, 1)
+        sw = self._swing[k]  # (S, 2)
+
+        d_sup, dd_sup = self._support_d(t, k, dt, tau)
         # swing foot: pitch polynomial, d = phi^-1(phi)
         coef = self._coef[k]  # (S, 2, 6)
         n = np.arange(6)
@@ -312,6 +481,13 @@ class FootTrajectories:
         phi_sw = np.sum(coef * sp, -1)
         dsp = np.concatenate([np.zeros_like(sp[..., :1]), sp[..., :-1]], -1) * n
         rate_sw = np.sum(coef * dsp, -1) / tau[..., None]
+        first = None
+        if self.first_swing is not None:
+            i = self.first_swing.foot
+            first = (k == 0) & sw[..., i]  # (S,)
+            b1, v1, y1, yd1, p1, pd1 = self.first_swing.evaluate(t)
+            phi_sw[..., i] = np.where(first, p1, phi_sw[..., i])
+            rate_sw[..., i] = np.where(first, pd1, rate_sw[..., i])
         d = np.where(sw, self.sole.phi_inv(phi_sw), d_sup)
         phi = np.where(sw, phi_sw, self.sole.phi(d_sup))
         phi_dot = np.where(sw, rate_sw, self.sole.dphi_dd(d_sup) * dd_sup)
@@ -330,6 +506,11 @@ class FootTrajectories:
         base_vel = dc_h[..., None] * dbase + (dc_v * self.h_lift)[..., None] * up
         yaw = self._yaw0[k] + c_h * self._dyaw[k]
         yaw_dot = dc_h * self._dyaw[k]
+        if first is not None:
+            base[..., i, :] = np.where(first[..., None], b1, base[..., i, :])
+            base_vel[..., i, :] = np.where(first[..., None], v1, base_vel[..., i, :])
+            yaw[..., i] = np.where(first, y1, yaw[..., i])
+            yaw_dot[..., i] = np.where(first, yd1, yaw_dot[..., i])
 
         # the foot in the footbase x-z plane (Appendix): p''(d) and its rate (rolling)
         off = self.sole.foot_offset(d)  # (S, 2, 2)

@@ -8,8 +8,9 @@ stage 2 (foot trajectories, Section 3.3, ``planner.feet``) and returns a :class:
 - ``Plan.to_arrays(dt)``: the npz arrays of ``heeltoe plan --out``;
 - ``Plan.gait_table()``: per footstep, heel strike, toe-off and when the heel comes off.
 
-``sample`` is exact at every t. To be fast it reads a table of ``evaluate`` computed once, on
-first use, on the grid t = i * ``sample_dt`` (1 ms): a time within 1e-9 s of a grid point
+``sample`` is exact at every t. To be fast it reads a table of ``evaluate`` on the grid
+t = i * ``sample_dt`` (1 ms), computed in chunks of ``CHUNK`` points on first use (a
+replanned plan evaluates only what is sampled): a time within 1e-9 s of a grid point
 returns that row (the pose moves by < 1e-8 m in 1e-9 s); any other time is evaluated.
 """
 
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from planner.blend import fade
 from planner.com_zmp import ComZmpTrajectory, solve_com_zmp
 from planner.feet import FootTrajectories, yaw_pitch_quat
 from planner.footsteps import FOOTS, Footstep, step_lengths
@@ -32,6 +34,8 @@ from planner.sole import SoleProfile
 #: Grid of the table behind :meth:`Plan.sample` (s) and the snap tolerance (s).
 SAMPLE_DT = 1e-3
 SNAP_TOL = 1e-9
+#: The table is evaluated in chunks of this many grid points, each on first use.
+CHUNK = 250
 
 #: Keys of :meth:`Plan.to_arrays` (the npz of ``heeltoe plan --out``).
 NPZ_KEYS = (
@@ -92,8 +96,10 @@ class PlanSample:
 
 
 _SCALARS = ("w_r", "w_l", "pitch_r", "pitch_l", "pitch_rate_r", "pitch_rate_l", "d_r", "d_l")
+_SCALAR_KEYS = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
 #: Slot setters of the frozen PlanSample, used by the fast path of Plan.sample.
 _SETTERS = {name: getattr(PlanSample, name).__set__ for name in PlanSample.__slots__}
+_SCALAR_SET = [(_SETTERS[k], j) for j, k in enumerate(_SCALAR_KEYS)]
 
 
 @dataclass(frozen=True)
@@ -124,6 +130,34 @@ class ComOffset:
         i1 = np.minimum(i0 + 1, n - 1)
         a = (x - i0)[..., None]
         return tuple((1.0 - a) * v[i0] + a * v[i1] for v in (self.pos, self.vel, self.acc))
+
+
+@dataclass(frozen=True)
+class ComBlend:
+    """A correction added to a replanned plan's CoM from ``t_start`` over ``window_s``, so
+    that the CoM reference joins the one it replaces continuously (``planner.replan``).
+
+    The correction starts with ``dpos`` (3,) (m) and ``dvel`` (3,) (m/s) and fades to zero
+    with zero rate and acceleration (:func:`planner.blend.fade`).
+    """
+
+    t_start: float
+    window_s: float
+    dpos: np.ndarray
+    dvel: np.ndarray
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pos, vel, acc), each of shape t.shape + (3,), at times ``t`` (s); zero before
+        ``t_start`` and after the window."""
+        t = np.asarray(t, dtype=float)
+        w = self.window_s
+        H0, dH0, ddH0, H1, dH1, ddH1 = fade((t - self.t_start) / w)
+        on = (t >= self.t_start)[..., None]
+        e0, e1 = self.dpos, self.dvel
+        pos = e0 * H0[..., None] + e1 * (w * H1)[..., None]
+        vel = e0 * (dH0 / w)[..., None] + e1 * dH1[..., None]
+        acc = e0 * (ddH0 / w**2)[..., None] + e1 * (ddH1 / w)[..., None]
+        return tuple(np.where(on, x, 0.0) for x in (pos, vel, acc))
 
 
 @dataclass(frozen=True)
@@ -158,6 +192,10 @@ class Plan:
         duration: plan length (s); com_height: h (m).
         stage1_time_s, stage2_time_s: wall-clock time of each stage when planned.
         com_offset: correction added to the CoM (:class:`ComOffset`), or None.
+        com_blend: a replanned plan's join to the plan it replaced (:class:`ComBlend`), or None.
+        phase_offset: index of the first phase in the walk's phase sequence (a replanned
+            plan's phases are a suffix of it); ``PlanSample.phase_index`` counts from the walk's
+            first phase.
     """
 
     def __init__(
@@ -169,6 +207,8 @@ class Plan:
         stage2_time_s: float = math.nan,
         sample_dt: float = SAMPLE_DT,
         com_offset: ComOffset | None = None,
+        com_blend: ComBlend | None = None,
+        phase_offset: int = 0,
     ) -> None:
         self.scenario = scenario
         self.com_zmp = com_zmp
@@ -177,7 +217,10 @@ class Plan:
         self.stage2_time_s = stage2_time_s
         self.sample_dt = float(sample_dt)
         self.com_offset = com_offset
-        self._table_built = False
+        self.com_blend = com_blend
+        self.phase_offset = int(phase_offset)
+        self._chunks: dict[int, tuple[list, list]] = {}
+        self._n_grid = len(self._grid(self.sample_dt))
 
     def with_com_offset(self, offset: ComOffset | None) -> Plan:
         """The same plan with ``offset`` added to its CoM (ZMPs, weights and feet unchanged)."""
@@ -189,7 +232,14 @@ class Plan:
             self.stage2_time_s,
             self.sample_dt,
             offset,
+            self.com_blend,
+            self.phase_offset,
         )
+
+    @property
+    def t_start(self) -> float:
+        """Start of the plan (s): 0, or the time a replanned plan was made."""
+        return float(self.com_zmp.t_knots[0])
 
     @property
     def footsteps(self) -> tuple[Footstep, ...]:
@@ -223,7 +273,7 @@ class Plan:
         """All :class:`PlanSample` fields (except ``t``) as arrays over times ``t``, shape S.
 
         Vectors get a trailing (3,), rotations (3, 3), quaternions (4,); ``phase`` is a
-        ``<U1`` array of D/R/L. Times are clipped to [0, duration].
+        ``<U1`` array of D/R/L. Times are clipped to [t_start, duration].
         """
         t = np.asarray(t, dtype=float)
         c = self.com_zmp.evaluate(t)
@@ -232,7 +282,7 @@ class Plan:
         kinds = np.array([{"D": 0, "R": 1, "L": 2}[p.kind] for p in self.phases])
         out = {
             "phase": _KINDS[kinds[c.phase]],
-            "phase_index": c.phase,
+            "phase_index": c.phase + self.phase_offset,
             "com": c.com,
             "com_vel": c.com_vel,
             "com_acc": c.com_acc,
@@ -245,6 +295,11 @@ class Plan:
         if self.com_offset is not None:
             dp, dv, da = self.com_offset.at(np.clip(t, 0.0, self.duration))
             out["com"], out["com_vel"], out["com_acc"] = c.com + dp, c.com_vel + dv, c.com_acc + da
+        if self.com_blend is not None:
+            dp, dv, da = self.com_blend.at(t)
+            out["com"], out["com_vel"], out["com_acc"] = (
+                out["com"] + dp, out["com_vel"] + dv, out["com_acc"] + da
+            )  # fmt: skip
         for i, s in enumerate("rl"):
             out[f"foot_{s}_pos"] = f.pos[..., i, :]
             out[f"foot_{s}_rot"] = f.rot[..., i, :, :]
@@ -261,48 +316,52 @@ class Plan:
         n = int(math.floor(self.duration / dt + 1e-9)) + 1
         return np.arange(n) * dt
 
-    def _build_table(self) -> None:
-        """Evaluate the plan on the sample grid (read-only arrays, scalars as Python values).
+    def _chunk(self, c: int) -> tuple[list, list]:
+        """Table rows of the grid indices [c CHUNK, (c + 1) CHUNK) (c = -1: the end of the
+        plan, t = duration, also when it is off the grid): scalars as Python values per row,
+        then the read-only arrays in the order of ``_vector_setters``."""
+        got = self._chunks.get(c)
+        if got is None:
+            if c < 0:
+                times = np.array([self.duration])
+            else:
+                times = np.arange(c * CHUNK, min((c + 1) * CHUNK, self._n_grid)) * self.sample_dt
+            tab = self.evaluate(times)
+            if self._vector_setters is None:
+                self._vector_setters = [_SETTERS[k] for k in tab if k not in _SCALAR_KEYS]
+            scalars = list(zip(*(tab[k].tolist() for k in _SCALAR_KEYS), strict=True))
+            vectors = []
+            for k, v in tab.items():
+                if k not in _SCALAR_KEYS:
+                    v = np.ascontiguousarray(v)
+                    v.flags.writeable = False
+                    vectors.append(v)
+            got = self._chunks[c] = (scalars, vectors)
+        return got
 
-        The last row is the end of the plan (t = duration), also when it is off the grid.
-        """
-        grid = self._grid(self.sample_dt)
-        self._n_grid = len(grid)
-        if self.duration - grid[-1] > SNAP_TOL:
-            grid = np.append(grid, self.duration)
-        tab = self.evaluate(grid)
-        self._n_table = len(grid)
-        scalar_keys = ("phase", "phase_index", "contact_r", "contact_l", *_SCALARS)
-        self._scalars = list(zip(*(tab[k].tolist() for k in scalar_keys), strict=True))
-        self._scalar_set = [(_SETTERS[k], j) for j, k in enumerate(scalar_keys)]
-        self._vector_set = []
-        for k, v in tab.items():
-            if k not in scalar_keys:
-                v = np.ascontiguousarray(v)
-                v.flags.writeable = False
-                self._vector_set.append((_SETTERS[k], v))
-        self._table_built = True
+    _vector_setters: list | None = None
 
     def sample(self, t: float) -> PlanSample:
-        """The reference at time ``t`` (s); the values are those at t clipped to [0, duration]."""
+        """The reference at time ``t`` (s); the values are those at t clipped to
+        [t_start, duration]."""
         t = float(t)
-        if not self._table_built:
-            self._build_table()
-        tc = min(max(t, 0.0), self.duration)
+        tc = min(max(t, self.t_start), self.duration)
         if tc >= self.duration - SNAP_TOL:
-            i, fast = self._n_table - 1, True  # the end of the plan (also after it)
+            c, r, fast = -1, 0, True  # the end of the plan (also after it)
         else:
             i = round(tc / self.sample_dt)
             fast = i < self._n_grid and abs(tc - i * self.sample_dt) <= SNAP_TOL
+            c, r = divmod(i, CHUNK)
         if fast:
             # fast path: fill the frozen slots directly from the table row
+            scalars, vectors = self._chunk(c)
             out = object.__new__(PlanSample)
             _SETTERS["t"](out, t)
-            row = self._scalars[i]
-            for setter, j in self._scalar_set:
+            row = scalars[r]
+            for setter, j in _SCALAR_SET:
                 setter(out, row[j])
-            for setter, v in self._vector_set:
-                setter(out, v[i])
+            for setter, v in zip(self._vector_setters, vectors, strict=True):
+                setter(out, v[r])
             return out
         ev = self.evaluate(np.array([tc]))
         kw = {k: v[0] for k, v in ev.items()}
