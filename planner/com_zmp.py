@@ -63,7 +63,7 @@ from planner.bounds import ZmpBounds, zmp_bounds
 from planner.errors import PlannerError
 from planner.footsteps import FOOTS, Footstep, validate_footsteps
 from planner.lipm import LipmSample, axis_matrices, evaluate, phase_arrays, time_constant
-from planner.penalised_lq import SOLVERS, LqProblem, gauss_newton
+from planner.penalised_lq import SOLVERS, GaussNewtonResult, LqProblem, gauss_newton
 from planner.phases import Phase
 from planner.sole import SoleProfile
 
@@ -145,6 +145,8 @@ class ComZmpTrajectory:
         t_knots: (N+1,) knot times (s).
         iterations: Gauss-Newton iterations; cost: final penalised cost;
         converged: whether Gauss-Newton met its stopping rule; solver: linear solver used.
+        active: (2, N+1, 4) [lo/hi, knot, foot x 2 + local axis] the eq. (11) bounds violated
+            (penalised) at the solution: a replan's warm start.
     """
 
     footsteps: tuple[Footstep, ...]
@@ -159,6 +161,7 @@ class ComZmpTrajectory:
     cost: float
     converged: bool
     solver: str
+    active: np.ndarray | None = None
     _phase_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] = field(
         init=False, repr=False, compare=False
     )
@@ -213,7 +216,7 @@ class FootstepFreedom:
     """
 
     free: tuple[int, ...]
-    step_weight: float = 10.0
+    step_weight: float = 100.0
     max_step_length: float = 0.8
     max_back_step: float = 0.3
     min_width: float = 0.15
@@ -387,8 +390,18 @@ def _build_problem(
     )  # fmt: skip
 
 
-def _trajectory(footsteps, phases, bounds, com_height, T, X, U, gn, solver) -> ComZmpTrajectory:
+def _trajectory(
+    footsteps: tuple[Footstep, ...],
+    phases: tuple[Phase, ...],
+    bounds: ZmpBounds,
+    com_height: float,
+    T: float,
+    prob: LqProblem,
+    gn: GaussNewtonResult,
+    solver: str,
+) -> ComZmpTrajectory:
     """The 12/6-dimensional trajectory of eq. (7) from the x-y solution."""
+    X, U = gn.X, gn.U
     N = len(phases)
     x = np.zeros((N + 1, 12))
     u = np.zeros((N, 6))
@@ -400,7 +413,7 @@ def _trajectory(footsteps, phases, bounds, com_height, T, X, U, gn, solver) -> C
     t_knots = np.array([q.t_start for q in phases] + [phases[-1].t_end])
     return ComZmpTrajectory(
         footsteps, phases, bounds, float(com_height), T, x, u, t_knots,
-        gn.iterations, float(gn.cost), bool(gn.converged), solver,
+        gn.iterations, float(gn.cost), bool(gn.converged), solver, gn.active(prob)[:, :, :4],
     )  # fmt: skip
 
 
@@ -450,7 +463,7 @@ def solve_com_zmp(
     bounds = zmp_bounds(steps, phases, sole, params)
     prob = _build_problem(steps, phases, bounds, T, params)
     gn = gauss_newton(prob, solver)
-    return _trajectory(steps, phases, bounds, com_height, T, gn.X, gn.U, gn, solver)
+    return _trajectory(steps, phases, bounds, com_height, T, prob, gn, solver)
 
 
 #: the bounds of eq. (19) are re-evaluated until the footholds move by less than this (m)
@@ -516,6 +529,7 @@ def solve_com_zmp_from(
     freedom: FootstepFreedom | None = None,
     solver: str = "banded",
     reach_tol: float = 1e-4,
+    active_start: np.ndarray | None = None,
 ) -> ComZmpTrajectory:
     """Stage 1 over ``phases`` (a suffix of a walk's phases, the first possibly cut) from
     ``start``, the footsteps in ``freedom.free`` as decision variables (module docstring).
@@ -524,7 +538,9 @@ def solve_com_zmp_from(
     ``MAX_BOUND_PASSES`` times, warm-started). The reach and landing boxes are hard: a
     solution leaving them by more than ``reach_tol`` (m) is projected into them and stage 1
     is solved again with those footholds fixed. The returned trajectory's ``footsteps`` are
-    the adjusted ones; ``iterations`` sums the passes.
+    the adjusted ones; ``iterations`` sums the passes. ``active_start`` (2, N+1, 4): the
+    eq. (11) bounds to start Gauss-Newton with (``ComZmpTrajectory.active`` of a previous
+    plan at the same knots).
     """
     steps = validate_footsteps(footsteps)
     phases = tuple(phases)
@@ -541,7 +557,11 @@ def solve_com_zmp_from(
     for _ in range(MAX_BOUND_PASSES):
         bounds = zmp_bounds(current, phases, sole, params)
         prob = _build_problem(steps, phases, bounds, T, params, start, freedom)
-        gn = gauss_newton(prob, solver, warm)
+        act = None
+        if active_start is not None and warm is None:
+            act = np.zeros((2, *prob.lo.shape), dtype=bool)
+            act[:, :, :4] = active_start
+        gn = gauss_newton(prob, solver, warm, act)
         total += gn.iterations + 1
         moved = _moved(steps, gn.X, phases, free) if free else steps
         pairs = zip(moved, current, strict=True)
@@ -556,4 +576,4 @@ def solve_com_zmp_from(
         gn = gauss_newton(prob, solver)
         total += gn.iterations + 1
     gn = replace(gn, iterations=total)
-    return _trajectory(current, phases, bounds, com_height, T, gn.X, gn.U, gn, solver)
+    return _trajectory(current, phases, bounds, com_height, T, prob, gn, solver)

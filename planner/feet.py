@@ -289,6 +289,12 @@ class FootTrajectories:
             inside a support interval (module docstring); 0 for eq. (17) exactly.
         swing_ramp_fraction: a of :func:`swing_progress` for the footbase's horizontal
             progress; 1/2 is the cycloid of eq. (15).
+        first_swing: a replanned plan's swing in progress, when its first phase is a cut
+            single support (:class:`SwingContinuation`; the swing is corrected to land on
+            this plan's footstep, at the pitch and rate of the next support's start).
+        support_start: ((2,) d, (2,) d rate, window s): a replanned plan's support feet
+            start at t_knots[0] with this contact coordinate and rate and fade into eq. (17)
+            over the window (:func:`planner.blend.fade`); NaN: no correction.
     """
 
     def __init__(
@@ -404,8 +410,8 @@ class FootTrajectories:
         if support_start is not None:
             d_start, rate_start, window = support_start
             h = min(float(window), 0.5 * float(self._tau[0]))
-            e0 = np.asarray(d_start, dtype=float) - self._d0[0]
-            e1 = np.asarray(rate_start, dtype=float) - self._dd[0]
+            e0 = np.nan_to_num(np.asarray(d_start, dtype=float) - self._d0[0])
+            e1 = np.nan_to_num(np.asarray(rate_start, dtype=float) - self._dd[0])
             if h > 0.0:
                 self._start = (h, np.where(swing[0], 0.0, e0), np.where(swing[0], 0.0, e1))
 

@@ -381,27 +381,35 @@ class GaussNewtonResult:
     cost: float
     converged: bool
 
+    def active(self, prob: LqProblem) -> np.ndarray:
+        """(2, N+1, nb) the bounds violated at the solution (a warm start of a later solve)."""
+        return violations(prob, self.X) > 0.0
+
 
 def gauss_newton(
     prob: LqProblem,
     solver: str,
     start: tuple[np.ndarray, np.ndarray] | None = None,
+    active_start: np.ndarray | None = None,
 ) -> GaussNewtonResult:
     """Gauss-Newton with an exact line search on the true penalised cost (module docstring).
 
     With ``penalty_start`` < ``penalty_weight`` it first converges with the softer penalty
     and continues from there: the soft problem's active set is close to the final one, which
-    saves iterations. ``start``: (X, U) to start from instead of the unpenalised minimiser
-    (skips the softer pass).
+    saves iterations. A warm start skips the softer pass: ``start`` (X, U) to start from, or
+    ``active_start`` (2, N+1, nb), the active set of the first model (for example that of a
+    previous solution of a similar problem) instead of none.
     """
     if solver not in SOLVERS:
         raise PlannerError(f"solver: {solver!r}; allowed: {', '.join(SOLVERS)}")
     lq = LQ_SOLVERS[solver](prob).solve
+    warm = start is not None or active_start is not None
     weights = [prob.penalty_weight]
-    if start is None and 0.0 < prob.penalty_start < prob.penalty_weight:
+    if not warm and 0.0 < prob.penalty_start < prob.penalty_weight:
         weights.insert(0, prob.penalty_start)
     if start is None:
-        X, U = lq(*model(prob, np.zeros((2, *prob.lo.shape), dtype=bool), weights[0]))
+        act0 = np.zeros((2, *prob.lo.shape), dtype=bool) if active_start is None else active_start
+        X, U = lq(*model(prob, act0, weights[0]))
     else:
         X, U = start
     # r (residuals) and v (violations) are affine in (X, U): along a step they interpolate.

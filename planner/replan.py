@@ -1,0 +1,357 @@
+"""Replanning in the loop: both stages of the planner again from a measured state.
+
+:func:`replan` takes the reference being tracked (a :class:`planner.plan.Plan`, offline or
+itself replanned) and the robot's measured state at time t0, and returns a new plan from t0
+to the end of the walk:
+
+- **Frame.** One support foot, the *anchor* (the one in contact, measured and planned, with
+  the larger planned weight: the stance foot in single support, the trailing foot at a
+  touchdown), is taken where it is measured. The old reference is translated by the anchor's
+  horizontal placement error ``shift`` (the plan's world moves onto the measured one); the
+  caller translates the controller's kinematic world by the same amount (the IK's
+  configuration), so that joint targets stay continuous. The other foot stays where the
+  reference has it, translated with the anchor: moving it would ask a loaded foot to slide.
+- **Stage 1** (``planner.com_zmp.solve_com_zmp_from``) over the remaining phases (the current
+  one cut at t0, its weights linear as before, later phases unchanged: no timing change)
+  from the measured CoM position and velocity (the caller removes any whole-body offset of
+  the CoM reference, ``Plan.com_offset``), and each foot's ZMP as the old reference had it at
+  t0 (translated): the start is smooth and each support foot's contact coordinate d, hence
+  its pitch, continuous. The next ``adjust_steps`` footsteps whose touchdown is at least
+  ``freeze_s`` away are decision variables, penalised for leaving their NOMINAL positions
+  (the scenario's, so that the walk returns to its path), with hard reach bounds and, for
+  the swing in progress, a box it can still reach (``swing_speed`` times the swing time
+  left before ``freeze_s``). The remaining footsteps that are not free are at their
+  nominal positions.
+- **Stage 2** (``planner.feet``): the support feet roll on the new footholds, their d joining
+  the old one's value and rate over half the scenario's ``support_blend_s``, as at a knot
+  inside a support (:func:`planner.blend.fade`); a swing
+  in progress continues from the old reference's pose and velocity towards its new
+  touchdown (:class:`planner.feet.SwingContinuation`).
+- **The join.** The ZMPs and the feet are continuous in position and velocity by
+  construction (in the translated frame). The CoM starts at the measured state, so the new
+  plan's CoM gets a :class:`planner.plan.ComBlend` from the old reference's position and
+  velocity (translated) that fades over ``blend_s``.
+
+The new plan keeps the old one's ``com_offset`` (time-indexed) and numbers its phases as the
+walk does (``phase_offset``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from planner.com_zmp import FootstepFreedom, Stage1Start, solve_com_zmp_from
+from planner.errors import PlannerError
+from planner.feet import FootTrajectories
+from planner.footsteps import FOOTS
+from planner.phases import Phase, phase_index
+from planner.plan import ComBlend, Plan, PlanSample
+from planner.scenario import com_zmp_params
+from planner.sole import SoleProfile
+
+#: a replan needs at least this much of the current phase left (s)
+MIN_PHASE_LEFT_S = 1e-4
+
+
+@dataclass(frozen=True)
+class ReplanParams:
+    """Settings of :func:`replan` (module docstring).
+
+    Attributes:
+        adjust_steps: how many of the next footsteps may move (0: none).
+        step_weight: weight of a moved footstep's squared distance to its nominal position
+            (m^-2), against the ZMP bounds' 1e3: with 100 a CoM pushed by 0.2 m/s in single
+            support of ``talos_flat`` moves the next footstep by 0.17 m (0.20 m with 10, 0.06 m
+            with 1000), and with no push the footsteps move by under 0.6 mm (``talos_fast_hold``;
+            3.8 mm with 10): an unpushed replan reproduces the plan.
+        max_step_length, max_back_step: reach forward and backward from the footstep before,
+            along its heading (m).
+        min_width, max_width: lateral reach, outward from the footstep before (m);
+            ``min_width`` > 0 keeps the feet from crossing.
+        reach_scale: the reach bounds' penalty weight relative to the ZMP bounds'.
+        freeze_s: a touchdown less than this after the replan keeps its position (s).
+        swing_speed: the swing in progress may move its touchdown by this much per second
+            of swing left before ``freeze_s`` (m/s, per axis).
+        blend_s: window over which the CoM joins the old reference (s).
+    """
+
+    adjust_steps: int = 2
+    step_weight: float = 100.0
+    max_step_length: float = 0.8
+    max_back_step: float = 0.3
+    min_width: float = 0.15
+    max_width: float = 0.4
+    reach_scale: float = 1e3
+    freeze_s: float = 0.1
+    swing_speed: float = 1.5
+    blend_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class MeasuredState:
+    """What the robot measures at the replan time.
+
+    Attributes:
+        t: time (s).
+        com, com_vel: (3,) CoM position (m) and velocity (m/s) of the pendulum, world (the
+            measured CoM minus the plan's whole-body offset).
+        sole_pos: (2, 3) [right, left] measured sole-frame origins (m).
+        sole_rot: (2, 3, 3) measured sole-frame orientations.
+        contact: (right, left) whether each foot is measured in contact.
+    """
+
+    t: float
+    com: np.ndarray
+    com_vel: np.ndarray
+    sole_pos: np.ndarray
+    sole_rot: np.ndarray
+    contact: tuple[bool, bool]
+
+
+@dataclass(frozen=True)
+class Replanned:
+    """The result of :func:`replan`.
+
+    Attributes:
+        plan: the new reference from ``t`` (world frame, measured).
+        t: the replan time (s).
+        shift: (3,) translation of the old reference onto the measured anchor (m, z = 0);
+            the controller's kinematic world must move by the same.
+        anchor: ``"right"``, ``"left"`` or None (no foot in contact: no translation).
+        moved: (footstep index, dx, dy) of each footstep that the replan moved from its
+            nominal position by more than 0.1 mm (m).
+        free: the footsteps that were decision variables.
+        time_s: wall time of the replan (s).
+        converged: whether stage 1 converged.
+    """
+
+    plan: Plan
+    t: float
+    shift: np.ndarray
+    anchor: str | None
+    moved: tuple[tuple[int, float, float], ...]
+    free: tuple[int, ...]
+    time_s: float
+    converged: bool
+
+
+def footbase(sole: SoleProfile, pos: ArrayLike, rot: ArrayLike) -> np.ndarray:
+    """(3,) footbase (x, y on the ground, yaw) of a sole frame at ``pos`` (3,), ``rot`` (3, 3).
+
+    Inverts eq. (14): the footbase is the sole-frame origin minus R_z(yaw) [p''_x, 0, p''_z]
+    with p''(d) at the contact coordinate d = phi^-1(pitch) of the frame's pitch.
+    """
+    pos = np.asarray(pos, dtype=float)
+    R = np.asarray(rot, dtype=float)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    off = sole.foot_offset(sole.phi_inv(pitch))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([pos[0] - c * off[0], pos[1] - s * off[0], yaw])
+
+
+def cut_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...], int]:
+    """The phases from ``t0`` (the one holding t0 cut there, its weights interpolated) and
+    the index of the first in ``phases``."""
+    k0 = int(phase_index(phases, np.array(t0)))
+    if phases[k0].t_end - t0 < MIN_PHASE_LEFT_S and k0 + 1 < len(phases):
+        k0 += 1  # at the end of a phase (rounding): the next one starts now
+    ph = phases[k0]
+    left = ph.t_end - t0
+    if left < MIN_PHASE_LEFT_S or t0 < ph.t_start - MIN_PHASE_LEFT_S:
+        raise PlannerError(f"replan at t = {t0:.4f} s: not inside a phase with time left")
+    if t0 != ph.t_start:
+        w_r, _ = ph.weights(t0)
+        ph = replace(ph, t_start=float(t0), duration=float(left), w_r_start=float(w_r))
+    return (ph, *phases[k0 + 1 :]), k0
+
+
+def _anchor(sample: PlanSample, state: MeasuredState, phase: Phase) -> int | None:
+    """Index of the anchor foot (module docstring), or None."""
+    best, weight = None, -1.0
+    for i in range(2):
+        in_plan = phase.contact_r if i == 0 else phase.contact_l
+        w = sample.w_r if i == 0 else sample.w_l
+        if in_plan and state.contact[i] and w > weight:
+            best, weight = i, w
+    return best
+
+
+def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = None) -> Replanned:
+    """Plan again from the measured state (module docstring).
+
+    Raises:
+        PlannerError: t outside the plan's phases, or with less than ``MIN_PHASE_LEFT_S``
+            left in its phase.
+    """
+    p = params or ReplanParams()
+    t_wall = time.perf_counter()
+    t0 = float(state.t)
+    sc = current.scenario
+    sole = current.sole
+    old = current.sample(t0)
+    phases, k0 = cut_phases(current.phases, t0)
+    first = phases[0]
+
+    # frame: the anchor foot where it is measured
+    a = _anchor(old, state, first)
+    shift = np.zeros(3)
+    if a is not None:
+        j = first.foothold(FOOTS[a])
+        meas = footbase(sole, state.sole_pos[a], state.sole_rot[a])
+        shift[:2] = meas[:2] - np.array([current.footsteps[j].x, current.footsteps[j].y])
+
+    # footsteps: standing and frozen ones where the (translated) old reference has them,
+    # the free ones and the later ones at their nominal (scenario) positions
+    nominal = sc.footsteps
+    land_t = {q.swing_to: q.t_end for q in phases if q.swing_to is not None}
+    upcoming = sorted(land_t)
+    free = tuple(j for j in upcoming if land_t[j] >= t0 + p.freeze_s)[: max(p.adjust_steps, 0)]
+    steps = []
+    for j, f in enumerate(current.footsteps):
+        if j in land_t and (j in free or j != first.swing_to):
+            steps.append(nominal[j])
+        else:
+            steps.append(replace(f, x=f.x + shift[0], y=f.y + shift[1]))
+    steps = tuple(steps)
+    boxes = {}
+    if first.swing_to is not None and first.swing_to in free:
+        j = first.swing_to
+        f = current.footsteps[j]
+        half = p.swing_speed * max(first.t_end - t0 - p.freeze_s, 0.0)
+        boxes[j] = (np.array([f.x + shift[0], f.y + shift[1]]), np.array([half, half]))
+    freedom = FootstepFreedom(
+        free,
+        p.step_weight,
+        p.max_step_length,
+        p.max_back_step,
+        p.min_width,
+        p.max_width,
+        p.reach_scale,
+        boxes,
+    )
+
+    start = Stage1Start(
+        np.asarray(state.com, dtype=float)[:2],
+        np.asarray(state.com_vel, dtype=float)[:2],
+        np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2],
+    )
+    # warm start: the old plan's active eq. (11) bounds at the same knots
+    active = None
+    if current.com_zmp.active is not None:
+        active = current.com_zmp.active[:, k0:].copy()
+        active[:, 0] = False
+    planner_settings = sc.planner
+    traj = solve_com_zmp_from(
+        steps,
+        phases,
+        sole,
+        com_zmp_params(planner_settings),
+        planner_settings.com_height,
+        start,
+        freedom,
+        active_start=active,
+    )
+    t1 = time.perf_counter()
+
+    n = len(traj.phases)
+    # the swing of the first phase as the old reference has it (asked mid-phase: at a
+    # lift-off, t0 may round to the phase before)
+    swing = None
+    if first.swing_foot is not None:
+        swing = current.feet.swing_at(0.5 * (t0 + first.t_end))
+    d0, rate0 = current.feet.support_contact(t0)
+    # a foot landing now joins the old swing's touchdown pitch rate (d rate = pitch rate /
+    # dphi/dd; none where the sole is flat there)
+    for i, (contact, d, rate) in enumerate(
+        ((old.contact_r, old.d_r, old.pitch_rate_r), (old.contact_l, old.d_l, old.pitch_rate_l))
+    ):
+        if not contact:
+            slope = float(sole.dphi_dd(d))
+            d0[i] = d
+            rate0[i] = rate / slope if abs(slope) > 1e-9 else np.nan
+    feet = FootTrajectories(
+        traj.footsteps,
+        traj.phases,
+        traj.t_knots,
+        traj.x[:, 6:12].reshape(n + 1, 2, 3),
+        traj.u.reshape(n, 2, 3),
+        sole,
+        planner_settings.h_lift,
+        planner_settings.swing_pitch_order,
+        planner_settings.support_blend_s,
+        planner_settings.swing_ramp_fraction,
+        first_swing=None if swing is None else swing.shifted(shift),
+        support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
+    )
+    t2 = time.perf_counter()
+    # the CoM join: old reference (translated) minus the new one, both with com_offset
+    new = traj.evaluate(np.array([t0]))
+    off_p = off_v = np.zeros(3)
+    if current.com_offset is not None:
+        dp, dv, _ = current.com_offset.at(np.array([t0]))
+        off_p, off_v = dp[0], dv[0]
+    dpos = old.com + shift - (new.com[0] + off_p)
+    dvel = old.com_vel - (new.com_vel[0] + off_v)
+    dpos[2] = dvel[2] = 0.0
+    blend = ComBlend(t0, p.blend_s, dpos, dvel) if p.blend_s > 0.0 else None
+    plan = Plan(
+        sc,
+        traj,
+        feet,
+        t1 - t_wall,
+        t2 - t1,
+        current.sample_dt,
+        current.com_offset,
+        blend,
+        current.phase_offset + k0,
+    )
+    moved = []
+    for j in free:
+        dx, dy = traj.footsteps[j].x - nominal[j].x, traj.footsteps[j].y - nominal[j].y
+        if math.hypot(dx, dy) > 1e-4:
+            moved.append((j, float(dx), float(dy)))
+    return Replanned(
+        plan,
+        t0,
+        shift,
+        None if a is None else FOOTS[a],
+        tuple(moved),
+        free,
+        time.perf_counter() - t_wall,
+        traj.converged,
+    )
+
+
+def plan_state(plan: Plan, t: float) -> MeasuredState:
+    """The state the plan itself has at time t (the CoM without ``com_offset``; both feet
+    in contact as planned): replanning from it reproduces the plan (tests, benchmarks)."""
+    ev = plan.evaluate(np.array([t]))
+    com, vel = ev["com"][0], ev["com_vel"][0]
+    if plan.com_offset is not None:
+        dp, dv, _ = plan.com_offset.at(np.array([t]))
+        com, vel = com - dp[0], vel - dv[0]
+    return MeasuredState(
+        float(t),
+        com,
+        vel,
+        np.stack([ev["foot_r_pos"][0], ev["foot_l_pos"][0]]),
+        np.stack([ev["foot_r_rot"][0], ev["foot_l_rot"][0]]),
+        (bool(ev["contact_r"][0]), bool(ev["contact_l"][0])),
+    )
+
+
+__all__ = [
+    "MeasuredState",
+    "ReplanParams",
+    "Replanned",
+    "cut_phases",
+    "footbase",
+    "plan_state",
+    "replan",
+]

@@ -1,0 +1,233 @@
+"""Replanning (planner.replan) on the planner alone: consistency, continuity, footsteps.
+
+Stated tolerances (``pytest tests/test_replan.py -s`` prints the measured values):
+
+- replanning at a phase boundary or inside a single support from the plan's own state
+  reproduces the remaining plan within 0.25 mm (CoM), 2 mm (each loaded foot's ZMP times
+  its weight), 1 mm (sole positions) and 0.01 rad (pitch) on ``talos_flat`` and
+  ``talos_heeltoe`` (measured: 0.01-0.1 mm, 0.06-1.5 mm, 0.01-0.16 mm, 2.3 mrad). Inside a
+  phase the cut phase's ZMP velocities are re-optimised over what is left of it, and the
+  free footsteps move by under 0.6 mm: the remaining plan follows from those. Inside a
+  double support the next lift-off's toe-off rate is sensitive to that re-optimisation (up to
+  0.05-0.1 rad of swing pitch differ, ``talos_heeltoe``, ``paper_fig8``), so the loop
+  replans at phase boundaries and in single support;
+- without free footsteps a replan at a knot is the plan to 1e-6 m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planner import load_scenario, plan
+from planner.com_zmp import FootstepFreedom, reach_violation
+from planner.errors import PlannerError
+from planner.replan import ReplanParams, cut_phases, footbase, plan_state, replan
+
+SCENARIOS = ("talos_flat", "talos_heeltoe")
+_plans: dict[str, object] = {}
+
+
+def _plan(name: str):
+    if name not in _plans:
+        _plans[name] = plan(load_scenario(f"scenarios/{name}.toml"))
+    return _plans[name]
+
+
+def _compare(p0, p1, t0: float) -> dict[str, float]:
+    """Largest differences (m, rad) between two plans from t0 to the end."""
+    tt = np.arange(t0, p0.duration, 1e-3)
+    a, b = p0.evaluate(tt), p1.evaluate(tt)
+    return {
+        "com": float(np.abs(a["com"] - b["com"]).max()),
+        "zmp_loaded": max(
+            float(np.max(a[f"w_{s}"][:, None] * np.abs(a[f"zmp_{s}"] - b[f"zmp_{s}"])))
+            for s in "rl"
+        ),
+        "foot": max(float(np.abs(a[f"foot_{s}_pos"] - b[f"foot_{s}_pos"]).max()) for s in "rl"),
+        "pitch": max(float(np.abs(a[f"pitch_{s}"] - b[f"pitch_{s}"]).max()) for s in "rl"),
+    }
+
+
+def _times(p0) -> list[float]:
+    """Every knot but the last two, and the middle of every single support."""
+    knots = p0.com_zmp.t_knots
+    mids = [0.5 * (ph.t_start + ph.t_end) for ph in p0.phases if ph.kind != "D"]
+    return [float(t) for t in knots[1:-2]] + mids
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_replan_from_the_plans_own_state_reproduces_it(name: str) -> None:
+    p0 = _plan(name)
+    worst: dict[str, float] = {}
+    for t0 in _times(p0):
+        r = replan(p0, plan_state(p0, t0))
+        assert r.converged
+        assert np.allclose(r.shift, 0.0, atol=1e-9)
+        for k, v in _compare(p0, r.plan, t0).items():
+            worst[k] = max(worst.get(k, 0.0), v)
+    print(name, {k: round(1e3 * v, 3) for k, v in worst.items()})
+    assert worst["com"] < 2.5e-4
+    assert worst["zmp_loaded"] < 2e-3
+    assert worst["foot"] < 1e-3
+    assert worst["pitch"] < 0.01
+
+
+def test_replan_without_free_footsteps_at_a_knot_is_the_plan() -> None:
+    p0 = _plan("talos_heeltoe")
+    for t0 in (0.0, 0.9, 2.2, 3.7):
+        r = replan(p0, plan_state(p0, t0), ReplanParams(adjust_steps=0))
+        d = _compare(p0, r.plan, t0)
+        assert d["com"] < 1e-6 and d["zmp_loaded"] < 1e-6, (t0, d)
+        assert r.free == () and r.moved == ()
+
+
+def _pushed(p0, t0: float, dv, sole_shift=(0.0, 0.0, 0.0)):
+    st = plan_state(p0, t0)
+    pos = st.sole_pos + np.asarray(sole_shift)
+    return replace(st, com_vel=st.com_vel + np.asarray(dv), sole_pos=pos)
+
+
+FIELDS = ("com", "zmp", "zmp_r", "zmp_l", "foot_r_pos", "foot_l_pos", "pitch_r", "pitch_l")
+RATES = {"com": "com_vel", "foot_r_pos": "foot_r_vel", "foot_l_pos": "foot_l_vel",
+         "pitch_r": "pitch_rate_r", "pitch_l": "pitch_rate_l"}  # fmt: skip
+
+
+@pytest.mark.parametrize("t0", [1.55, 2.25, 2.9, 3.0])  # mid SSP, SSP start, touchdown
+def test_references_are_continuous_across_a_replan(t0: float) -> None:
+    """Finite differences over the switch: the old plan up to t0, the new one (in the frame
+    translated by ``shift``) after it. A push of 0.3 m/s and a support foot measured 12 mm
+    away from the plan make the new plan differ from the old one."""
+    p0 = _plan("talos_heeltoe")
+    r = replan(p0, _pushed(p0, t0, (0.3, -0.1, 0.0), (0.012, -0.008, 0.0)))
+    assert r.anchor is not None and np.linalg.norm(r.shift) > 0.01
+    old = p0.evaluate(np.array([t0 - 1e-6, t0]))
+    new = r.plan.evaluate(np.array([t0, t0 + 1e-6]))
+    later = r.plan.evaluate(np.array([t0 + 0.2]))
+    for key in FIELDS:
+        shift = r.shift if old[key].ndim == 2 else 0.0
+        jump = np.max(np.abs(new[key][0] - (old[key][1] + shift)))
+        assert jump < 1e-9, (key, jump)
+        rate = RATES.get(key)
+        if rate is None:
+            continue
+        # the rate: equal on both sides, and the positions' finite difference over the switch
+        assert np.max(np.abs(new[rate][0] - old[rate][1])) < 1e-6, key
+        fd = (new[key][1] - (old[key][0] + shift)) / 2e-6
+        assert np.max(np.abs(fd - old[rate][1])) < 1e-3, (key, fd, old[rate][1])
+    # ... and the new plan is not the old one
+    assert np.max(np.abs(later["com"][0] - p0.evaluate(np.array([t0 + 0.2]))["com"][0])) > 1e-3
+
+
+def test_pushing_the_com_forward_moves_the_next_footstep_forward() -> None:
+    p0 = _plan("talos_flat")
+    t0 = 2.55  # mid single support (left support, right foot swinging to footstep 4)
+    nominal = p0.footsteps
+    for dv, axis, sign in (
+        ((0.2, 0.0, 0.0), 0, 1),
+        ((-0.2, 0.0, 0.0), 0, -1),
+        ((0.0, -0.2, 0.0), 1, -1),  # to the swing foot's side: it steps out
+    ):
+        r = replan(p0, _pushed(p0, t0, dv))
+        j = r.plan.phases[0].swing_to
+        step = r.plan.footsteps[j]
+        d = (step.x - nominal[j].x, step.y - nominal[j].y)
+        assert sign * d[axis] > 0.05, (dv, d)
+        assert abs(d[1 - axis]) < 1e-3, (dv, d)
+        assert step.yaw == nominal[j].yaw
+    # no push: the footsteps stay within a millimetre
+    r = replan(p0, plan_state(p0, t0))
+    assert all(math.hypot(dx, dy) < 1e-3 for _, dx, dy in r.moved)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_adjusted_footsteps_stay_within_their_bounds(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    p0 = _plan("talos_flat" if seed % 2 else "talos_heeltoe")
+    params = ReplanParams(adjust_steps=3, max_step_length=0.55, max_width=0.32)
+    ph = [q for q in p0.phases if q.kind != "D"][2 + seed % 3]
+    t0 = ph.t_start + rng.uniform(0.05, 0.4) * ph.duration
+    r = replan(p0, _pushed(p0, t0, (*rng.uniform(-0.6, 0.6, 2), 0.0)), params)
+    freedom = FootstepFreedom(
+        r.free, params.step_weight, params.max_step_length, params.max_back_step,
+        params.min_width, params.max_width,
+    )  # fmt: skip
+    steps = r.plan.footsteps
+    assert reach_violation(steps, r.free, freedom) <= 1e-4
+    for j in r.free:
+        f, prev = steps[j], steps[j - 1]
+        fwd, lat = f.x - prev.x, f.y - prev.y  # straight walks: yaw 0
+        out = lat if f.foot == "left" else -lat
+        assert -params.max_back_step - 1e-4 <= fwd <= params.max_step_length + 1e-4
+        assert params.min_width - 1e-4 <= out <= params.max_width + 1e-4  # no crossing
+        assert f.yaw == p0.footsteps[j].yaw
+    # the swing in progress moved at most swing_speed x its remaining swing time
+    j = r.plan.phases[0].swing_to
+    if j in r.free:
+        half = params.swing_speed * max(ph.t_end - t0 - params.freeze_s, 0.0)
+        f, f0 = steps[j], p0.footsteps[j]
+        assert max(abs(f.x - f0.x), abs(f.y - f0.y)) <= half + 1e-4
+
+
+def test_a_longer_step_becomes_heel_to_toe() -> None:
+    """Eq. (19) follows the adjusted step lengths: pushed forward in its first single support
+    (a 0.3 m step, l_flat 0.3 m: flat), the stance foot's toe-off limit grows with the longer
+    step and the plan rolls it onto its toe."""
+    p0 = _plan("talos_heeltoe")
+    ph = next(q for q in p0.phases if q.kind != "D")
+    t0 = ph.t_start + 0.3 * ph.duration
+    stance = ph.foothold("left" if ph.kind == "L" else "right")
+    assert p0.com_zmp.bounds.pitch_upper[stance] == 0.0
+    r = replan(p0, _pushed(p0, t0, (0.25, 0.0, 0.0)))
+    b = r.plan.com_zmp.bounds
+    assert b.step_length[stance] > 0.35
+    assert b.pitch_upper[stance] > math.radians(3.0)
+    tt = np.arange(t0, ph.t_end, 1e-3)
+    s = "l" if ph.kind == "L" else "r"
+    assert r.plan.evaluate(tt)[f"pitch_{s}"].max() > math.radians(1.0)
+
+
+def test_mid_swing_replan_lands_on_the_new_footstep_at_rest() -> None:
+    p0 = _plan("talos_heeltoe")
+    ph = [q for q in p0.phases if q.kind != "D"][3]
+    t0 = ph.t_start + 0.4 * ph.duration
+    r = replan(p0, _pushed(p0, t0, (0.25, 0.1, 0.0)))
+    j = ph.swing_to
+    s = ph.swing_foot[0]
+    f = r.plan.footsteps[j]
+    assert (f.x, f.y) != (p0.footsteps[j].x, p0.footsteps[j].y)
+    land = r.plan.evaluate(np.array([ph.t_end - 1e-9, ph.t_end]))
+    base = r.plan.feet.evaluate(np.array([ph.t_end])).footbase[0, "rl".index(s)]
+    np.testing.assert_allclose(base[:2], (f.x, f.y), atol=1e-9)
+    assert np.max(np.abs(land[f"foot_{s}_vel"][0, :2])) < 1e-6
+    # the touchdown pitch is the next support's (heel strike at its ZMP)
+    assert abs(land[f"pitch_{s}"][0] - land[f"pitch_{s}"][1]) < 1e-6
+
+
+def test_footbase_inverts_eq14() -> None:
+    p0 = _plan("talos_heeltoe")
+    for t in np.linspace(1.0, 6.0, 41):
+        ev = p0.evaluate(np.array([t]))
+        for i, s in enumerate("rl"):
+            if not ev[f"contact_{s}"][0]:
+                continue
+            k = p0.phases[int(ev["phase_index"][0])].foothold("right" if i == 0 else "left")
+            fb = footbase(p0.sole, ev[f"foot_{s}_pos"][0], ev[f"foot_{s}_rot"][0])
+            f = p0.footsteps[k]
+            np.testing.assert_allclose(fb, (f.x, f.y, f.yaw), atol=1e-9)
+
+
+def test_cut_phases_keep_weights_and_timing() -> None:
+    p0 = _plan("talos_flat")
+    for t0 in (0.3, 0.85, 1.2, 1.5):
+        phases, k0 = cut_phases(p0.phases, t0)
+        assert phases[0].t_start == pytest.approx(t0)
+        assert phases[-1].t_end == pytest.approx(p0.duration)
+        w = p0.evaluate(np.array([t0]))["w_r"][0]
+        assert phases[0].w_r_start == pytest.approx(w, abs=1e-12)
+        assert phases[0].w_r_end == p0.phases[k0].w_r_end
+    with pytest.raises(PlannerError, match="not inside a phase"):
+        cut_phases(p0.phases, p0.duration)
