@@ -19,6 +19,7 @@ from typing import IO
 
 import numpy as np
 
+import scenarios
 from planner.errors import HeeltoeError
 
 
@@ -28,7 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="plan a scenario (both stages of the pattern generator)",
         description="Plan the CoM, ZMP and foot trajectories of a scenario file.",
     )
-    p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper_fig8.toml")
+    p.add_argument(
+        "scenario",
+        help="scenario TOML file, or the name of a shipped scenario (e.g. paper_fig8)",
+    )
     p.add_argument("--out", metavar="PLAN.npz", help="write the sampled reference (npz)")
     p.add_argument("--plot", metavar="PLAN.png", help="draw Fig. 8a / Fig. 9 style plots")
     p.add_argument("--dt", type=float, default=1e-3, help="sampling step of --out (s)")
@@ -65,11 +69,14 @@ def summary_lines(p) -> list[str]:  # noqa: ANN001 (planner.plan.Plan)
     """The summary that ``heeltoe plan`` prints."""
     a = p.to_arrays(1e-3)
     n = len(p.footsteps)
+    xy = np.array([[f.x, f.y] for f in p.footsteps])
+    mid = 0.5 * (xy[1:] + xy[:-1])  # the stance midpoints: the walk without the sway
+    walked = float(np.sum(np.linalg.norm(np.diff(mid, axis=0), axis=1)))
     lines = [
         f"scenario   {p.scenario.path} ({p.sole.kind} sole, {p.scenario.planner.com_height:g} m "
         f"CoM height)",
         f"duration   {p.duration:.3f} s, {len(p.phases)} phases, {n} footsteps "
-        f"({n - 2} steps), {p.footsteps[-1].x - p.footsteps[0].x:.3f} m forward",
+        f"({n - 2} steps), {walked:.3f} m walked",
     ]
     for foot, s in (("right", "r"), ("left", "l")):
         pitch = np.degrees(a[f"pitch_{s}"])
@@ -93,6 +100,7 @@ def summary_lines(p) -> list[str]:  # noqa: ANN001 (planner.plan.Plan)
 def run(args: argparse.Namespace) -> int:
     from planner.plan import plan
     from planner.scenario import load_scenario
+    from sim.run import check_scenario
 
     if not (math.isfinite(args.dt) and args.dt > 0.0):
         raise HeeltoeError(f"--dt: {args.dt!r}; must be a step > 0 s")
@@ -106,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
             raise HeeltoeError(
                 f"--plot {args.plot}: unknown image type; allowed: {', '.join(sorted(kinds))}"
             )
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(scenarios.resolve(args.scenario))
+    check_scenario(sc)  # the tables the planner carries untouched, too
     p = plan(sc, solver=args.solver)
     arrays = p.to_arrays(args.dt) if out else None
     for line in summary_lines(p):

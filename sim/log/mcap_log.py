@@ -13,7 +13,7 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
 - ``/ts`` (``heeltoe.TickSample``): one message per control tick (1 kHz) with the fields of
   :func:`ts_fields` (reference and measured ZMP, weights, contacts, pitch, CoM, base, joints,
   QP); numbers have a resolution of 1e-9 of their unit (see
-  :class:`sim.mcap_writer._TopicFormatter`), weights are exact, NaN is written as ``null``.
+  :class:`sim.log.mcap_writer._TopicFormatter`), weights are exact, NaN is written as ``null``.
 - ``/sim/state`` (``heeltoe.SimState``): ``t``, ``qpos``, ``qvel`` exactly (17 digits) at
   ``rate_hz``, for replay without re-simulating.
 - metadata records ``scenario`` (path, text), ``versions``, ``git``, ``run`` (robot, joint
@@ -22,7 +22,7 @@ Layout of a log (JSON messages with JSON-schema schemas; log time = SIMULATED ti
 
 Cost: serialising ~200 floats to JSON takes ~50-100 us in CPython, a third of a control tick,
 so the run loop's process only packs each tick into one float64 row (~10 us) and writes it to
-a pipe; a child process (``python -m sim.mcap_writer``) formats the JSON and writes the chunked,
+a pipe; a child process (``python -m sim.log.mcap_writer``) formats the JSON and writes the chunked,
 zstd-compressed MCAP file with summary and index. The child finishes the file when the
 parent closes the logger, and also when the parent dies without closing it (end of input:
 ``ended = "aborted"``), so a run that raises, falls or is interrupted leaves a readable file.
@@ -35,7 +35,6 @@ import contextlib
 import json
 import math
 import os
-import platform
 import signal
 import subprocess
 import sys
@@ -48,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner.errors import HeeltoeError
-from sim.mcap_writer import (
+from sim.log.mcap_writer import (
     _FINISH,
     _HEADER,
     _META,
@@ -63,11 +62,12 @@ from sim.mcap_writer import (
     record_row,
     ts_fields,
 )
-from sim.mcap_writer import ENDINGS as ENDINGS  # re-exported: the log layout
-from sim.mcap_writer import MARKERS_TOPIC as MARKERS_TOPIC
-from sim.mcap_writer import PHASES as PHASES
-from sim.mcap_writer import SCENE_TOPIC as SCENE_TOPIC
+from sim.log.mcap_writer import ENDINGS as ENDINGS  # re-exported: the log layout
+from sim.log.mcap_writer import MARKERS_TOPIC as MARKERS_TOPIC
+from sim.log.mcap_writer import PHASES as PHASES
+from sim.log.mcap_writer import SCENE_TOPIC as SCENE_TOPIC
 from sim.record import TickRecord
+from sim.versions import git_info, versions
 
 if TYPE_CHECKING:
     import mujoco
@@ -104,43 +104,6 @@ def deferred_sigint() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
         if caught:
             signal.raise_signal(signal.SIGINT)
-
-
-#: Distributions whose versions the ``versions`` record holds (the QP back ends included).
-VERSIONED = ("mujoco", "pin", "qpsolvers", "daqp", "osqp", "proxsuite", "clarabel", "numpy",
-             "scipy", "mcap", "example-robot-data", "heeltoe")  # fmt: skip
-
-
-def _versions() -> dict[str, str]:
-    """Python and package versions (from the installed distributions' metadata)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for dist in VERSIONED:
-        try:
-            out[dist] = version(dist)
-        except PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
-
-
-def _git_info() -> dict[str, str]:
-    repo = Path(__file__).resolve().parent.parent
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-        if commit.returncode != 0:
-            return {"commit": "unavailable"}
-        dirty = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return {"commit": commit.stdout.strip(), "dirty": str(bool(dirty.stdout.strip())).lower()}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": "unavailable"}
 
 
 def _json_values(d: dict[str, Any]) -> dict[str, str]:
@@ -235,7 +198,7 @@ class McapLogger:
             raise LogError(f"{self.path}: cannot open the log for writing: {exc.strerror}") from exc
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "sim.mcap_writer", "--writer-fd", str(fd)],
+                [sys.executable, "-m", "sim.log.mcap_writer", "--writer-fd", str(fd)],
                 stdin=subprocess.PIPE,
                 bufsize=0,  # unbuffered: _flush() writes the batches itself
                 pass_fds=(fd,),
@@ -275,13 +238,13 @@ class McapLogger:
             "nv": int(mj_model.nv),
             "metadata": {
                 "scenario": {"path": str(scenario_path), "text": str(scenario_text)},
-                "versions": _versions(),
-                "git": _git_info(),
+                "versions": versions(),
+                "git": git_info(),
                 "run": _json_values(run),
             },
         }
         self._send(_SETUP, 0, json.dumps(setup).encode())
-        from sim.scene import static_scene
+        from sim.log.scene import static_scene
 
         try:
             scene = static_scene(mj_model, plan, t_ns=0)
