@@ -19,6 +19,10 @@ documented in docs/scenarios.md; in short::
     [robot]    optional, carried through untouched (for the model and the simulation)
     [controller] optional, carried through untouched (overrides of the controller's
                parameters, checked by the simulation: sim.controller_config.scenario_controller)
+    [replan]   optional: overrides of planner.replan.ReplanParams (replanning in the loop)
+    [[disturbances]] optional: kind = "push", body (default: the robot's upper torso), t,
+               duration (s, default 0.1), force = [fx, fy, fz] (N, world); the body is checked
+               by the simulation (sim.disturbance)
 
 Every problem raises :class:`planner.errors.ScenarioError` whose one-line message names the
 file, the field and what is allowed. This module knows nothing of robots or MuJoCo.
@@ -68,7 +72,13 @@ WALK_KEYS = ("step_lengths", "lateral_spacing", *TIMING_KEYS, "first_foot")
 FOOTSTEP_KEYS = ("foot", "x", "y", "yaw")
 TOP_LEVEL_KEYS = (
     "description", "planner", "sole", "footsteps", "timing", "walk", "robot", "controller",
+    "replan", "disturbances",
 )  # fmt: skip
+#: ``kind`` values of ``[[disturbances]]``
+DISTURBANCE_KINDS = ("push",)
+DISTURBANCE_KEYS = ("kind", "body", "t", "duration", "force")
+#: duration of a push when ``[[disturbances]]`` does not give one (s)
+DEFAULT_PUSH_DURATION_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -128,6 +138,32 @@ class Walk:
 
 
 @dataclass(frozen=True)
+class Disturbance:
+    """One ``[[disturbances]]`` entry: a push applied by the run loop.
+
+    Attributes:
+        kind: ``"push"``: a force at the origin of a body of the robot.
+        body: the body (a link of the robot: MuJoCo body / URDF link name), or None for the
+            robot's upper torso (the body its last torso joint moves; Talos: torso_2_link).
+        t: start time (s), from the start of the walk.
+        duration: how long the force acts (s).
+        force: (fx, fy, fz) world frame (N).
+    """
+
+    kind: str
+    body: str | None
+    t: float
+    duration: float
+    force: tuple[float, float, float]
+
+    @property
+    def impulse(self) -> tuple[float, float, float]:
+        """force x duration (N s)."""
+        fx, fy, fz = self.force
+        return (fx * self.duration, fy * self.duration, fz * self.duration)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario.
 
@@ -142,6 +178,9 @@ class Scenario:
         robot: the ``[robot]`` table as parsed (empty if absent), for later stages.
         description: the optional top-level ``description``.
         controller: the ``[controller]`` table as parsed (empty if absent), for later stages.
+        replan: the ``[replan]`` overrides of ``planner.replan.ReplanParams`` (name, value),
+            sorted.
+        disturbances: the ``[[disturbances]]``, in the file's order.
     """
 
     path: str
@@ -154,6 +193,8 @@ class Scenario:
     robot: dict[str, Any] = field(default_factory=dict, hash=False)
     description: str = ""
     controller: dict[str, Any] = field(default_factory=dict, hash=False)
+    replan: tuple[tuple[str, float], ...] = ()
+    disturbances: tuple[Disturbance, ...] = ()
 
     @property
     def name(self) -> str:
@@ -218,9 +259,27 @@ def parse_scenario(text: str, path: str = "<string>") -> Scenario:
     robot, controller = v.passthrough(doc, "robot"), v.passthrough(doc, "controller")
 
     v.reachable_pitch(planner, sole, footsteps)
+    replan = v.replan(v.table(doc, "replan")) if "replan" in doc else ()
+    disturbances = v.disturbances(doc.get("disturbances"), footsteps, timing)
     return Scenario(
-        path, text, planner, sole, footsteps, timing, walk, robot, description, controller
-    )
+        path, text, planner, sole, footsteps, timing, walk, robot, description, controller,
+        replan, disturbances,
+    )  # fmt: skip
+
+
+def replan_keys() -> dict[str, Any]:
+    """``[replan]`` keys: the ``planner.replan.ReplanParams`` fields -> default."""
+    from planner.replan import ReplanParams
+
+    return {f.name: f.default for f in dataclasses.fields(ReplanParams)}
+
+
+def walk_duration(footsteps: tuple[Footstep, ...], timing: Timing) -> float:
+    """The walk's duration (s): the end of its last phase (``planner.phases``)."""
+    from planner.phases import make_phases, total_duration
+
+    tm = timing
+    return total_duration(make_phases(footsteps, tm.ssp, tm.dsp, tm.initial_dsp, tm.final_dsp))
 
 
 def com_zmp_params(settings: PlannerSettings) -> Any:
@@ -438,6 +497,55 @@ class _Validator:
             yaw = self.number(t.get("yaw", 0.0), pre + "yaw", "rad")
             steps.append(Footstep(foot, x, y, yaw))
         return tuple(steps)
+
+    def replan(self, t: dict[str, Any]) -> tuple[tuple[str, float], ...]:
+        """``[replan]``: numbers >= 0 (integers >= 0 for integer fields) by field name."""
+        keys = replan_keys()
+        self.keys(t, "replan.", tuple(keys))
+        out: list[tuple[str, float]] = []
+        for key in sorted(t):
+            name = f"replan.{key}"
+            if isinstance(keys[key], int) and not isinstance(keys[key], bool):
+                v = t[key]
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    self.fail(name, f"must be an integer >= 0, got {_show(v)}")
+                out.append((key, v))
+            else:
+                out.append((key, self.number(t[key], name, "see docs/planner.md", ge=0.0)))
+        return tuple(out)
+
+    def disturbances(
+        self, raw: Any, footsteps: tuple[Footstep, ...], timing: Timing
+    ) -> tuple[Disturbance, ...]:
+        """``[[disturbances]]``: kind, body, t (within the walk), duration > 0, force (3)."""
+        if raw is None:
+            return ()
+        if not isinstance(raw, list) or not all(isinstance(x, dict) for x in raw):
+            self.fail("disturbances", "must be an array of tables [[disturbances]]")
+        end = walk_duration(footsteps, timing)
+        out = []
+        for j, t in enumerate(raw):
+            pre = f"disturbances[{j}]."
+            self.keys(t, pre, DISTURBANCE_KEYS, ("kind", "t", "force"))
+            kind = t["kind"]
+            if kind not in DISTURBANCE_KINDS:
+                allowed = ", ".join(map(repr, DISTURBANCE_KINDS))
+                self.fail(pre + "kind", f"must be one of {allowed}, got {_show(kind)}")
+            body = t.get("body")
+            if body is not None and (not isinstance(body, str) or not body):
+                self.fail(pre + "body", f"must be a body name (string), got {_show(body)}")
+            start = self.number(t["t"], pre + "t", "s", ge=0.0)
+            if start >= end:
+                self.fail(pre + "t", f"{start:g} s is past the end of the walk ({end:g} s)")
+            duration = self.number(
+                t.get("duration", DEFAULT_PUSH_DURATION_S), pre + "duration", "s", gt=0.0
+            )
+            force = t["force"]
+            if not isinstance(force, list) or len(force) != 3:
+                self.fail(pre + "force", f"must be [fx, fy, fz] (N, world), got {_show(force)}")
+            f = tuple(self.number(x, f"{pre}force[{i}]", "N") for i, x in enumerate(force))
+            out.append(Disturbance(kind, body, start, duration, f))
+        return tuple(out)
 
     def reachable_pitch(
         self, planner: PlannerSettings, sole: SoleProfile, footsteps: tuple[Footstep, ...]

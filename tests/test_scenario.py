@@ -106,6 +106,12 @@ def test_explicit_footsteps_and_frozen():
         sc.planner = None  # type: ignore[misc]
 
 
+def test_replan_overrides():
+    sc = parse_scenario(FIG8 + "\n[replan]\nadjust_steps = 3\nmax_width = 0.35\n")
+    assert sc.replan == (("adjust_steps", 3), ("max_width", 0.35))
+    assert parse_scenario(FIG8).replan == ()
+
+
 def test_cost_weights_reach_stage_1():
     text = FIG8.replace("swing_pitch_order = 5", "swing_pitch_order = 5\nreg_zmp = 0.003\n"
                         "max_iterations = 7")  # fmt: skip
@@ -173,6 +179,12 @@ BAD = {
                            FOOTSTEPS_TEXT), "footsteps"),
     "timing unknown key": (_sub("ssp = 0.6", "ssp = 0.6\ntsp = 0.1", FOOTSTEPS_TEXT),
                            "timing.tsp"),
+    "unknown replan key": (FIG8 + "\n[replan]\nstep_weigth = 3\n", "replan.step_weigth"),
+    "negative replan value": (FIG8 + "\n[replan]\nblend_s = -0.1\n", "replan.blend_s"),
+    "fractional adjust_steps": (FIG8 + "\n[replan]\nadjust_steps = 1.5\n",
+                                "replan.adjust_steps"),
+    "replan not a table": (FIG8.split("[robot]")[0].replace('description', 'replan = true\n'
+                           'description'), "replan"),  # fmt: skip
 }  # fmt: skip
 
 
