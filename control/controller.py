@@ -356,6 +356,12 @@ class WholeBodyController:
         self._has_prev_ref = False
         return self.ik.q.copy()
 
+    def translate_world(self, delta: np.ndarray) -> None:
+        """The reference was translated by ``delta`` (3,) (m, world; a replan re-anchored on
+        the measured feet): the IK's configuration moves with it, so that its joint targets
+        and velocities stay continuous."""
+        self.ik.translate(delta)
+
     def _geometry(self, cop_sole: np.ndarray, pitch: float, R: np.ndarray) -> ContactGeometry:
         """Contact region of a loaded foot: the flat rectangle, or, when the plan rolls it
         (|pitch| > ``rolling_pitch_rad``), the contact line through its reference CoP

@@ -165,6 +165,12 @@ class WholeBodyIk:
         self.v_prev[:] = 0.0
         self.a_ff[:] = 0.0
 
+    def translate(self, delta: np.ndarray) -> None:
+        """Move the internal configuration by ``delta`` (3,) (m, world) without moving any
+        joint: the IK's world follows a reference that was translated (a replanned plan
+        re-anchored on the measured feet); velocities are unchanged."""
+        self.q[:3] += np.asarray(delta, dtype=float)
+
     # ------------------------------------------------------------------ tasks
     def _foot_error(self, fid: int, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
         """(6,) [position error; rotation error (world, log map)] of frame ``fid``."""

@@ -123,3 +123,33 @@ def test_ik_acceleration_limit_bounds_the_arms(talos):
     assert free > 2.0 * a_max
     assert limited <= a_max * (1.0 + 1e-9)
     assert err < 1e-3, f"tracking error {err * 1e3:.2f} mm"
+
+
+def test_translate_moves_the_configuration_with_a_translated_reference(talos):
+    """A reference translated by delta, and the IK translated by the same: the joint targets
+    and the velocity are those of the untranslated IK on the untranslated reference."""
+    from dataclasses import replace
+
+    robot, model, q0 = talos
+    pl = make_plan(load_scenario(ROOT / "scenarios" / "talos_short.toml"))
+    feet = tuple(f.sole_frame for f in robot.feet)
+    a = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3)
+    a.reset(q0)
+    a.converge(pl.sample(0.0), 300)
+    for k in range(1, 1200):
+        a.step(pl.sample(k * 1e-3))
+    b = a.fresh()
+    b.reset(a.q)
+    b.v[:], b.v_prev[:] = a.v, a.v_prev
+    delta = np.array([0.031, -0.017, 0.0])
+    b.translate(delta)
+    np.testing.assert_allclose(b.q[:3], a.q[:3] + delta)
+    for k in range(1200, 1300):
+        s = pl.sample(k * 1e-3)
+        moved = replace(
+            s, com=s.com + delta, foot_r_pos=s.foot_r_pos + delta, foot_l_pos=s.foot_l_pos + delta
+        )
+        qa, va, _ = a.step(s)
+        qb, vb, _ = b.step(moved)
+        np.testing.assert_allclose(qb[7:], qa[7:], atol=1e-9)
+        np.testing.assert_allclose(vb, va, atol=1e-7)
