@@ -192,11 +192,17 @@ class Stage1Start:
     Attributes:
         com, com_vel: (2,) CoM position (m) and velocity (m/s).
         zmp: (2, 2) [foot, x-y] each foot's ZMP (m).
+        zmp_prior: (N+1, 2, 2) [knot, foot, x-y] targets of each foot's ZMP relative to its
+            foothold (NaN: none), penalised with ``prior_weight`` (m^-2): where a foot carries
+            no weight (at its lift-off and touchdown) nothing else pins its ZMP, and with it
+            the foot's pitch (eq. (17)); a replan keeps the previous plan's there.
     """
 
     com: np.ndarray
     com_vel: np.ndarray
     zmp: np.ndarray
+    zmp_prior: np.ndarray | None = None
+    prior_weight: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -310,7 +316,9 @@ def _build_problem(
     # residual rows: 0-1 CoM velocity, 2-3 terminal CoM, 4-5 terminal ZMP, 6-9 reg_zmp,
     # 10-13 (replanning) the free footholds' distance to their nominal positions
     p = params
-    S = np.zeros((N + 1, 14 if aug else 10, n))
+    prior = None if start is None else start.zmp_prior
+    n_rows = (14 if aug else 10) + (4 if prior is not None else 0)
+    S = np.zeros((N + 1, n_rows, n))
     s = np.zeros((N + 1, S.shape[1]))
     S[1:N, 0:2, _VC] = p.epsilon * eye2  # eq. (12) stage cost
     S[N, 0:2, _VC] = eye2  # eq. (12) terminal cost
@@ -340,6 +348,20 @@ def _build_problem(
             k, i = landings[j]
             S[k, 10 + 2 * i : 12 + 2 * i, _HOLD[i]] = sw * eye2
             s[k, 10 + 2 * i : 12 + 2 * i] = sw * fs_xy[j]
+    if prior is not None:  # last 4 rows: the prior of the ZMP relative to the foothold
+        sp = math.sqrt(start.prior_weight)
+        r0 = n_rows - 4
+        for k in range(1, N + 1):
+            for i in range(2):
+                if np.isnan(prior[k, i]).any():
+                    continue
+                rows = slice(r0 + 2 * i, r0 + 2 * i + 2)
+                S[k, rows, _FOOT[i]] = sp * eye2
+                if aug:
+                    S[k, rows, _HOLD[i]] = -sp * eye2
+                    s[k, rows] = sp * prior[k, i]
+                else:
+                    s[k, rows] = sp * (prior[k, i] + p_foot[k, i])
 
     # reg_u: integral of the squared ZMP speed of each loaded foot over the phase; a swing
     # foot's ZMP velocity is fixed by its lift-off and landing points, so it is left free.

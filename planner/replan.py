@@ -17,11 +17,16 @@ to the end of the walk:
   the CoM reference, ``Plan.com_offset``), and each foot's ZMP as the old reference had it at
   t0 (translated): the start is smooth and each support foot's contact coordinate d, hence
   its pitch, continuous. The next ``adjust_steps`` footsteps whose touchdown is at least
-  ``freeze_s`` away are decision variables, penalised for leaving their NOMINAL positions
-  (the scenario's, so that the walk returns to its path), with hard reach bounds and, for
-  the swing in progress, a box it can still reach (``swing_speed`` times the swing time
-  left before ``freeze_s``). The remaining footsteps that are not free are at their
-  nominal positions.
+  ``freeze_s`` away are decision variables, penalised for leaving their NOMINAL positions,
+  with hard reach bounds and, for the swing in progress, a box it can still reach
+  (``swing_speed`` times the swing time left before ``freeze_s``). The nominal footsteps
+  are the old plan's, translated with the anchor: the walk goes on from where the robot
+  stands and from where earlier replans put its steps (with the scenario's absolute
+  positions instead, each re-anchoring by a centimetre moves the next touchdown by as
+  much, which in a 0.02 s double support changes the landing foot's ZMP rate, and so its
+  heel-strike pitch rate, by several rad/s). Where a foot carries no weight (lift-off,
+  touchdown) its ZMP relative to its foothold is kept as the old plan had it
+  (``prior_weight``).
 - **Stage 2** (``planner.feet``): the support feet roll on the new footholds, their d joining
   the old one's value and rate over half the scenario's ``support_blend_s``, as at a knot
   inside a support (:func:`planner.blend.fade`); a swing
@@ -78,6 +83,12 @@ class ReplanParams:
         swing_speed: the swing in progress may move its touchdown by this much per second
             of swing left before ``freeze_s`` (m/s, per axis).
         blend_s: window over which the CoM joins the old reference (s).
+        prior_weight: weight (m^-2) that keeps each foot's ZMP relative to its foothold
+            where it carries no weight (lift-off, touchdown) as the old plan had it: nothing
+            else pins it there, and the foot's toe-off and heel-strike pitch follow it.
+        max_shift: a measured anchor foot further than this from the plan (m), or rolled by
+            more than ``max_roll_deg`` (deg) about its x axis, is not standing as a foothold
+            should: that replan keeps the plan's frame (no re-anchoring).
     """
 
     adjust_steps: int = 2
@@ -90,6 +101,9 @@ class ReplanParams:
     freeze_s: float = 0.1
     swing_speed: float = 1.5
     blend_s: float = 0.1
+    prior_weight: float = 1e-2
+    max_shift: float = 0.05
+    max_roll_deg: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -99,14 +113,16 @@ class MeasuredState:
     Attributes:
         t: time (s).
         com, com_vel: (3,) CoM position (m) and velocity (m/s) of the pendulum, world (the
-            measured CoM minus the plan's whole-body offset).
+            measured CoM minus the plan's whole-body offset). ``com`` None: the old
+            reference's (translated with the anchor), so that the CoM position stays
+            continuous and only the velocity (the DCM) comes from the measurement.
         sole_pos: (2, 3) [right, left] measured sole-frame origins (m).
         sole_rot: (2, 3, 3) measured sole-frame orientations.
         contact: (right, left) whether each foot is measured in contact.
     """
 
     t: float
-    com: np.ndarray
+    com: np.ndarray | None
     com_vel: np.ndarray
     sole_pos: np.ndarray
     sole_rot: np.ndarray
@@ -123,8 +139,8 @@ class Replanned:
         shift: (3,) translation of the old reference onto the measured anchor (m, z = 0);
             the controller's kinematic world must move by the same.
         anchor: ``"right"``, ``"left"`` or None (no foot in contact: no translation).
-        moved: (footstep index, dx, dy) of each footstep that the replan moved from its
-            nominal position by more than 0.1 mm (m).
+        moved: (footstep index, dx, dy) of each footstep that the replan moved from the
+            old plan's position (translated) by more than 0.1 mm (m).
         free: the footsteps that were decision variables.
         time_s: wall time of the replan (s).
         converged: whether stage 1 converged.
@@ -182,6 +198,25 @@ def _anchor(sample: PlanSample, state: MeasuredState, phase: Phase) -> int | Non
     return best
 
 
+def _unloaded_prior(current: Plan, phases: tuple[Phase, ...], k0: int) -> np.ndarray:
+    """(N+1, 2, 2) each foot's ZMP relative to its foothold in the old plan at the knots of
+    ``phases`` (knot k is the old plan's knot k0 + k) where the foot carries no weight; NaN
+    elsewhere (and at knot 0)."""
+    cz = current.com_zmp
+    N = len(phases)
+    out = np.full((N + 1, 2, 2), np.nan)
+    xy = np.array([[f.x, f.y] for f in current.footsteps])
+    w = np.array([[q.w_r_start, q.w_l_start] for q in phases] + [[phases[-1].w_r_end,
+                  phases[-1].w_l_end]])  # fmt: skip
+    for k in range(1, N + 1):
+        ko = k0 + k
+        for i in range(2):
+            if w[k, i] == 0.0:
+                zmp = cz.x[ko, 6 + 3 * i : 8 + 3 * i]
+                out[k, i] = zmp - xy[cz.bounds.foothold[ko, i]]
+    return out
+
+
 def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = None) -> Replanned:
     """Plan again from the measured state (module docstring).
 
@@ -203,22 +238,19 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
     shift = np.zeros(3)
     if a is not None:
         j = first.foothold(FOOTS[a])
-        meas = footbase(sole, state.sole_pos[a], state.sole_rot[a])
+        R = np.asarray(state.sole_rot[a], dtype=float)
+        meas = footbase(sole, state.sole_pos[a], R)
         shift[:2] = meas[:2] - np.array([current.footsteps[j].x, current.footsteps[j].y])
+        roll = math.degrees(math.asin(min(1.0, abs(float(R[2, 1])))))  # sole y axis vs ground
+        if math.hypot(shift[0], shift[1]) > p.max_shift or roll > p.max_roll_deg:
+            a, shift = None, np.zeros(3)
 
-    # footsteps: standing and frozen ones where the (translated) old reference has them,
-    # the free ones and the later ones at their nominal (scenario) positions
-    nominal = sc.footsteps
+    # footsteps (and the free ones' nominal positions): the old plan's, translated
     land_t = {q.swing_to: q.t_end for q in phases if q.swing_to is not None}
     upcoming = sorted(land_t)
     free = tuple(j for j in upcoming if land_t[j] >= t0 + p.freeze_s)[: max(p.adjust_steps, 0)]
-    steps = []
-    for j, f in enumerate(current.footsteps):
-        if j in land_t and (j in free or j != first.swing_to):
-            steps.append(nominal[j])
-        else:
-            steps.append(replace(f, x=f.x + shift[0], y=f.y + shift[1]))
-    steps = tuple(steps)
+    steps = tuple(replace(f, x=f.x + shift[0], y=f.y + shift[1]) for f in current.footsteps)
+    nominal = steps
     boxes = {}
     if first.swing_to is not None and first.swing_to in free:
         j = first.swing_to
@@ -236,10 +268,18 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         boxes,
     )
 
+    if state.com is None:  # the old reference's pendulum CoM, translated
+        com0 = old.com[:2] + shift[:2]
+        if current.com_offset is not None:
+            com0 = com0 - current.com_offset.at(np.array([t0]))[0][0, :2]
+    else:
+        com0 = np.asarray(state.com, dtype=float)[:2]
     start = Stage1Start(
-        np.asarray(state.com, dtype=float)[:2],
+        com0,
         np.asarray(state.com_vel, dtype=float)[:2],
         np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2],
+        _unloaded_prior(current, phases, k0) if p.prior_weight > 0.0 else None,
+        p.prior_weight,
     )
     # warm start: the old plan's active eq. (11) bounds at the same knots
     active = None

@@ -8,7 +8,7 @@ from the plan sample, the controller's outputs and the measured MuJoCo state; th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -51,6 +51,9 @@ class TickRecord:
         tau_applied: (n_joints,) torques applied to MuJoCo at this tick (N m).
         qp_status: ``"solved"``, ``"infeasible"`` or ``"error"``.
         qp_solve_time_s: wall-clock time of the inverse-dynamics QP solve (s).
+        push_force: (3,) the push acting during this tick (N, world; the sum of the pushes
+            of ``[[disturbances]]`` / ``--push``), zeros when none.
+        push_point: (3,) where it acts: the pushed body's origin (m, world), zeros when none.
     """
 
     t: float
@@ -78,3 +81,5 @@ class TickRecord:
     tau_applied: np.ndarray
     qp_status: QpStatus
     qp_solve_time_s: float
+    push_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    push_point: np.ndarray = field(default_factory=lambda: np.zeros(3))

@@ -45,7 +45,39 @@ def check_scenario(sc: Any) -> list[str]:
         checked.append(f"[robot] name = {robot.name!r}")
     scenario_controller(sc)
     checked.append(f"[controller] ({len(sc.controller)} overrides)")
+    if sc.disturbances:
+        check_disturbances(sc, scenario_robot(sc))
+        checked.append(f"[[disturbances]] ({len(sc.disturbances)}, bodies on the MuJoCo model)")
     return checked
+
+
+def check_disturbances(sc: Any, robot: Any, extra: tuple = ()) -> None:
+    """The bodies of the scenario's pushes (and ``extra`` ones from ``--push``) exist on the
+    robot's MuJoCo model; a one-line ScenarioError naming the field otherwise."""
+    from sim.disturbance import Pushes
+    from sim.mjmodel import build_mujoco_model
+
+    pushes, fields = disturbance_list(sc, extra)
+    if pushes:
+        Pushes(build_mujoco_model(robot, sc.sole), robot, pushes, sc.path, fields)
+
+
+def disturbance_list(sc: Any, extra: tuple = ()) -> tuple[tuple, list[str]]:
+    """(the scenario's pushes and ``extra`` ones, the error field of each)."""
+    fields = [f"disturbances[{i}].body" for i in range(len(sc.disturbances))]
+    fields += ["--push"] * len(extra)
+    return (*sc.disturbances, *extra), fields
+
+
+#: whether ``heeltoe run`` replans in the loop unless told (--replan / --no-replan)
+REPLAN_DEFAULT = False
+
+
+def scenario_replan(sc: Any) -> Any:
+    """``planner.replan.ReplanParams`` with the scenario's ``[replan]`` overrides."""
+    from planner.replan import ReplanParams
+
+    return ReplanParams(**dict(sc.replan))
 
 
 def dynamics_filter_params(passes: int | None) -> Any:
@@ -69,11 +101,16 @@ def run_scenario(
     progress: bool = True,
     log_rate_hz: float = 100.0,
     filter_passes: int | None = None,
+    pushes: tuple = (),
+    replan: bool | None = None,
 ) -> dict[str, Any]:
     """Plan and simulate scenario ``path``; returns the run summary (docs/architecture.md).
 
     ``log`` names an MCAP file to write, with poses and states at ``log_rate_hz``;
     ``filter_passes`` overrides the passes of the plan's dynamics filter (None: default).
+    ``pushes``: ``planner.scenario.Disturbance`` pushes added to the scenario's (``--push``);
+    ``replan``: replan in the loop (None: ``REPLAN_DEFAULT``), with the scenario's
+    ``[replan]`` settings.
     """
     from dataclasses import replace
 
@@ -101,7 +138,16 @@ def run_scenario(
     if bar is not None:
         bar.stage(f"planning {sc.name} ({len(sc.footsteps)} footsteps)")
     pl = make_plan(sc)
-    options = RunOptions(controller=controller, dynamics_filter=dyn)
+    disturbances, fields = disturbance_list(sc, tuple(pushes))
+    use_replan = REPLAN_DEFAULT if replan is None else bool(replan)
+    options = RunOptions(
+        controller=controller,
+        dynamics_filter=dyn,
+        replan=scenario_replan(sc) if use_replan else None,
+        disturbances=disturbances,
+        disturbance_fields=tuple(fields),
+        scenario_path=sc.path,
+    )
     sim = Simulation(pl, robot, sc.sole, options, status=bar.stage if bar else None)
     logger = None
     if log:
@@ -153,6 +199,8 @@ def run_scenario(
         "qp_failures",
         "dynamics_filter_mm",
         "real_time_factor",
+        "disturbances",
+        "replan",
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:

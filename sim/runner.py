@@ -37,11 +37,15 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
+from planner.replan import ReplanParams
+from planner.scenario import Disturbance
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
+from sim.disturbance import Pushes
 from sim.mjmodel import build_mujoco_model
 from sim.progress import Progress
 from sim.record import TickRecord
+from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats
 from sim.summary import RunTrace, summarize
 
 
@@ -69,6 +73,14 @@ class RunOptions:
     records: bool = False  # keep every TickRecord in memory (tests)
     #: whole-body correction of the plan's CoM before the run (iterations 0: the plan as is)
     dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
+    #: replanning in the loop (sim.replan): the planner's settings, None: the plan as made
+    replan: ReplanParams | None = None
+    replan_schedule: ReplanSchedule = field(default_factory=ReplanSchedule)
+    #: pushes (sim.disturbance), the error field of each (default ``disturbances[i].body``)
+    #: and the scenario file they came from
+    disturbances: tuple[Disturbance, ...] = ()
+    disturbance_fields: tuple[str, ...] = ()
+    scenario_path: str = "<scenario>"
 
 
 def foot_pitch(R: np.ndarray) -> float:
@@ -193,6 +205,11 @@ class Simulation:
         self.n_ticks = n_ticks
         self.trace = RunTrace.allocate(n_ticks)
         self.records: list[TickRecord] = []
+        fields = list(opt.disturbance_fields) or None
+        self.pushes = Pushes(mjm, robot, opt.disturbances, opt.scenario_path, fields)
+        self.replanner = None if opt.replan is None else LoopReplanner(
+            self, opt.replan, opt.replan_schedule
+        )  # fmt: skip
         say("the robot settles on its soles")
         self._init_state()
 
@@ -259,6 +276,11 @@ class Simulation:
         """Advance one control period; returns the tick's record (or None when not kept)."""
         d, mjm = self.mj_data, self.mj_model
         clock = time.perf_counter
+        replanner = self.replanner
+        if replanner is not None:
+            why = replanner.due(self.k)
+            if why is not None:
+                replanner.run(self.k, why)
         t0 = clock()
         t = self.k * self.dt
         s = self.plan.sample(min(t, self._plan_duration))
@@ -267,8 +289,11 @@ class Simulation:
         t2 = clock()
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
+        if replanner is not None:
+            replanner.watch(s, self.controller.com_meas, self.controller.com_vel_meas)
         applied = self.drive.push(out.tau)
         self.jmap.write_ctrl(self._ctrl, applied)
+        self.pushes.apply(self.k, d)
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
@@ -346,6 +371,8 @@ class Simulation:
             tau_applied=applied,
             qp_status=out.qp_status,
             qp_solve_time_s=out.qp_solve_time_s,
+            push_force=self.pushes.force.copy(),
+            push_point=self.pushes.point.copy(),
         )
         if self.options.records:
             self.records.append(rec)
@@ -441,7 +468,7 @@ class Simulation:
         wall = time.perf_counter() - t0
         if bar is not None:
             bar.finish(self.k, self.k * self.dt)
-        return summarize(
+        out = summarize(
             self.trace,
             self.k,
             self.dt,
@@ -453,3 +480,7 @@ class Simulation:
             qp_failures=self.controller.qp.failures,
             step_period_s=step_period_s,
         )
+        out["disturbances"] = self.pushes.summary()
+        rp = self.replanner
+        out["replan"] = (rp.stats if rp is not None else ReplanStats()).summary(rp is not None)
+        return out

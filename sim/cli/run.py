@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 
 import scenarios
-from sim.run import run_scenario
+from sim.disturbance import parse_push
+from sim.run import REPLAN_DEFAULT, run_scenario
 
 
 class FilterPassesDefault:
@@ -57,7 +58,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "the /ts time series are always logged every 1 ms tick)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_replan_arguments(p)
     p.set_defaults(func=run_command)
+
+
+def add_replan_arguments(p: argparse.ArgumentParser) -> None:
+    """``--push`` (repeatable), ``--replan`` / ``--no-replan``."""
+    from sim.disturbance import PUSH_FORMAT
+
+    p.add_argument(
+        "--push",
+        metavar=PUSH_FORMAT,
+        action="append",
+        default=[],
+        help="push the robot: a force (N, world) from T s for DURATION s (default 0.1) at the "
+        "origin of BODY (default: the upper torso, Talos torso_2_link); repeatable; adds to "
+        "the scenario's [[disturbances]]",
+    )
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--replan",
+        dest="replan",
+        action="store_true",
+        default=None,
+        help="replan both planner stages in the loop from the measured state"
+        + (" (the default)" if REPLAN_DEFAULT else ""),
+    )
+    g.add_argument(
+        "--no-replan",
+        dest="replan",
+        action="store_false",
+        help="track the plan made before the run, open loop"
+        + ("" if REPLAN_DEFAULT else " (the default)"),
+    )
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
@@ -89,6 +122,8 @@ def run_command(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         log_rate_hz=args.log_rate,
         filter_passes=filter_passes(args),
+        pushes=tuple(parse_push(x) for x in args.push),
+        replan=args.replan,
     )
     text = json.dumps(summary, indent=2)
     print(text)

@@ -1,0 +1,213 @@
+"""Replanning in the run loop: when the planner runs again, and what it is given.
+
+:class:`LoopReplanner` decides at each tick whether to replan (:class:`ReplanSchedule`) and,
+when it does, builds the planner's :class:`planner.replan.MeasuredState` from the simulated
+robot as a robot would measure it: the DCM error from the whole-body CoM and its velocity
+that the controller measures every tick (joint encoders, IMU, base state), the sole frames
+from MuJoCo's sole sites, the feet's measured contact. The new plan replaces the
+simulation's, and the controller's IK moves by the replan's re-anchoring ``shift``.
+
+What the planner is given of the CoM: the reference's position (so that it stays
+continuous) and the reference's velocity plus omega times the measured DCM error (the
+divergent part of the state, which a push changes), low-pass filtered over
+``dcm_filter_s`` and shrunk by ``dcm_deadband_m`` (the whole-body CoM's velocity carries a
+few centimetres of DCM noise in normal walking, which replanning should not follow).
+
+A replan that fails (``PlannerError``) keeps the plan being tracked; failures are counted
+and reported in the summary.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.lipm import G
+from planner.replan import MeasuredState, Replanned, ReplanParams, replan
+
+
+@dataclass(frozen=True)
+class ReplanSchedule:
+    """When the loop replans.
+
+    Attributes:
+        touchdown: at each planned touchdown (the start of a double support).
+        liftoff: at each planned lift-off (the start of a single support).
+        period_s: also every this much within single supports (0: off).
+        dcm_error_m: also when the (filtered) measured DCM departs from the reference's by
+            this much (horizontal, m; 0: off), at most every ``min_interval_s``.
+        min_interval_s: shortest time between two replans other than at touchdown and
+            lift-off (s); at least the CoM's join window, whose reference is not a pendulum's.
+        dcm_filter_s: time constant of the low-pass filter of the measured DCM error (s).
+        dcm_deadband_m: the DCM error given to the planner is the filtered one shrunk by
+            this (m): smaller errors are left to the controller's feedback.
+    """
+
+    touchdown: bool = True
+    liftoff: bool = True
+    period_s: float = 0.0
+    dcm_error_m: float = 0.05
+    min_interval_s: float = 0.1
+    dcm_filter_s: float = 0.02
+    dcm_deadband_m: float = 0.03
+
+
+@dataclass
+class ReplanStats:
+    """What the loop's replans did (summary field ``replan``)."""
+
+    times_s: list[float] = field(default_factory=list)
+    reasons: dict[str, int] = field(default_factory=dict)
+    failures: int = 0
+    last_error: str = ""
+    shifts_m: list[float] = field(default_factory=list)
+    #: footstep -> (dx, dy) from the scenario's position translated by the re-anchorings
+    moved: dict[int, tuple[float, float]] = field(default_factory=dict)
+
+    def summary(self, enabled: bool) -> dict[str, Any]:
+        ms = [1e3 * t for t in self.times_s]
+        moved = {j: math.hypot(dx, dy) for j, (dx, dy) in self.moved.items()}
+        return {
+            "enabled": enabled,
+            "count": len(self.times_s),
+            "reasons": dict(sorted(self.reasons.items())),
+            "failures": self.failures,
+            "time_ms_median": statistics.median(ms) if ms else None,
+            "time_ms_max": max(ms) if ms else None,
+            "shift_mm_max": 1e3 * max(self.shifts_m) if self.shifts_m else None,
+            "footsteps_moved": len([j for j, d in moved.items() if d > 1e-3]),
+            "footstep_move_m_max": max(moved.values()) if moved else 0.0,
+        }
+
+
+class LoopReplanner:
+    """Replanning for one :class:`sim.runner.Simulation` (module docstring).
+
+    Args:
+        sim: the simulation (its plan, models, controller, MuJoCo data).
+        params: the planner's replanning settings.
+        schedule: when to replan.
+    """
+
+    def __init__(
+        self, sim: Any, params: ReplanParams | None = None, schedule: ReplanSchedule | None = None
+    ) -> None:
+        self.sim = sim
+        self.params = params or ReplanParams()
+        self.schedule = sc = schedule or ReplanSchedule()
+        self.stats = ReplanStats()
+        dt = sim.dt
+        plan = sim.plan
+        self._touchdown: set[int] = set()
+        self._liftoff: set[int] = set()
+        self._ssp: list[tuple[int, int]] = []  # [lift-off tick, touchdown tick) of each SSP
+        for ph in plan.phases:
+            if ph.kind == "D":
+                continue
+            k0, k1 = int(round(ph.t_start / dt)), int(round(ph.t_end / dt))
+            self._ssp.append((k0, k1))
+            if sc.liftoff:
+                self._liftoff.add(k0)
+            if sc.touchdown:
+                self._touchdown.add(k1)
+        self._freeze = int(round(self.params.freeze_s / dt))
+        self._period = int(round(sc.period_s / dt)) if sc.period_s > 0.0 else 0
+        self._min_gap = int(round(sc.min_interval_s / dt))
+        self._end = int(round(plan.duration / dt)) - 1
+        self._last = -(10**9)
+        self._dcm_flag = False
+        self._omega = math.sqrt(G / plan.com_height)
+        self._alpha = min(1.0, dt / sc.dcm_filter_s) if sc.dcm_filter_s > 0.0 else 1.0
+        self.dcm_error = np.zeros(2)  # filtered measured minus reference DCM (m)
+        self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
+
+    def _in_ssp(self, k: int) -> tuple[int, int] | None:
+        for k0, k1 in self._ssp:
+            if k0 <= k < k1:
+                return k0, k1
+        return None
+
+    def due(self, k: int) -> str | None:
+        """Why tick k replans (``"touchdown"``, ``"liftoff"``, ``"period"``, ``"dcm"``), or
+        None."""
+        if k <= 0 or k >= self._end:
+            return None
+        if k in self._touchdown:
+            return "touchdown"
+        if k in self._liftoff:
+            return "liftoff"
+        ssp = self._in_ssp(k)
+        if ssp is None or k >= ssp[1] - self._freeze or k - self._last < self._min_gap:
+            return None
+        if self._dcm_flag:
+            return "dcm"
+        if self._period and (k - ssp[0]) % self._period == 0:
+            return "period"
+        return None
+
+    def watch(self, sample: Any, com: np.ndarray, com_vel: np.ndarray) -> None:
+        """After a tick's controller step: filter the measured DCM error (``com``,
+        ``com_vel``: the controller's measured CoM) and flag a replan when it is large."""
+        w, a = self._omega, self._alpha
+        e = self.dcm_error
+        e[0] += a * (com[0] - sample.com[0] + (com_vel[0] - sample.com_vel[0]) / w - e[0])
+        e[1] += a * (com[1] - sample.com[1] + (com_vel[1] - sample.com_vel[1]) / w - e[1])
+        lim = self.schedule.dcm_error_m
+        self._dcm_flag = lim > 0.0 and e[0] * e[0] + e[1] * e[1] > lim * lim
+
+    def measured_state(self, t: float) -> MeasuredState:
+        """The planner's view of the robot at time t (module docstring)."""
+        sim = self.sim
+        ref = sim.plan.sample(t)
+        vel = ref.com_vel.copy()
+        off = sim.plan.com_offset
+        if off is not None:
+            vel = vel - off.at(np.array([t]))[1][0]
+        e = self.dcm_error
+        n = math.hypot(e[0], e[1])
+        band = self.schedule.dcm_deadband_m
+        if n > band:
+            vel[:2] += self._omega * (1.0 - band / n) * e
+        xmat, xpos = sim._site_arrays
+        ids = sim._site_ids
+        pos = np.stack([xpos[i] for i in ids])
+        rot = np.stack([xmat[i].reshape(3, 3) for i in ids])
+        contact = sim._contact_meas or (True, True)
+        return MeasuredState(t, None, vel, pos, rot, (bool(contact[0]), bool(contact[1])))
+
+    def run(self, k: int, reason: str) -> Replanned | None:
+        """Replan at tick k: the new plan goes to the simulation, the IK moves with the
+        re-anchoring. Returns the result (None when the planner failed)."""
+        sim = self.sim
+        t = k * sim.dt
+        wall = time.perf_counter()
+        try:
+            r = replan(sim.plan, self.measured_state(t), self.params)
+        except PlannerError as exc:
+            self.stats.failures += 1
+            self.stats.last_error = str(exc)
+            self._last = k
+            return None
+        sim.plan = r.plan
+        sim.controller.translate_world(r.shift)
+        st = self.stats
+        st.times_s.append(time.perf_counter() - wall)
+        st.reasons[reason] = st.reasons.get(reason, 0) + 1
+        st.shifts_m.append(float(np.hypot(r.shift[0], r.shift[1])))
+        self.total_shift += r.shift
+        for j in r.free:  # from the scenario's footstep, translated by the re-anchorings
+            f, f0 = r.plan.footsteps[j], r.plan.scenario.footsteps[j]
+            st.moved[j] = (f.x - f0.x - self.total_shift[0], f.y - f0.y - self.total_shift[1])
+        self._last = k
+        self._dcm_flag = False
+        # the new reference starts at the measured DCM (less the deadband)
+        e = self.dcm_error
+        n = math.hypot(e[0], e[1])
+        e *= min(1.0, self.schedule.dcm_deadband_m / n) if n > 0.0 else 0.0
+        return r
