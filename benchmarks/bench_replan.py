@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -27,6 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 import scenarios
+from planner.lipm import G
 from planner.plan import plan as make_plan
 from planner.replan import plan_state, replan
 from planner.scenario import load_scenario
@@ -43,13 +45,14 @@ def planner_alone(sc, repeats: int, push: float) -> None:
         t.append(time.perf_counter() - t0)
     print(f"offline plan(): {1e3 * min(t):.2f} ms (min of {repeats})")
     params = scenario_replan(sc)
+    omega = math.sqrt(G / sc.planner.com_height)
     times = [float(k) for k in p0.com_zmp.t_knots[1:-2]]
     times += [0.5 * (ph.t_start + ph.t_end) for ph in p0.phases if ph.kind != "D"]
     for label, dv in (("own state", 0.0), (f"pushed {push:g} m/s", push)):
         costs, iters = [], []
         for t0 in times:
             st = plan_state(p0, t0)
-            st = replace(st, com_vel=st.com_vel + np.array([dv, 0.5 * dv, 0.0]))
+            st = replace(st, dcm_error=np.array([dv, 0.5 * dv]) / omega)
             best = np.inf
             for _ in range(repeats):
                 r = replan(p0, st, params)

@@ -13,20 +13,20 @@ to the end of the walk:
   reference has it, translated with the anchor: moving it would ask a loaded foot to slide.
 - **Stage 1** (``planner.com_zmp.solve_com_zmp_from``) over the remaining phases (the current
   one cut at t0, its weights linear as before, later phases unchanged: no timing change)
-  from the measured CoM position and velocity (the caller removes any whole-body offset of
-  the CoM reference, ``Plan.com_offset``), and each foot's ZMP as the old reference had it at
-  t0 (translated): the start is smooth and each support foot's contact coordinate d, hence
-  its pitch, continuous. The next ``adjust_steps`` footsteps whose touchdown is at least
-  ``freeze_s`` away are decision variables, penalised for leaving their NOMINAL positions,
-  with hard reach bounds and, for the swing in progress, a box it can still reach
-  (``swing_speed`` times the swing time left before ``freeze_s``). The nominal footsteps
-  are the old plan's, translated with the anchor: the walk goes on from where the robot
-  stands and from where earlier replans put its steps (with the scenario's absolute
-  positions instead, each re-anchoring by a centimetre moves the next touchdown by as
-  much, which in a 0.02 s double support changes the landing foot's ZMP rate, and so its
-  heel-strike pitch rate, by several rad/s). Where a foot carries no weight (lift-off,
-  touchdown) its ZMP relative to its foothold is kept as the old plan had it
-  (``prior_weight``).
+  from the measured CoM position and DCM (given as errors relative to the old reference,
+  taken relative to the measured feet: :class:`MeasuredState`), and each foot's ZMP as the
+  old reference had it at t0 (translated): the start is smooth and each support foot's
+  contact coordinate d, hence its pitch, continuous. The next ``adjust_steps`` footsteps
+  whose touchdown is at least ``freeze_s`` away are decision variables, penalised for
+  leaving their NOMINAL positions, with hard reach bounds and, for the swing in progress, a
+  box it can still reach (``swing_speed`` times the swing time left before ``freeze_s``).
+  The nominal footsteps are the old plan's, translated with the anchor: the walk goes on
+  from where the robot stands and from where earlier replans put its steps (with the
+  scenario's absolute positions instead, each re-anchoring by a centimetre moves the next
+  touchdown by as much, which in a 0.02 s double support changes the landing foot's ZMP
+  rate, and so its heel-strike pitch rate, by several rad/s). Where a foot carries no
+  weight (lift-off, touchdown) its ZMP relative to its foothold is kept as the old plan had
+  it (``prior_weight``).
 - **Stage 2** (``planner.feet``): the support feet roll on the new footholds, their d joining
   the old one's value and rate over half the scenario's ``support_blend_s``, as at a knot
   inside a support (:func:`planner.blend.fade`); a swing
@@ -54,6 +54,7 @@ from planner.com_zmp import FootstepFreedom, Stage1Start, solve_com_zmp_from
 from planner.errors import PlannerError
 from planner.feet import FootTrajectories
 from planner.footsteps import FOOTS
+from planner.lipm import G
 from planner.phases import Phase, phase_index
 from planner.plan import ComBlend, Plan, PlanSample
 from planner.scenario import com_zmp_params
@@ -112,18 +113,21 @@ class MeasuredState:
 
     Attributes:
         t: time (s).
-        com, com_vel: (3,) CoM position (m) and velocity (m/s) of the pendulum, world (the
-            measured CoM minus the plan's whole-body offset). ``com`` None: the old
-            reference's (translated with the anchor), so that the CoM position stays
-            continuous and only the velocity (the DCM) comes from the measurement.
+        com_error, dcm_error: (2,) where the robot's CoM and its DCM (c + c' / omega,
+            omega = sqrt(g / h)) are, horizontally, relative to the reference's taken
+            relative to the measured support feet (m): the measured CoM minus the
+            reference's moved by the weighted displacement of the support feet from their
+            planned positions, as the controller compares them. The new plan's pendulum
+            starts at the old reference's CoM and DCM (translated with the anchor) moved by
+            these; zeros: the reference's own state.
         sole_pos: (2, 3) [right, left] measured sole-frame origins (m).
         sole_rot: (2, 3, 3) measured sole-frame orientations.
         contact: (right, left) whether each foot is measured in contact.
     """
 
     t: float
-    com: np.ndarray | None
-    com_vel: np.ndarray
+    com_error: np.ndarray
+    dcm_error: np.ndarray
     sole_pos: np.ndarray
     sole_rot: np.ndarray
     contact: tuple[bool, bool]
@@ -268,15 +272,18 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         boxes,
     )
 
-    if state.com is None:  # the old reference's pendulum CoM, translated
-        com0 = old.com[:2] + shift[:2]
-        if current.com_offset is not None:
-            com0 = com0 - current.com_offset.at(np.array([t0]))[0][0, :2]
-    else:
-        com0 = np.asarray(state.com, dtype=float)[:2]
+    # the pendulum: the old reference's (translated, without the whole-body offset) moved
+    # by the measured errors
+    com0, vel0 = old.com[:2] + shift[:2], old.com_vel[:2].copy()
+    if current.com_offset is not None:
+        dp, dv, _ = current.com_offset.at(np.array([t0]))
+        com0, vel0 = com0 - dp[0, :2], vel0 - dv[0, :2]
+    omega = math.sqrt(G / current.com_height)
+    e_c = np.asarray(state.com_error, dtype=float)[:2]
+    e_x = np.asarray(state.dcm_error, dtype=float)[:2]
     start = Stage1Start(
-        com0,
-        np.asarray(state.com_vel, dtype=float)[:2],
+        com0 + e_c,
+        vel0 + omega * (e_x - e_c),
         np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2],
         _unloaded_prior(current, phases, k0) if p.prior_weight > 0.0 else None,
         p.prior_weight,
@@ -369,17 +376,13 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
 
 
 def plan_state(plan: Plan, t: float) -> MeasuredState:
-    """The state the plan itself has at time t (the CoM without ``com_offset``; both feet
-    in contact as planned): replanning from it reproduces the plan (tests, benchmarks)."""
+    """The state the plan itself has at time t (no CoM error, the feet where the plan has
+    them): replanning from it reproduces the plan (tests, benchmarks)."""
     ev = plan.evaluate(np.array([t]))
-    com, vel = ev["com"][0], ev["com_vel"][0]
-    if plan.com_offset is not None:
-        dp, dv, _ = plan.com_offset.at(np.array([t]))
-        com, vel = com - dp[0], vel - dv[0]
     return MeasuredState(
         float(t),
-        com,
-        vel,
+        np.zeros(2),
+        np.zeros(2),
         np.stack([ev["foot_r_pos"][0], ev["foot_l_pos"][0]]),
         np.stack([ev["foot_r_rot"][0], ev["foot_l_rot"][0]]),
         (bool(ev["contact_r"][0]), bool(ev["contact_l"][0])),

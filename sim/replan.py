@@ -7,11 +7,12 @@ that the controller measures every tick (joint encoders, IMU, base state), the s
 from MuJoCo's sole sites, the feet's measured contact. The new plan replaces the
 simulation's, and the controller's IK moves by the replan's re-anchoring ``shift``.
 
-What the planner is given of the CoM: the reference's position (so that it stays
-continuous) and the reference's velocity plus omega times the measured DCM error (the
-divergent part of the state, which a push changes), low-pass filtered over
-``dcm_filter_s`` and shrunk by ``dcm_deadband_m`` (the whole-body CoM's velocity carries a
-few centimetres of DCM noise in normal walking, which replanning should not follow).
+What the planner is given of the CoM: the measured CoM and DCM errors (the controller's
+measured CoM minus the reference's taken relative to the measured support feet, as the
+controller compares them), low-pass filtered over ``dcm_filter_s`` and shrunk by a deadband
+(``com_deadband_m``, ``dcm_deadband_m``): the whole-body CoM's velocity carries a few
+centimetres of DCM noise in normal walking, which replanning should not follow; a push
+moves the DCM by decimetres.
 
 A replan that fails (``PlannerError``) keeps the plan being tracked; failures are counted
 and reported in the summary.
@@ -44,9 +45,13 @@ class ReplanSchedule:
             this much (horizontal, m; 0: off), at most every ``min_interval_s``.
         min_interval_s: shortest time between two replans other than at touchdown and
             lift-off (s); at least the CoM's join window, whose reference is not a pendulum's.
-        dcm_filter_s: time constant of the low-pass filter of the measured DCM error (s).
-        dcm_deadband_m: the DCM error given to the planner is the filtered one shrunk by
-            this (m): smaller errors are left to the controller's feedback.
+        dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM
+            errors (s).
+        dcm_deadband_m, com_deadband_m: the DCM and CoM position errors given to the
+            planner are the filtered ones shrunk by these (m): smaller errors are left to the
+            controller's feedback (walking unpushed, they reach 31 and 23 mm in the 0.6-0.7 m
+            steps of ``talos_push_heeltoe`` and ``talos_fast_hold``, 3 and 1 mm in
+            ``talos_flat``).
     """
 
     touchdown: bool = True
@@ -55,7 +60,8 @@ class ReplanSchedule:
     dcm_error_m: float = 0.05
     min_interval_s: float = 0.1
     dcm_filter_s: float = 0.02
-    dcm_deadband_m: float = 0.03
+    dcm_deadband_m: float = 0.035
+    com_deadband_m: float = 0.025
 
 
 @dataclass
@@ -125,6 +131,7 @@ class LoopReplanner:
         self._omega = math.sqrt(G / plan.com_height)
         self._alpha = min(1.0, dt / sc.dcm_filter_s) if sc.dcm_filter_s > 0.0 else 1.0
         self.dcm_error = np.zeros(2)  # filtered measured minus reference DCM (m)
+        self.com_error = np.zeros(2)  # ... and CoM position (m)
         self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
 
     def _in_ssp(self, k: int) -> tuple[int, int] | None:
@@ -152,34 +159,40 @@ class LoopReplanner:
         return None
 
     def watch(self, sample: Any, com: np.ndarray, com_vel: np.ndarray) -> None:
-        """After a tick's controller step: filter the measured DCM error (``com``,
-        ``com_vel``: the controller's measured CoM) and flag a replan when it is large."""
+        """After a tick's controller step: filter the measured CoM and DCM errors (``com``,
+        ``com_vel``: the controller's measured CoM; the reference taken relative to the
+        measured support feet, as the controller does) and flag a replan when the DCM's is
+        large."""
         w, a = self._omega, self._alpha
-        e = self.dcm_error
-        e[0] += a * (com[0] - sample.com[0] + (com_vel[0] - sample.com_vel[0]) / w - e[0])
-        e[1] += a * (com[1] - sample.com[1] + (com_vel[1] - sample.com_vel[1]) / w - e[1])
+        xpos = self.sim._site_arrays[1]
+        r, l_ = self.sim._site_ids
+        wr, wl = sample.w_r, sample.w_l
+        pr, pl = xpos[r], xpos[l_]
+        e, c = self.dcm_error, self.com_error
+        for i in range(2):
+            feet = wr * (pr[i] - sample.foot_r_pos[i]) + wl * (pl[i] - sample.foot_l_pos[i])
+            dp = com[i] - sample.com[i] - feet
+            c[i] += a * (dp - c[i])
+            e[i] += a * (dp + (com_vel[i] - sample.com_vel[i]) / w - e[i])
         lim = self.schedule.dcm_error_m
         self._dcm_flag = lim > 0.0 and e[0] * e[0] + e[1] * e[1] > lim * lim
 
     def measured_state(self, t: float) -> MeasuredState:
         """The planner's view of the robot at time t (module docstring)."""
-        sim = self.sim
-        ref = sim.plan.sample(t)
-        vel = ref.com_vel.copy()
-        off = sim.plan.com_offset
-        if off is not None:
-            vel = vel - off.at(np.array([t]))[1][0]
-        e = self.dcm_error
-        n = math.hypot(e[0], e[1])
-        band = self.schedule.dcm_deadband_m
-        if n > band:
-            vel[:2] += self._omega * (1.0 - band / n) * e
+        sim, sc = self.sim, self.schedule
         xmat, xpos = sim._site_arrays
         ids = sim._site_ids
         pos = np.stack([xpos[i] for i in ids])
         rot = np.stack([xmat[i].reshape(3, 3) for i in ids])
         contact = sim._contact_meas or (True, True)
-        return MeasuredState(t, None, vel, pos, rot, (bool(contact[0]), bool(contact[1])))
+        return MeasuredState(
+            t,
+            _shrink(self.com_error, sc.com_deadband_m),
+            _shrink(self.dcm_error, sc.dcm_deadband_m),
+            pos,
+            rot,
+            (bool(contact[0]), bool(contact[1])),
+        )
 
     def run(self, k: int, reason: str) -> Replanned | None:
         """Replan at tick k: the new plan goes to the simulation, the IK moves with the
@@ -206,8 +219,13 @@ class LoopReplanner:
             st.moved[j] = (f.x - f0.x - self.total_shift[0], f.y - f0.y - self.total_shift[1])
         self._last = k
         self._dcm_flag = False
-        # the new reference starts at the measured DCM (less the deadband)
-        e = self.dcm_error
-        n = math.hypot(e[0], e[1])
-        e *= min(1.0, self.schedule.dcm_deadband_m / n) if n > 0.0 else 0.0
+        # the new reference starts at the measured state (less the deadbands)
+        self.dcm_error -= _shrink(self.dcm_error, self.schedule.dcm_deadband_m)
+        self.com_error -= _shrink(self.com_error, self.schedule.com_deadband_m)
         return r
+
+
+def _shrink(e: np.ndarray, band: float) -> np.ndarray:
+    """(2,) ``e`` shortened by ``band`` (zero if shorter)."""
+    n = math.hypot(e[0], e[1])
+    return e * (1.0 - band / n) if n > band else np.zeros(2)

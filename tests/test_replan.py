@@ -25,6 +25,7 @@ import pytest
 from planner import load_scenario, plan
 from planner.com_zmp import FootstepFreedom, reach_violation
 from planner.errors import PlannerError
+from planner.lipm import G
 from planner.replan import ReplanParams, cut_phases, footbase, plan_state, replan
 
 SCENARIOS = ("talos_flat", "talos_heeltoe")
@@ -86,9 +87,12 @@ def test_replan_without_free_footsteps_at_a_knot_is_the_plan() -> None:
 
 
 def _pushed(p0, t0: float, dv, sole_shift=(0.0, 0.0, 0.0)):
+    """The plan's state with the CoM's velocity changed by dv (3,) (m/s): its DCM moves by
+    dv / omega; and the support feet measured ``sole_shift`` (3,) away."""
     st = plan_state(p0, t0)
+    omega = math.sqrt(G / p0.com_height)
     pos = st.sole_pos + np.asarray(sole_shift)
-    return replace(st, com_vel=st.com_vel + np.asarray(dv), sole_pos=pos)
+    return replace(st, dcm_error=np.asarray(dv)[:2] / omega, sole_pos=pos)
 
 
 FIELDS = ("com", "zmp", "zmp_r", "zmp_l", "foot_r_pos", "foot_l_pos", "pitch_r", "pitch_l")
