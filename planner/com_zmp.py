@@ -196,6 +196,12 @@ class Stage1Start:
             foothold (NaN: none), penalised with ``prior_weight`` (m^-2): where a foot carries
             no weight (at its lift-off and touchdown) nothing else pins its ZMP, and with it
             the foot's pitch (eq. (17)); a replan keeps the previous plan's there.
+        zmp_vel_prior: (N, 2, 2) [phase, foot, x-y] ZMP velocities that the loaded feet's
+            are drawn to with ``vel_prior_weight`` (s/m^2, times the phase's duration, like
+            ``reg_u``): the previous plan's. A support foot's pitch rate follows its ZMP
+            speed (eq. (17)), so without it a replan that moves the ZMP fast in a short
+            double support changes the landing foot's heel-strike rate, and with it the
+            whole swing before it, by several rad/s.
     """
 
     com: np.ndarray
@@ -203,6 +209,8 @@ class Stage1Start:
     zmp: np.ndarray
     zmp_prior: np.ndarray | None = None
     prior_weight: float = 0.0
+    zmp_vel_prior: np.ndarray | None = None
+    vel_prior_weight: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -368,6 +376,15 @@ def _build_problem(
     contact = np.array([[q.contact_r, q.contact_l] for q in phases], dtype=float)
     r_diag = np.ones((N, m))
     r_diag[:, :4] = np.repeat(p.reg_u * tau[:, None] * contact, 2, axis=1)
+    u_ref = None
+    vprior = None if start is None else start.zmp_vel_prior
+    if vprior is not None and start.vel_prior_weight > 0.0:
+        wv = np.repeat(start.vel_prior_weight * tau[:, None] * contact, 2, axis=1)  # (N, 4)
+        u_ref = np.zeros((N, m))
+        total = r_diag[:, :4] + wv
+        safe = np.where(total > 0.0, total, 1.0)
+        u_ref[:, :4] = np.where(total > 0.0, wv * vprior.reshape(N, 4) / safe, 0.0)
+        r_diag[:, :4] = total
     if aug:  # a free landing point has its cost on the state; elsewhere the input is unused
         for k, ph in enumerate(phases):
             if ph.swing_to in free:
@@ -408,7 +425,7 @@ def _build_problem(
                 scale[k, 6:8] = freedom.reach_scale
     return LqProblem(
         A, B, c, x0, S, s, r_diag, G, lo, hi, scale,
-        p.penalty_weight, p.penalty_start, p.max_iterations,
+        p.penalty_weight, p.penalty_start, p.max_iterations, u_ref,
     )  # fmt: skip
 
 

@@ -2,7 +2,8 @@
 
 The problem over N stages (knots k = 0..N, inputs k = 0..N-1) is
 
-    minimise   1/2 sum_{k=1}^{N} |S_k x_k - s_k|^2 + 1/2 sum_{k=0}^{N-1} u_k^T diag(r_k) u_k
+    minimise   1/2 sum_{k=1}^{N} |S_k x_k - s_k|^2
+             + 1/2 sum_{k=0}^{N-1} (u_k - u_ref,k)^T diag(r_k) (u_k - u_ref,k)
              + 1/2 W sum_{k=1}^{N} sum_j scale_kj max(0, lo_kj - G_kj x_k, G_kj x_k - hi_kj)^2
     subject to x_{k+1} = A_k x_k + B_k u_k + c_k,   x_0 fixed,
 
@@ -56,6 +57,7 @@ class LqProblem:
         scale: (N+1, nb) factor of each bound's penalty weight (1: the weight W).
         penalty_weight: W; penalty_start: W of the first, softer pass (0: none).
         max_iterations: Gauss-Newton iteration limit.
+        u_ref: (N, m) input targets (None: zero).
     """
 
     A: np.ndarray
@@ -72,6 +74,7 @@ class LqProblem:
     penalty_weight: float
     penalty_start: float
     max_iterations: int
+    u_ref: np.ndarray | None = None
 
     @property
     def n_phases(self) -> int:
@@ -105,7 +108,8 @@ class LqProblem:
 def residuals(prob: LqProblem, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     """Residual vector r (affine in X, U) with unpenalised cost 1/2 |r|^2."""
     rx = np.einsum("kri,ki->kr", prob.S[1:], X[1:]) - prob.s[1:]
-    return np.concatenate([rx.ravel(), (np.sqrt(prob.r_diag) * U).ravel()])
+    du = U if prob.u_ref is None else U - prob.u_ref
+    return np.concatenate([rx.ravel(), (np.sqrt(prob.r_diag) * du).ravel()])
 
 
 def violations(prob: LqProblem, X: np.ndarray) -> np.ndarray:
@@ -197,6 +201,8 @@ def solve_lq_dense(prob: LqProblem, Q: np.ndarray, q: np.ndarray) -> tuple[np.nd
         H[xs, xs] = Q[k + 1]
         h[xs] = q[k + 1]
         H[us, us] = np.diag(prob.r_diag[k])
+        if prob.u_ref is not None:
+            h[us] = -prob.r_diag[k] * prob.u_ref[k]
         # x_{k+1} - A_k x_k - B_k u_k = c_k
         C[xs, xs] = np.eye(n)
         C[xs, us] = -prob.B[k]
@@ -274,11 +280,17 @@ class _BandedKKT:
 
     Args:
         A: (C, N, n, n), B: (C, N, n, m), c: (C, N, n), r_diag: (C, N, m) of C LQ problems;
-        x0: (C, n).
+        x0: (C, n); u_ref: (C, N, m) or None.
     """
 
     def __init__(
-        self, A: np.ndarray, B: np.ndarray, c: np.ndarray, r_diag: np.ndarray, x0: np.ndarray
+        self,
+        A: np.ndarray,
+        B: np.ndarray,
+        c: np.ndarray,
+        r_diag: np.ndarray,
+        x0: np.ndarray,
+        u_ref: np.ndarray | None = None,
     ) -> None:
         C, N, n, m = B.shape
         b = m + 2 * n
@@ -302,6 +314,8 @@ class _BandedKKT:
         self.ab = ab
         self.q_rows, self.q_cols = lay.q_rows, lay.q_cols
         self.rhs = np.zeros((C, N, b))
+        if u_ref is not None:
+            self.rhs[:, :, U_] = r_diag * u_ref
         self.rhs[:, :, L_] = c
         self.rhs[:, 0, L_] += np.einsum("cij,cj->ci", A[:, 0], x0)
         self.slices = (U_, X_)
@@ -337,10 +351,16 @@ class BandedSolver:
                 np.stack([prob.c[:, a::2] for a in range(2)]),
                 np.stack([prob.r_diag[:, a::2] for a in range(2)]),
                 np.stack([prob.x0[a::2] for a in range(2)]),
+                None if prob.u_ref is None else np.stack([prob.u_ref[:, a::2] for a in range(2)]),
             )
         else:
             self.kkt = _BandedKKT(
-                prob.A[None], prob.B[None], prob.c[None], prob.r_diag[None], prob.x0[None]
+                prob.A[None],
+                prob.B[None],
+                prob.c[None],
+                prob.r_diag[None],
+                prob.x0[None],
+                None if prob.u_ref is None else prob.u_ref[None],
             )
 
     def solve(self, Q: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

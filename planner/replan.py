@@ -87,6 +87,8 @@ class ReplanParams:
         prior_weight: weight (m^-2) that keeps each foot's ZMP relative to its foothold
             where it carries no weight (lift-off, touchdown) as the old plan had it: nothing
             else pins it there, and the foot's toe-off and heel-strike pitch follow it.
+        vel_prior_weight: weight (s/m^2, per second of phase) that draws each loaded foot's ZMP
+            velocity to the old plan's: a support foot's pitch rate follows it (eq. (17)).
         max_shift: a measured anchor foot further than this from the plan (m), or rolled by
             more than ``max_roll_deg`` (deg) about its x axis, is not standing as a foothold
             should: that replan keeps the plan's frame (no re-anchoring).
@@ -103,6 +105,7 @@ class ReplanParams:
     swing_speed: float = 1.5
     blend_s: float = 0.1
     prior_weight: float = 1e-2
+    vel_prior_weight: float = 1e-3
     max_shift: float = 0.05
     max_roll_deg: float = 5.0
 
@@ -287,6 +290,8 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2],
         _unloaded_prior(current, phases, k0) if p.prior_weight > 0.0 else None,
         p.prior_weight,
+        current.com_zmp.u[k0:].reshape(-1, 2, 3)[:, :, :2] if p.vel_prior_weight > 0 else None,
+        p.vel_prior_weight,
     )
     # warm start: the old plan's active eq. (11) bounds at the same knots
     active = None
