@@ -89,9 +89,10 @@ class ReplanParams:
             else pins it there, and the foot's toe-off and heel-strike pitch follow it.
         vel_prior_weight: weight (s/m^2, per second of phase) that draws each loaded foot's ZMP
             velocity to the old plan's: a support foot's pitch rate follows it (eq. (17)).
-        max_shift: a measured anchor foot further than this from the plan (m), or rolled by
-            more than ``max_roll_deg`` (deg) about its x axis, is not standing as a foothold
-            should: that replan keeps the plan's frame (no re-anchoring).
+        max_shift: a measured anchor foot further than this from the plan (m), rolled by
+            more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
+            ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
+            the plan's frame (no re-anchoring).
     """
 
     adjust_steps: int = 2
@@ -104,10 +105,11 @@ class ReplanParams:
     freeze_s: float = 0.1
     swing_speed: float = 1.5
     blend_s: float = 0.1
-    prior_weight: float = 1e-2
-    vel_prior_weight: float = 1e-3
+    prior_weight: float = 0.1
+    vel_prior_weight: float = 1e-2
     max_shift: float = 0.05
     max_roll_deg: float = 5.0
+    max_pitch_deg: float = 90.0
 
 
 @dataclass(frozen=True)
@@ -249,7 +251,12 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         meas = footbase(sole, state.sole_pos[a], R)
         shift[:2] = meas[:2] - np.array([current.footsteps[j].x, current.footsteps[j].y])
         roll = math.degrees(math.asin(min(1.0, abs(float(R[2, 1])))))  # sole y axis vs ground
-        if math.hypot(shift[0], shift[1]) > p.max_shift or roll > p.max_roll_deg:
+        pitch = math.degrees(math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0])))
+        if (
+            math.hypot(shift[0], shift[1]) > p.max_shift
+            or roll > p.max_roll_deg
+            or abs(pitch) > p.max_pitch_deg
+        ):
             a, shift = None, np.zeros(3)
 
     # footsteps (and the free ones' nominal positions): the old plan's, translated
