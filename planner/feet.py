@@ -295,6 +295,10 @@ class FootTrajectories:
         support_start: ((2,) d, (2,) d rate, window s): a replanned plan's support feet
             start at t_knots[0] with this contact coordinate and rate and fade into eq. (17)
             over the window (:func:`planner.blend.fade`); NaN: no correction.
+        d_limits: (n, 2) [lo, hi] per footstep: a support foot's contact coordinate stays in
+            this range (the eq. (20) range of its pitch limits): where stage 1 could not keep
+            the ZMP inside its bounds (a replan after a push too large to absorb), the foot
+            does not follow it onto an arbitrary pitch. None: eq. (17) unclipped.
     """
 
     def __init__(
@@ -311,6 +315,7 @@ class FootTrajectories:
         swing_ramp_fraction: float = CYCLOID_RAMP_FRACTION,
         first_swing: SwingContinuation | None = None,
         support_start: tuple[ArrayLike, ArrayLike, float] | None = None,
+        d_limits: ArrayLike | None = None,
     ) -> None:
         swing_progress(0.0, swing_ramp_fraction)  # validates it
         self.swing_ramp_fraction = float(swing_ramp_fraction)
@@ -356,6 +361,10 @@ class FootTrajectories:
         self._yaw0 = fyaw[hold]
         self._dyaw = np.vectorize(_wrap)(fyaw[dest] - fyaw[hold]) if N else np.zeros((0, 2))
 
+        self._dlim = None
+        if d_limits is not None:
+            self._dlim = np.asarray(d_limits, dtype=float)[hold]  # (N, 2, 2) [phase, foot]
+
         # eq. (17): d = [1 0 0] R_z(theta)^T (p_zmp - p') at each phase start, and its rate
         c, s = np.cos(self._yaw0), np.sin(self._yaw0)
         rel = zmp_knots[:-1, :, :2] - base0[..., :2]
@@ -383,11 +392,15 @@ class FootTrajectories:
             if k == 0:
                 continue  # continued from first_swing (below)
             d_end = self._d0[k - 1, i] + self._dd[k - 1, i] * self._tau[k - 1]
-            phi0 = float(sole.phi(d_end))
-            rate0 = float(sole.dphi_dd(d_end)) * self._dd[k - 1, i]
+            rate_end, rate_start = self._dd[k - 1, i], self._dd[k + 1, i]
             d_start = self._d0[k + 1, i]
+            if self._dlim is not None:
+                d_end, rate_end = self._clip(d_end, rate_end, self._dlim[k - 1, i])
+                d_start, rate_start = self._clip(d_start, rate_start, self._dlim[k + 1, i])
+            phi0 = float(sole.phi(d_end))
+            rate0 = float(sole.dphi_dd(d_end)) * rate_end
             phi1 = float(sole.phi(d_start))
-            rate1 = float(sole.dphi_dd(d_start)) * self._dd[k + 1, i]
+            rate1 = float(sole.dphi_dd(d_start)) * rate_start
             self._coef[k, i] = swing_pitch_coefficients(
                 phi0, rate0 * self._tau[k], phi1, rate1 * self._tau[k], self.swing_pitch_order
             )
@@ -400,8 +413,11 @@ class FootTrajectories:
             i = first_swing.foot
             base1 = np.array([fx[dest[0, i]], fy[dest[0, i]], 0.0])
             end, phi_end, rate_end = first_swing.touchdown()
-            phi1 = float(sole.phi(self._d0[1, i]))
-            rate1 = float(sole.dphi_dd(self._d0[1, i])) * self._dd[1, i]
+            d1, r1 = self._d0[1, i], self._dd[1, i]
+            if self._dlim is not None:
+                d1, r1 = self._clip(d1, r1, self._dlim[1, i])
+            phi1 = float(sole.phi(d1))
+            rate1 = float(sole.dphi_dd(d1)) * r1
             corr = SwingCorrection(float(t_knots[0]), base1 - end, phi1 - phi_end, rate1 - rate_end)
             self.first_swing = first_swing.corrected(corr)
         # a replanned first phase: each support foot's d starts at the given value and rate
@@ -437,7 +453,18 @@ class FootTrajectories:
             H0, dH0, _, H1, dH1, _ = fade((t - self.t_knots[0]) / h)
             d_sup = d_sup + e0 * H0[..., None] + e1 * h * H1[..., None]
             dd_sup = dd_sup + e0 * (dH0 / h)[..., None] + e1 * dH1[..., None]
+        if self._dlim is not None:
+            lim = self._dlim[k]  # (S, 2, 2)
+            d_c = np.clip(d_sup, lim[..., 0], lim[..., 1])
+            dd_sup = np.where(d_c == d_sup, dd_sup, 0.0)
+            d_sup = d_c
         return d_sup, dd_sup
+
+    @staticmethod
+    def _clip(d: float, rate: float, lim: np.ndarray) -> tuple[float, float]:
+        """(d, rate) with d clipped to ``lim`` (2,) (rate 0 where clipped)."""
+        c = min(max(float(d), float(lim[0])), float(lim[1]))
+        return c, (float(rate) if c == d else 0.0)
 
     def support_contact(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(d (2,), d rate (2,)) of each foot at time t as eq. (17) (with the blends) gives

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from planner.blend import fade
-from planner.com_zmp import ComZmpTrajectory, solve_com_zmp
+from planner.com_zmp import ComZmpParams, ComZmpTrajectory, solve_com_zmp
 from planner.feet import FootTrajectories, yaw_pitch_quat
 from planner.footsteps import FOOTS, Footstep, step_lengths
 from planner.phases import Phase, make_phases
@@ -114,16 +114,19 @@ class ComOffset:
         dt: grid step (s).
         pos, vel, acc: (N, 3) offsets of the CoM position (m), velocity (m/s) and
             acceleration (m/s^2).
+        lead_s: the offsets are read ``lead_s`` later than asked (s): a replanned walk whose
+            touchdown came that much early follows the motion the offsets were made for.
     """
 
     dt: float
     pos: np.ndarray
     vel: np.ndarray
     acc: np.ndarray
+    lead_s: float = 0.0
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pos, vel, acc), each of shape t.shape + (3,), at times ``t`` (s)."""
-        t = np.asarray(t, dtype=float)
+        t = np.asarray(t, dtype=float) + self.lead_s
         n = len(self.pos)
         x = np.clip(t / self.dt, 0.0, n - 1)
         i0 = np.minimum(np.floor(x).astype(int), max(n - 2, 0))
@@ -459,6 +462,19 @@ def plan(scenario: Scenario, solver: str = "banded") -> Plan:
         sc.planner.swing_pitch_order,
         sc.planner.support_blend_s,
         sc.planner.swing_ramp_fraction,
+        d_limits=support_limits(sc.sole, traj.footsteps, com_zmp_params(sc.planner)),
     )
     t2 = time.perf_counter()
     return Plan(sc, traj, feet, t1 - t0, t2 - t1)
+
+
+def support_limits(sole: SoleProfile, footsteps: tuple, params: ComZmpParams) -> np.ndarray:
+    """(n, 2) the range a support foot's contact coordinate stays in
+    (``FootTrajectories(d_limits)``), the same for every footstep: the sole's heel and toe
+    arcs up to their tip pitch minus ``pitch_margin_deg`` (where the eq. (19) limits are
+    clipped too). Stage 1 keeps the ZMP within the (narrower) eq. (20) range; after a push
+    too large for it, a foot may roll further towards its tips, not beyond."""
+    m = math.radians(params.pitch_margin_deg)
+    lo = float(sole.phi_inv_heel(-max(0.0, sole.max_pitch_heel - m)))
+    hi = float(sole.phi_inv_toe(max(0.0, sole.max_pitch_toe - m)))
+    return np.tile([lo, hi], (len(footsteps), 1))

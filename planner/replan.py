@@ -56,7 +56,7 @@ from planner.feet import FootTrajectories
 from planner.footsteps import FOOTS
 from planner.lipm import G
 from planner.phases import Phase, phase_index
-from planner.plan import ComBlend, Plan, PlanSample
+from planner.plan import ComBlend, Plan, PlanSample, support_limits
 from planner.scenario import com_zmp_params
 from planner.sole import SoleProfile
 
@@ -153,6 +153,8 @@ class Replanned:
         free: the footsteps that were decision variables.
         time_s: wall time of the replan (s).
         converged: whether stage 1 converged.
+        time_shift: how much earlier the rest of the walk comes (s; > 0 after an early
+            touchdown).
     """
 
     plan: Plan
@@ -163,6 +165,7 @@ class Replanned:
     free: tuple[int, ...]
     time_s: float
     converged: bool
+    time_shift: float = 0.0
 
 
 def footbase(sole: SoleProfile, pos: ArrayLike, rot: ArrayLike) -> np.ndarray:
@@ -196,6 +199,23 @@ def cut_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...],
     return (ph, *phases[k0 + 1 :]), k0
 
 
+def touchdown_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...], int, float]:
+    """The phases after the single support holding ``t0``, the double support that follows it
+    starting at t0, it and the later phases earlier by what was left of the single support,
+    the last (the final double support, standing) longer by as much: the walk's steps come
+    earlier, its end does not. Returns the phases, the index (in ``phases``) of that double
+    support, and how much earlier the steps come (s)."""
+    k = int(phase_index(phases, np.array(t0)))
+    if phases[k].kind == "D" or k + 1 >= len(phases):
+        raise PlannerError(f"touchdown replan at t = {t0:.4f} s: not in a single support")
+    lead = phases[k].t_end - t0
+    out = [replace(q, t_start=q.t_start - lead) for q in phases[k + 1 :]]
+    out[0] = replace(out[0], t_start=float(t0))
+    last = out[-1]
+    out[-1] = replace(last, duration=phases[-1].t_end - last.t_start)
+    return tuple(out), k + 1, float(lead)
+
+
 def _anchor(sample: PlanSample, state: MeasuredState, phase: Phase) -> int | None:
     """Index of the anchor foot (module docstring), or None."""
     best, weight = None, -1.0
@@ -226,12 +246,23 @@ def _unloaded_prior(current: Plan, phases: tuple[Phase, ...], k0: int) -> np.nda
     return out
 
 
-def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = None) -> Replanned:
+def replan(
+    current: Plan,
+    state: MeasuredState,
+    params: ReplanParams | None = None,
+    touchdown: bool = False,
+) -> Replanned:
     """Plan again from the measured state (module docstring).
+
+    ``touchdown``: the swing foot of the single support in progress has touched the ground
+    (measured) before its planned touchdown: the single support ends now, the swing foot's
+    footstep is where it is measured, the double support that followed it starts now and the
+    later steps come earlier by as much (``Replanned.time_shift``; the walk ends as planned:
+    :func:`touchdown_phases`).
 
     Raises:
         PlannerError: t outside the plan's phases, or with less than ``MIN_PHASE_LEFT_S``
-            left in its phase.
+            left in its phase; ``touchdown`` outside a single support.
     """
     p = params or ReplanParams()
     t_wall = time.perf_counter()
@@ -239,7 +270,13 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
     sc = current.scenario
     sole = current.sole
     old = current.sample(t0)
-    phases, k0 = cut_phases(current.phases, t0)
+    lead = 0.0
+    landed: int | None = None
+    if touchdown:
+        phases, k0, lead = touchdown_phases(current.phases, t0)
+        landed = current.phases[k0 - 1].swing_to
+    else:
+        phases, k0 = cut_phases(current.phases, t0)
     first = phases[0]
 
     # frame: the anchor foot where it is measured
@@ -265,6 +302,11 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
     free = tuple(j for j in upcoming if land_t[j] >= t0 + p.freeze_s)[: max(p.adjust_steps, 0)]
     steps = tuple(replace(f, x=f.x + shift[0], y=f.y + shift[1]) for f in current.footsteps)
     nominal = steps
+    if landed is not None:  # the early touchdown: the footstep is where the foot is
+        i = FOOTS.index(steps[landed].foot)
+        fb = footbase(sole, state.sole_pos[i], state.sole_rot[i])
+        steps = tuple(replace(f, x=fb[0], y=fb[1]) if j == landed else f
+                      for j, f in enumerate(steps))  # fmt: skip
     boxes = {}
     if first.swing_to is not None and first.swing_to in free:
         j = first.swing_to
@@ -291,10 +333,17 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
     omega = math.sqrt(G / current.com_height)
     e_c = np.asarray(state.com_error, dtype=float)[:2]
     e_x = np.asarray(state.dcm_error, dtype=float)[:2]
+    zmp0 = np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2]
+    if landed is not None:  # the landing foot's ZMP: where the old plan had it on landing
+        i = FOOTS.index(steps[landed].foot)
+        old_rel = current.com_zmp.x[k0, 6 + 3 * i : 8 + 3 * i] - np.array(
+            [current.footsteps[landed].x, current.footsteps[landed].y]
+        )
+        zmp0[i] = np.array([steps[landed].x, steps[landed].y]) + old_rel
     start = Stage1Start(
         com0 + e_c,
         vel0 + omega * (e_x - e_c),
-        np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2],
+        zmp0,
         _unloaded_prior(current, phases, k0) if p.prior_weight > 0.0 else None,
         p.prior_weight,
         current.com_zmp.u[k0:].reshape(-1, 2, 3)[:, :, :2] if p.vel_prior_weight > 0 else None,
@@ -347,13 +396,17 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         planner_settings.swing_ramp_fraction,
         first_swing=None if swing is None else swing.shifted(shift),
         support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
+        d_limits=support_limits(sole, traj.footsteps, com_zmp_params(planner_settings)),
     )
     t2 = time.perf_counter()
     # the CoM join: old reference (translated) minus the new one, both with com_offset
     new = traj.evaluate(np.array([t0]))
     off_p = off_v = np.zeros(3)
-    if current.com_offset is not None:
-        dp, dv, _ = current.com_offset.at(np.array([t0]))
+    offset = current.com_offset
+    if offset is not None:
+        if lead:
+            offset = replace(offset, lead_s=offset.lead_s + lead)
+        dp, dv, _ = offset.at(np.array([t0]))
         off_p, off_v = dp[0], dv[0]
     dpos = old.com + shift - (new.com[0] + off_p)
     dvel = old.com_vel - (new.com_vel[0] + off_v)
@@ -366,7 +419,7 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         t1 - t_wall,
         t2 - t1,
         current.sample_dt,
-        current.com_offset,
+        offset,
         blend,
         current.phase_offset + k0,
     )
@@ -384,6 +437,7 @@ def replan(current: Plan, state: MeasuredState, params: ReplanParams | None = No
         free,
         time.perf_counter() - t_wall,
         traj.converged,
+        lead,
     )
 
 

@@ -45,6 +45,13 @@ class ReplanSchedule:
             this much (horizontal, m; 0: off), at most every ``min_interval_s``.
         min_interval_s: shortest time between two replans other than at touchdown and
             lift-off (s); at least the CoM's join window, whose reference is not a pendulum's.
+        early_touchdown_s: when the swing foot of a disturbed single support (one with a
+            ``"dcm"`` replan, or the DCM error above ``dcm_error_m``) is measured on the
+            ground in the second half of its swing, at least this long before its planned
+            touchdown (s), the walk replans with the touchdown now
+            (``planner.replan.replan(touchdown=True)``: later steps come earlier; 0: off).
+            Undisturbed, an early heel contact is the controller's business (its early
+            touchdown handling): in heel-to-toe walking the heel often lands a little early.
         dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM
             errors (s).
         dcm_deadband_m, com_deadband_m: the DCM and CoM position errors given to the
@@ -59,6 +66,7 @@ class ReplanSchedule:
     period_s: float = 0.0
     dcm_error_m: float = 0.05
     min_interval_s: float = 0.1
+    early_touchdown_s: float = 0.03
     dcm_filter_s: float = 0.02
     dcm_deadband_m: float = 0.035
     com_deadband_m: float = 0.025
@@ -110,39 +118,46 @@ class LoopReplanner:
         self.stats = ReplanStats()
         dt = sim.dt
         plan = sim.plan
-        self._touchdown: set[int] = set()
-        self._liftoff: set[int] = set()
-        self._ssp: list[tuple[int, int]] = []  # [lift-off tick, touchdown tick) of each SSP
-        for ph in plan.phases:
-            if ph.kind == "D":
-                continue
-            k0, k1 = int(round(ph.t_start / dt)), int(round(ph.t_end / dt))
-            self._ssp.append((k0, k1))
-            if sc.liftoff:
-                self._liftoff.add(k0)
-            if sc.touchdown:
-                self._touchdown.add(k1)
+        self._timing(plan)
         self._freeze = int(round(self.params.freeze_s / dt))
         self._period = int(round(sc.period_s / dt)) if sc.period_s > 0.0 else 0
         self._min_gap = int(round(sc.min_interval_s / dt))
-        self._end = int(round(plan.duration / dt)) - 1
+        self._early_min = int(round(sc.early_touchdown_s / dt)) if sc.early_touchdown_s else 0
         self._last = -(10**9)
         self._dcm_flag = False
+        self._disturbed = -1  # lift-off tick of the single support of the last "dcm" replan
         self._omega = math.sqrt(G / plan.com_height)
         self._alpha = min(1.0, dt / sc.dcm_filter_s) if sc.dcm_filter_s > 0.0 else 1.0
         self.dcm_error = np.zeros(2)  # filtered measured minus reference DCM (m)
         self.com_error = np.zeros(2)  # ... and CoM position (m)
         self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
 
-    def _in_ssp(self, k: int) -> tuple[int, int] | None:
-        for k0, k1 in self._ssp:
-            if k0 <= k < k1:
-                return k0, k1
+    def _timing(self, plan: Any) -> None:
+        """Touchdown and lift-off ticks, and the single supports, of ``plan``'s phases."""
+        dt, sc = self.sim.dt, self.schedule
+        self._touchdown: set[int] = set()
+        self._liftoff: set[int] = set()
+        self._ssp: list[tuple[int, int, int]] = []  # [lift-off, touchdown) ticks, swing foot
+        for ph in plan.phases:
+            if ph.kind == "D":
+                continue
+            k0, k1 = int(round(ph.t_start / dt)), int(round(ph.t_end / dt))
+            self._ssp.append((k0, k1, 0 if ph.swing_foot == "right" else 1))
+            if sc.liftoff:
+                self._liftoff.add(k0)
+            if sc.touchdown:
+                self._touchdown.add(k1)
+        self._end = int(round(plan.duration / dt)) - 1
+
+    def _in_ssp(self, k: int) -> tuple[int, int, int] | None:
+        for ssp in self._ssp:
+            if ssp[0] <= k < ssp[1]:
+                return ssp
         return None
 
     def due(self, k: int) -> str | None:
-        """Why tick k replans (``"touchdown"``, ``"liftoff"``, ``"period"``, ``"dcm"``), or
-        None."""
+        """Why tick k replans (``"touchdown"``, ``"liftoff"``, ``"early touchdown"``,
+        ``"period"``, ``"dcm"``), or None."""
         if k <= 0 or k >= self._end:
             return None
         if k in self._touchdown:
@@ -150,7 +165,20 @@ class LoopReplanner:
         if k in self._liftoff:
             return "liftoff"
         ssp = self._in_ssp(k)
-        if ssp is None or k >= ssp[1] - self._freeze or k - self._last < self._min_gap:
+        if ssp is None:
+            return None
+        k0, k1, swing = ssp
+        contact = self.sim._contact_meas
+        if (
+            self._early_min
+            and contact is not None
+            and contact[swing]
+            and k1 - k >= self._early_min
+            and 2 * (k - k0) >= k1 - k0
+            and (self._dcm_flag or self._disturbed == k0)
+        ):
+            return "early touchdown"
+        if k >= k1 - self._freeze or k - self._last < self._min_gap:
             return None
         if self._dcm_flag:
             return "dcm"
@@ -201,7 +229,8 @@ class LoopReplanner:
         t = k * sim.dt
         wall = time.perf_counter()
         try:
-            r = replan(sim.plan, self.measured_state(t), self.params)
+            early = reason == "early touchdown"
+            r = replan(sim.plan, self.measured_state(t), self.params, touchdown=early)
         except PlannerError as exc:
             self.stats.failures += 1
             self.stats.last_error = str(exc)
@@ -219,6 +248,11 @@ class LoopReplanner:
             st.moved[j] = (f.x - f0.x - self.total_shift[0], f.y - f0.y - self.total_shift[1])
         self._last = k
         self._dcm_flag = False
+        if reason == "dcm":
+            ssp = self._in_ssp(k)
+            self._disturbed = ssp[0] if ssp is not None else -1
+        if reason == "early touchdown" or r.time_shift:
+            self._timing(r.plan)
         # the new reference starts at the measured state (less the deadbands)
         self.dcm_error -= _shrink(self.dcm_error, self.schedule.dcm_deadband_m)
         self.com_error -= _shrink(self.com_error, self.schedule.com_deadband_m)
