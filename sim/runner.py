@@ -39,14 +39,15 @@ from control.wrench import in_frame
 from planner.errors import HeeltoeError
 from planner.replan import ReplanParams
 from planner.scenario import Disturbance
+from sim import model_cache
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
 from sim.disturbance import Pushes
-from sim.mjmodel import build_mujoco_model
 from sim.progress import Progress
 from sim.record import TickRecord
 from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats
 from sim.summary import RunTrace, summarize
+from sim.torque_stats import TorqueTrace, group_columns
 
 
 @dataclass(frozen=True)
@@ -112,8 +113,7 @@ class Simulation:
         self.options = opt = options or RunOptions()
         say = status or (lambda _text: None)
         say(f"building the {robot.name} models (Pinocchio, MuJoCo with the {sole.kind} soles)")
-        self.pin_model = models.build_pinocchio(robot)
-        self.mj_model = build_mujoco_model(robot, sole)
+        self.pin_model, self.mj_model = model_cache.models(robot, sole)
         self.mj_data = mujoco.MjData(self.mj_model)
         self.dt = float(self.mj_model.opt.timestep)
         self.jmap = JointMap(self.mj_model, self.pin_model)
@@ -204,6 +204,8 @@ class Simulation:
         n_ticks = int(round((plan.duration + opt.settle_s) / self.dt)) + 1
         self.n_ticks = n_ticks
         self.trace = RunTrace.allocate(n_ticks)
+        self.torques = TorqueTrace.allocate(n_ticks, self.jmap.n_joints)
+        self._torque_columns = group_columns(robot.joint_groups, tuple(self.pin_model.names[2:]))
         self.records: list[TickRecord] = []
         fields = list(opt.disturbance_fields) or None
         self.pushes = Pushes(mjm, robot, opt.disturbances, opt.scenario_path, fields)
@@ -300,6 +302,7 @@ class Simulation:
         self.last_applied = applied
         meas = self.contact.body_contacts(d)
         self._contact_meas = (meas[0].in_contact, meas[1].in_contact)
+        self.torques.add(self.k, out.tau_des, applied)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1
@@ -468,7 +471,7 @@ class Simulation:
         wall = time.perf_counter() - t0
         if bar is not None:
             bar.finish(self.k, self.k * self.dt)
-        out = summarize(
+        summary = summarize(
             self.trace,
             self.k,
             self.dt,
@@ -480,7 +483,8 @@ class Simulation:
             qp_failures=self.controller.qp.failures,
             step_period_s=step_period_s,
         )
-        out["disturbances"] = self.pushes.summary()
+        summary.update(self.torques.summary(self.k, self.dt, self.tau_limit, self._torque_columns))
+        summary["disturbances"] = self.pushes.summary()
         rp = self.replanner
-        out["replan"] = (rp.stats if rp is not None else ReplanStats()).summary(rp is not None)
-        return out
+        summary["replan"] = (rp.stats if rp is not None else ReplanStats()).summary(rp is not None)
+        return summary
