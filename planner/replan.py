@@ -201,18 +201,16 @@ def cut_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...],
 
 def touchdown_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...], int, float]:
     """The phases after the single support holding ``t0``, the double support that follows it
-    starting at t0, it and the later phases earlier by what was left of the single support,
-    the last (the final double support, standing) longer by as much: the walk's steps come
-    earlier, its end does not. Returns the phases, the index (in ``phases``) of that double
-    support, and how much earlier the steps come (s)."""
+    starting at t0, it and the later phases earlier by what was left of the single support
+    (the walk ends as much earlier: stretching its final double support instead leaves the
+    pendulum a long phase to diverge in when a push has not been absorbed). Returns the
+    phases, the index (in ``phases``) of that double support, and how much earlier (s)."""
     k = int(phase_index(phases, np.array(t0)))
     if phases[k].kind == "D" or k + 1 >= len(phases):
         raise PlannerError(f"touchdown replan at t = {t0:.4f} s: not in a single support")
     lead = phases[k].t_end - t0
     out = [replace(q, t_start=q.t_start - lead) for q in phases[k + 1 :]]
     out[0] = replace(out[0], t_start=float(t0))
-    last = out[-1]
-    out[-1] = replace(last, duration=phases[-1].t_end - last.t_start)
     return tuple(out), k + 1, float(lead)
 
 
@@ -257,8 +255,7 @@ def replan(
     ``touchdown``: the swing foot of the single support in progress has touched the ground
     (measured) before its planned touchdown: the single support ends now, the swing foot's
     footstep is where it is measured, the double support that followed it starts now and the
-    later steps come earlier by as much (``Replanned.time_shift``; the walk ends as planned:
-    :func:`touchdown_phases`).
+    later phases come earlier by as much (``Replanned.time_shift``: :func:`touchdown_phases`).
 
     Raises:
         PlannerError: t outside the plan's phases, or with less than ``MIN_PHASE_LEFT_S``

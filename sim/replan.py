@@ -52,6 +52,7 @@ class ReplanSchedule:
             (``planner.replan.replan(touchdown=True)``: later steps come earlier; 0: off).
             Undisturbed, an early heel contact is the controller's business (its early
             touchdown handling): in heel-to-toe walking the heel often lands a little early.
+        dcm_in_dsp: the DCM error also replans in double support (the final one included).
         dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM
             errors (s).
         dcm_deadband_m, com_deadband_m: the DCM and CoM position errors given to the
@@ -67,6 +68,7 @@ class ReplanSchedule:
     dcm_error_m: float = 0.05
     min_interval_s: float = 0.1
     early_touchdown_s: float = 0.03
+    dcm_in_dsp: bool = True
     dcm_filter_s: float = 0.02
     dcm_deadband_m: float = 0.035
     com_deadband_m: float = 0.025
@@ -165,7 +167,9 @@ class LoopReplanner:
         if k in self._liftoff:
             return "liftoff"
         ssp = self._in_ssp(k)
-        if ssp is None:
+        if ssp is None:  # double support: only a large DCM error replans
+            if self._dcm_flag and self.schedule.dcm_in_dsp and k - self._last >= self._min_gap:
+                return "dcm"
             return None
         k0, k1, swing = ssp
         contact = self.sim._contact_meas
