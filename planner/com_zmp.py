@@ -89,6 +89,8 @@ class ComZmpParams:
             (the stage term is eps^2 |v_com,k|^2, s^2/m^2 relative to the terminal m^-2).
         terminal_zmp_weight: weight of |p_zmp,N - p_com,f|^2 (m^-2), not in eq. (12): with
             the CoM at rest over the target, the ZMP must be there too for the CoM to stay.
+        terminal_weight: factor of eq. (12)'s terminal terms |p_com,N - p_com,f|^2 +
+            |v_com,N|^2 (1: eq. (12)).
         penalty_weight: W, weight of the squared bound violations (m^-2).
         penalty_start: Gauss-Newton first converges with this softer weight, then continues
             with W from there (about a third fewer iterations on the paper walks); 0 = off.
@@ -112,6 +114,7 @@ class ComZmpParams:
 
     epsilon: float = 0.01
     terminal_zmp_weight: float = 1.0
+    terminal_weight: float = 1.0
     penalty_weight: float = 1e3
     penalty_start: float = 1e-3
     reg_u: float = 1e-5
@@ -329,19 +332,20 @@ def _build_problem(
     S = np.zeros((N + 1, n_rows, n))
     s = np.zeros((N + 1, S.shape[1]))
     S[1:N, 0:2, _VC] = p.epsilon * eye2  # eq. (12) stage cost
-    S[N, 0:2, _VC] = eye2  # eq. (12) terminal cost
-    S[N, 2:4, _PC] = eye2
+    st = math.sqrt(p.terminal_weight)
+    S[N, 0:2, _VC] = st * eye2  # eq. (12) terminal cost
+    S[N, 2:4, _PC] = st * eye2
     w_final = np.array([phases[-1].w_r_end, phases[-1].w_l_end])
     sz = math.sqrt(p.terminal_zmp_weight)
     for i in range(2):  # terminal ZMP (weights w_final) over the target
         S[N, 4:6, _FOOT[i]] = sz * w_final[i] * eye2
     if aug:  # the target is the midpoint of the last two footholds
         for i in range(2):
-            S[N, 2:4, _HOLD[i]] = -0.5 * eye2
+            S[N, 2:4, _HOLD[i]] = -0.5 * st * eye2
             S[N, 4:6, _HOLD[i]] = -0.5 * sz * eye2
     else:
         p_final = 0.5 * (fs_xy[-1] + fs_xy[-2])
-        s[N, 2:4] = p_final
+        s[N, 2:4] = st * p_final
         s[N, 4:6] = sz * p_final
     sr = math.sqrt(p.reg_zmp)
     for i in range(2):

@@ -89,6 +89,9 @@ class ReplanParams:
             else pins it there, and the foot's toe-off and heel-strike pitch follow it.
         vel_prior_weight: weight (s/m^2, per second of phase) that draws each loaded foot's ZMP
             velocity to the old plan's: a support foot's pitch rate follows it (eq. (17)).
+        terminal_weight: factor of the terminal cost of a replan's stage 1 (over the
+            scenario's ``terminal_weight``): with a push not yet absorbed, the terminal state
+            and the ZMP bounds compete.
         max_shift: a measured anchor foot further than this from the plan (m), rolled by
             more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
             ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
@@ -107,6 +110,7 @@ class ReplanParams:
     blend_s: float = 0.1
     prior_weight: float = 0.1
     vel_prior_weight: float = 1e-2
+    terminal_weight: float = 10.0
     max_shift: float = 0.05
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
@@ -352,11 +356,14 @@ def replan(
         active = current.com_zmp.active[:, k0:].copy()
         active[:, 0] = False
     planner_settings = sc.planner
+    params = com_zmp_params(planner_settings)
+    if p.terminal_weight != 1.0:
+        params = replace(params, terminal_weight=params.terminal_weight * p.terminal_weight)
     traj = solve_com_zmp_from(
         steps,
         phases,
         sole,
-        com_zmp_params(planner_settings),
+        params,
         planner_settings.com_height,
         start,
         freedom,
