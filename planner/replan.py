@@ -111,7 +111,7 @@ class ReplanParams:
     prior_weight: float = 0.1
     vel_prior_weight: float = 1e-2
     terminal_weight: float = 10.0
-    max_shift: float = 0.05
+    max_shift: float = 0.15
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
 
