@@ -92,6 +92,9 @@ class ReplanParams:
         terminal_weight: factor of the terminal cost of a replan's stage 1 (over the
             scenario's ``terminal_weight``): with a push not yet absorbed, the terminal state
             and the ZMP bounds compete.
+        min_final_s: a replan in the final double support (standing), or after the walk's
+            end, gives the robot at least this long to come to rest (s): the walk's end comes
+            later.
         max_shift: a measured anchor foot further than this from the plan (m), rolled by
             more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
             ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
@@ -111,6 +114,7 @@ class ReplanParams:
     prior_weight: float = 0.1
     vel_prior_weight: float = 1e-2
     terminal_weight: float = 10.0
+    min_final_s: float = 0.5
     max_shift: float = 0.15
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
@@ -187,13 +191,18 @@ def footbase(sole: SoleProfile, pos: ArrayLike, rot: ArrayLike) -> np.ndarray:
     return np.array([pos[0] - c * off[0], pos[1] - s * off[0], yaw])
 
 
-def cut_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase, ...], int]:
+def cut_phases(
+    phases: tuple[Phase, ...], t0: float, min_final_s: float = 0.0
+) -> tuple[tuple[Phase, ...], int]:
     """The phases from ``t0`` (the one holding t0 cut there, its weights interpolated) and
-    the index of the first in ``phases``."""
+    the index of the first in ``phases``. When t0 is in the last phase (the final double
+    support, standing) or after it, that phase lasts at least ``min_final_s`` from t0."""
     k0 = int(phase_index(phases, np.array(t0)))
     if phases[k0].t_end - t0 < MIN_PHASE_LEFT_S and k0 + 1 < len(phases):
         k0 += 1  # at the end of a phase (rounding): the next one starts now
     ph = phases[k0]
+    if k0 == len(phases) - 1 and ph.t_end - t0 < min_final_s:
+        ph = replace(ph, duration=float(t0 + min_final_s - ph.t_start))
     left = ph.t_end - t0
     if left < MIN_PHASE_LEFT_S or t0 < ph.t_start - MIN_PHASE_LEFT_S:
         raise PlannerError(f"replan at t = {t0:.4f} s: not inside a phase with time left")
@@ -277,7 +286,7 @@ def replan(
         phases, k0, lead = touchdown_phases(current.phases, t0)
         landed = current.phases[k0 - 1].swing_to
     else:
-        phases, k0 = cut_phases(current.phases, t0)
+        phases, k0 = cut_phases(current.phases, t0, p.min_final_s)
     first = phases[0]
 
     # frame: the anchor foot where it is measured

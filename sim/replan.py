@@ -160,7 +160,11 @@ class LoopReplanner:
     def due(self, k: int) -> str | None:
         """Why tick k replans (``"touchdown"``, ``"liftoff"``, ``"early touchdown"``,
         ``"period"``, ``"dcm"``), or None."""
-        if k <= 0 or k >= self._end:
+        if k <= 0:
+            return None
+        if k >= self._end:  # standing after the walk: only a large DCM error replans
+            if self._dcm_flag and k - self._last >= self._min_gap:
+                return "dcm"
             return None
         if k in self._touchdown:
             return "touchdown"
@@ -257,6 +261,8 @@ class LoopReplanner:
             self._disturbed = ssp[0] if ssp is not None else -1
         if reason == "early touchdown" or r.time_shift:
             self._timing(r.plan)
+        elif r.plan.duration > self._end * sim.dt:
+            self._end = int(round(r.plan.duration / sim.dt)) - 1
         # the new reference starts at the measured state (less the deadbands)
         self.dcm_error -= _shrink(self.dcm_error, self.schedule.dcm_deadband_m)
         self.com_error -= _shrink(self.com_error, self.schedule.com_deadband_m)

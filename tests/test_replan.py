@@ -11,7 +11,8 @@ Stated tolerances (``pytest tests/test_replan.py -s`` prints the measured values
   double support the next lift-off's toe-off rate is sensitive to that re-optimisation (up to
   0.05-0.1 rad of swing pitch differ, ``talos_heeltoe``, ``paper_fig8``), so the loop
   replans at phase boundaries and in single support;
-- without free footsteps a replan at a knot is the plan to 1e-6 m.
+- without free footsteps and with the offline terminal weight a replan at a knot is the plan
+  to 1e-6 m.
 """
 
 from __future__ import annotations
@@ -78,9 +79,10 @@ def test_replan_from_the_plans_own_state_reproduces_it(name: str) -> None:
 
 
 def test_replan_without_free_footsteps_at_a_knot_is_the_plan() -> None:
+    """No free footsteps, the offline terminal weight: the same problem over the same knots."""
     p0 = _plan("talos_heeltoe")
     for t0 in (0.0, 0.9, 2.2, 3.7):
-        r = replan(p0, plan_state(p0, t0), ReplanParams(adjust_steps=0))
+        r = replan(p0, plan_state(p0, t0), ReplanParams(adjust_steps=0, terminal_weight=1.0))
         d = _compare(p0, r.plan, t0)
         assert d["com"] < 1e-6 and d["zmp_loaded"] < 1e-6, (t0, d)
         assert r.free == () and r.moved == ()
