@@ -21,7 +21,6 @@ and reported in the summary.
 from __future__ import annotations
 
 import math
-import statistics
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -87,15 +86,14 @@ class ReplanStats:
     moved: dict[int, tuple[float, float]] = field(default_factory=dict)
 
     def summary(self, enabled: bool) -> dict[str, Any]:
-        ms = [1e3 * t for t in self.times_s]
+        """The summary field ``replan`` (deterministic: the replans' wall times are in
+        ``times_s``, for ``benchmarks/bench_replan.py``)."""
         moved = {j: math.hypot(dx, dy) for j, (dx, dy) in self.moved.items()}
         return {
             "enabled": enabled,
             "count": len(self.times_s),
             "reasons": dict(sorted(self.reasons.items())),
             "failures": self.failures,
-            "time_ms_median": statistics.median(ms) if ms else None,
-            "time_ms_max": max(ms) if ms else None,
             "shift_mm_max": 1e3 * max(self.shifts_m) if self.shifts_m else None,
             "footsteps_moved": len([j for j, d in moved.items() if d > 1e-3]),
             "footstep_move_m_max": max(moved.values()) if moved else 0.0,

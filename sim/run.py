@@ -71,7 +71,7 @@ def disturbance_list(sc: Any, extra: tuple = ()) -> tuple[tuple, list[str]]:
 
 
 #: whether ``heeltoe run`` replans in the loop unless told (--replan / --no-replan)
-REPLAN_DEFAULT = False
+REPLAN_DEFAULT = True
 
 
 def scenario_replan(sc: Any) -> Any:

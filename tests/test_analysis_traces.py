@@ -31,7 +31,8 @@ def test_measured_steps_match_the_plans(log):
     plan = classify_steps(r.t, r.contact, r.pitch, r.foot_x)
     assert [s.kind for s in plan] == [FLAT] * 4 and [s.kind for s in sim] == [FLAT] * 4
     assert [s.foot for s in sim] == [s.foot for s in plan] == ["right", "left"] * 2
-    assert [s.length_m for s in plan] == pytest.approx([0.2, 0.2, 0.2, 0.0], abs=1e-9)
+    # the reference's footsteps are the replanned ones, re-anchored on the measured feet
+    assert [s.length_m for s in plan] == pytest.approx([0.2, 0.2, 0.2, 0.0], abs=2e-3)
     for a, b in zip(sim, plan, strict=True):
         assert abs(a.liftoff_t - b.liftoff_t) < 0.05 and abs(a.touchdown_t - b.touchdown_t) < 0.05
 

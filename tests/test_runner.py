@@ -50,6 +50,8 @@ SUMMARY_KEYS = (
     "torque_saturation_pct",
     "torque_demand_peak",
     "torque_hf_share",
+    "disturbances",
+    "replan",
 )
 
 

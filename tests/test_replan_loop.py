@@ -1,0 +1,67 @@
+"""Replanning and pushes in the real loop (MuJoCo, Pinocchio, the QP), on one short walk.
+
+``talos_short`` (0.2 m steps) pushed forward for 0.1 s at 315 N (31.5 N s) in the middle of its
+second single support: tracked open loop the robot falls; replanning in the loop (footsteps
+moved, the touchdown taken when the swing foot meets the ground) it walks to the end. The
+same run checks what the push leaves in the summary, the per-tick records and the MCAP log.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import scenarios
+from planner.scenario import Disturbance, load_scenario
+from sim.log.mcap_log import read_log
+from sim.run import run_scenario
+from sim.runner import RunOptions, Simulation
+
+FORCE = (315.0, 0.0, 0.0)
+PUSH = Disturbance("push", None, 2.0, 0.1, FORCE)
+
+
+@pytest.fixture(scope="module")
+def short():
+    return load_scenario(scenarios.resolve("talos_short"))
+
+
+def test_the_push_fells_the_open_loop_walk(short) -> None:
+    from planner.plan import plan as make_plan
+    from sim.run import scenario_robot
+
+    opt = RunOptions(disturbances=(PUSH,), scenario_path=short.path, records=True)
+    sim = Simulation(make_plan(short), scenario_robot(short), short.sole, opt)
+    summary = sim.run(step_period_s=short.timing.ssp + short.timing.dsp)
+    assert summary["fell"] and summary["replan"]["enabled"] is False
+    # the push as applied: 100 ticks of the force on the upper torso, its impulse
+    pushed = np.array([r.push_force for r in sim.records])
+    assert np.count_nonzero(pushed.any(axis=1)) == 100
+    np.testing.assert_allclose(pushed.sum(axis=0) * sim.dt, (31.5, 0.0, 0.0), rtol=1e-12)
+    (entry,) = summary["disturbances"]
+    assert entry["body"] == "torso_2_link" and entry["ticks"] == 100
+    np.testing.assert_allclose(entry["impulse_Ns"], (31.5, 0.0, 0.0))
+
+
+def test_replanning_survives_the_push_and_logs_it(short, tmp_path) -> None:
+    path = tmp_path / "pushed.mcap"
+    summary = run_scenario(short, log=str(path), progress=False, pushes=(PUSH,), replan=True)
+    assert summary["ended"] == "completed", summary["fall_reason"]
+    rp = summary["replan"]
+    assert rp["enabled"] and rp["failures"] == 0
+    assert rp["reasons"].get("dcm", 0) >= 1  # the push was noticed
+    assert rp["footsteps_moved"] >= 1 and rp["footstep_move_m_max"] > 0.05
+    (entry,) = summary["disturbances"]
+    assert entry["t"] == 2.0 and entry["force"] == list(FORCE)
+    # the log has the force over the push's 100 ticks, at the pushed body's origin
+    log = read_log(path)
+    assert log.summary["disturbances"] == summary["disturbances"]
+    force, point = log.ts["push_force"], log.ts["push_point"]
+    on = force.any(axis=1)
+    assert np.count_nonzero(on) == 100
+    np.testing.assert_allclose(force[on], np.tile(FORCE, (100, 1)), atol=1e-9)
+    np.testing.assert_array_equal(point[~on], 0.0)
+    t = log.ts["t"][on]
+    assert t[0] == pytest.approx(2.0) and t[-1] == pytest.approx(2.099)
+    # the origin of torso_2_link: about a metre up, where the torso is
+    assert np.all((point[on, 2] > 0.9) & (point[on, 2] < 1.4))
