@@ -33,11 +33,12 @@ DEFAULT = (
 START, END = "<!-- walks-table:start -->", "<!-- walks-table:end -->"
 
 
-def walk(name: str) -> dict[str, Any]:
-    """The run summary of shipped scenario ``name``."""
+def walk(name: str, replan: bool | None = None) -> dict[str, Any]:
+    """The run summary of shipped scenario ``name`` (``replan``: as ``heeltoe run --replan`` /
+    ``--no-replan``; None: its default)."""
     from sim.run import run_scenario
 
-    return run_scenario(str(scenarios.path(name)), progress=False)
+    return run_scenario(str(scenarios.path(name)), progress=False, replan=replan)
 
 
 def row(name: str, s: dict[str, Any]) -> str:
@@ -50,9 +51,9 @@ def row(name: str, s: dict[str, Any]) -> str:
     )
 
 
-def table(names: tuple[str, ...], workers: int) -> list[str]:
+def table(names: tuple[str, ...], workers: int, replan: bool | None = None) -> list[str]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        summaries = list(pool.map(walk, names))
+        summaries = list(pool.map(walk, names, [replan] * len(names)))
     return [
         "| scenario | result | longest step | peak / mean km/h | ZMP RMS mm, sole (world) "
         "| weight RMS |",
@@ -66,11 +67,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("names", nargs="*", default=list(DEFAULT), help="shipped scenario names")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--update", metavar="FILE", help="replace the table in this Markdown file")
+    ap.add_argument(
+        "--no-replan",
+        action="store_true",
+        help="track the plans open loop (heeltoe run --no-replan)",
+    )
     args = ap.parse_args(argv)
     names = tuple(args.names)
     for n in names:
         scenarios.path(n)  # an unknown name fails before anything runs
-    lines = table(names, args.workers)
+    lines = table(names, args.workers, False if args.no_replan else None)
     print("\n".join(lines))
     if args.update:
         path = Path(args.update)

@@ -89,7 +89,7 @@ class ReplanParams:
             else pins it there, and the foot's toe-off and heel-strike pitch follow it.
         vel_prior_weight: weight (s/m^2, per second of phase) that draws each loaded foot's ZMP
             velocity to the old plan's: a support foot's pitch rate follows it (eq. (17)).
-        terminal_weight: factor of the terminal cost of a replan's stage 1 (over the
+        terminal_factor: factor of the terminal cost of a replan's stage 1 (over the
             scenario's ``terminal_weight``): with a push not yet absorbed, the terminal state
             and the ZMP bounds compete.
         min_final_s: a replan in the final double support (standing), or after the walk's
@@ -113,7 +113,7 @@ class ReplanParams:
     blend_s: float = 0.1
     prior_weight: float = 0.1
     vel_prior_weight: float = 1e-2
-    terminal_weight: float = 10.0
+    terminal_factor: float = 10.0
     min_final_s: float = 0.5
     max_shift: float = 0.15
     max_roll_deg: float = 5.0
@@ -366,8 +366,8 @@ def replan(
         active[:, 0] = False
     planner_settings = sc.planner
     params = com_zmp_params(planner_settings)
-    if p.terminal_weight != 1.0:
-        params = replace(params, terminal_weight=params.terminal_weight * p.terminal_weight)
+    if p.terminal_factor != 1.0:
+        params = replace(params, terminal_weight=params.terminal_weight * p.terminal_factor)
     traj = solve_com_zmp_from(
         steps,
         phases,

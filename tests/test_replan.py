@@ -82,7 +82,7 @@ def test_replan_without_free_footsteps_at_a_knot_is_the_plan() -> None:
     """No free footsteps, the offline terminal weight: the same problem over the same knots."""
     p0 = _plan("talos_heeltoe")
     for t0 in (0.0, 0.9, 2.2, 3.7):
-        r = replan(p0, plan_state(p0, t0), ReplanParams(adjust_steps=0, terminal_weight=1.0))
+        r = replan(p0, plan_state(p0, t0), ReplanParams(adjust_steps=0, terminal_factor=1.0))
         d = _compare(p0, r.plan, t0)
         assert d["com"] < 1e-6 and d["zmp_loaded"] < 1e-6, (t0, d)
         assert r.free == () and r.moved == ()

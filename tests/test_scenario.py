@@ -235,6 +235,10 @@ def test_docs_document_every_key_and_default():
     }
     for key, default in cost_keys().items():
         assert float(rows[f"`{key}`"][2]) == float(default), key
+    from planner.scenario import replan_keys
+
+    for key, default in replan_keys().items():
+        assert float(rows[f"`{key}`"][2]) == float(default), key
 
 
 @pytest.mark.parametrize(
