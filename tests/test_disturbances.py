@@ -77,3 +77,37 @@ def test_second_push_is_named_by_its_index() -> None:
     with pytest.raises(ScenarioError) as exc:
         parse_scenario(text, "pushed.toml")
     assert exc.value.field == "disturbances[1].duration"
+
+
+def test_unknown_body_is_one_line_where_the_model_is_known(tmp_path, capsys) -> None:
+    """heeltoe check builds the robot's MuJoCo model to check the pushed bodies; heeltoe run's
+    --push names its own field."""
+    from sim.cli import main
+
+    short = FLAT.replace('step_lengths = [0.2, 0.3, 0.3, 0.3, 0.3, 0.2, 0.0]',
+                         'step_lengths = [0.2, 0.0]')  # fmt: skip
+    path = tmp_path / "pushed.toml"
+    path.write_text(short + PUSH.replace("torso_2_link", "torso_3_link").replace("2.5", "1.0"))
+    assert main(["check", str(path)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"{path}: disturbances[0].body: unknown body 'torso_3_link'; allowed: " in line
+    assert "torso_2_link" in line and "base_link" in line
+    path.write_text(short)
+    assert main(["run", str(path), "--no-progress", "--push", "1.0,100,0,0,0.1,nobody"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--push: unknown body 'nobody'; allowed: " in line
+
+
+def test_push_argument() -> None:
+    from planner.errors import HeeltoeError
+    from sim.disturbance import parse_push
+
+    p = parse_push("2.5,0,150")
+    assert (p.kind, p.body, p.t, p.duration, p.force) == ("push", None, 2.5, 0.1, (0.0, 150.0, 0.0))
+    p = parse_push("1, -400, 0, 20, 0.05, arm_left_1_link")
+    assert (p.body, p.duration, p.force) == ("arm_left_1_link", 0.05, (-400.0, 0.0, 20.0))
+    for bad in ("2.5,0", "a,0,0", "1,2,3,4,5,6,7", "-1,0,0", "1,0,0,0,0", "1,0,0,0,0.1,",
+                "1,nan,0"):  # fmt: skip
+        with pytest.raises(HeeltoeError) as e:
+            parse_push(bad)
+        assert str(e.value).startswith("--push: ") and "\n" not in str(e.value)
