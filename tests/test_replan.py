@@ -3,14 +3,12 @@
 Stated tolerances (``pytest tests/test_replan.py -s`` prints the measured values):
 
 - replanning at a phase boundary or inside a single support from the plan's own state
-  reproduces the remaining plan within 0.25 mm (CoM), 2 mm (each loaded foot's ZMP times
-  its weight), 1 mm (sole positions) and 0.01 rad (pitch) on ``talos_flat`` and
-  ``talos_heeltoe`` (measured: 0.01-0.1 mm, 0.06-1.5 mm, 0.01-0.16 mm, 2.3 mrad). Inside a
-  phase the cut phase's ZMP velocities are re-optimised over what is left of it, and the
-  free footsteps move by under 0.6 mm: the remaining plan follows from those. Inside a
-  double support the next lift-off's toe-off rate is sensitive to that re-optimisation (up to
-  0.05-0.1 rad of swing pitch differ, ``talos_heeltoe``, ``paper_fig8``), so the loop
-  replans at phase boundaries and in single support;
+  reproduces the remaining plan within 0.25 mm (CoM), 0.5 mm (each loaded foot's ZMP times
+  its weight), 0.2 mm (sole positions) and 2 mrad (pitch) on ``talos_flat`` and
+  ``talos_heeltoe`` (measured: 0.11, 0.15-0.17, 0.001-0.03 mm, 0.4 mrad). Inside a phase the
+  cut phase's ZMP velocities are re-optimised over what is left of it, the free footsteps
+  move by a fraction of a millimetre and the replan weighs its terminal state 10 times more
+  (``terminal_factor``): the remaining plan follows from those;
 - without free footsteps and with the offline terminal weight a replan at a knot is the plan
   to 1e-6 m.
 """
@@ -73,9 +71,9 @@ def test_replan_from_the_plans_own_state_reproduces_it(name: str) -> None:
             worst[k] = max(worst.get(k, 0.0), v)
     print(name, {k: round(1e3 * v, 3) for k, v in worst.items()})
     assert worst["com"] < 2.5e-4
-    assert worst["zmp_loaded"] < 2e-3
-    assert worst["foot"] < 1e-3
-    assert worst["pitch"] < 0.01
+    assert worst["zmp_loaded"] < 5e-4
+    assert worst["foot"] < 2e-4
+    assert worst["pitch"] < 2e-3
 
 
 def test_replan_without_free_footsteps_at_a_knot_is_the_plan() -> None:
