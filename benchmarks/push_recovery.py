@@ -15,7 +15,8 @@ support (centred on its middle), double support (it starts with the double suppo
 that single support, 0.1 s long: all of it).
 
     python -W ignore benchmarks/push_recovery.py [--jobs 2] [--walks flat heeltoe]
-        [--impulses 10 20 40 60] [--out push_recovery.json]
+        [--impulses 10 20 40 60] [--replan off on] [--period S] [--no-dcm]
+        [--out push_recovery.json]
 
 Prints one row per walk, direction and timing: survived (``ok``) or the time of the fall, per
 impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
@@ -64,9 +65,16 @@ def run_case(case: dict) -> dict:
     f = case["impulse"] / DURATION_S
     dx, dy = DIRECTIONS[case["direction"]]
     push = Disturbance("push", None, t, DURATION_S, (f * dx, f * dy, 0.0))
+    from sim.replan import ReplanSchedule
+
+    schedule = ReplanSchedule(
+        period_s=case.get("period_s", 0.0),
+        dcm_error_m=ReplanSchedule.dcm_error_m if case.get("dcm", True) else 0.0,
+    )
     opt = RunOptions(
         controller=scenario_controller(sc),
         replan=scenario_replan(sc) if case["replan"] else None,
+        replan_schedule=schedule,
         disturbances=(push,),
         scenario_path=sc.path,
     )
@@ -97,10 +105,18 @@ def main() -> None:
     ap.add_argument("--impulses", nargs="+", type=float, default=[10.0, 20.0, 40.0, 60.0])
     ap.add_argument("--replan", nargs="+", default=["off", "on"], choices=["off", "on"])
     ap.add_argument("--out", help="write every run (case and summary) to this JSON file")
+    ap.add_argument(
+        "--period",
+        type=float,
+        default=0.0,
+        help="also replan every this many seconds of single support (s; 0: off)",
+    )
+    ap.add_argument("--no-dcm", action="store_true", help="no replans on the DCM error")
     a = ap.parse_args()
     cases = [
         {"walk": w, "scenario": WALKS[w][0], "ssp_index": WALKS[w][1], "direction": d,
-         "timing": tm, "impulse": imp, "replan": rp == "on"}
+         "timing": tm, "impulse": imp, "replan": rp == "on", "period_s": a.period,
+         "dcm": not a.no_dcm}
         for w in a.walks for d in a.directions for tm in a.timings for imp in a.impulses
         for rp in a.replan
     ]  # fmt: skip
