@@ -95,6 +95,10 @@ class ReplanParams:
         min_final_s: a replan in the final double support (standing), or after the walk's
             end, gives the robot at least this long to come to rest (s): the walk's end comes
             later.
+        anchor_landing: at a touchdown the anchor is the landing foot (the stance foot of the
+            single support to come) rather than the foot with the larger planned weight (the
+            trailing one). Off: replanning at touchdowns only with it gives a world-frame ZMP
+            RMS of 15.2 mm on ``talos_fast_hold`` (14.6 with the lift-off replans).
         max_shift: a measured anchor foot further than this from the plan (m), rolled by
             more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
             ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
@@ -115,6 +119,7 @@ class ReplanParams:
     vel_prior_weight: float = 1e-2
     terminal_factor: float = 10.0
     min_final_s: float = 0.5
+    anchor_landing: bool = False
     max_shift: float = 0.15
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
@@ -227,8 +232,13 @@ def touchdown_phases(phases: tuple[Phase, ...], t0: float) -> tuple[tuple[Phase,
     return tuple(out), k + 1, float(lead)
 
 
-def _anchor(sample: PlanSample, state: MeasuredState, phase: Phase) -> int | None:
-    """Index of the anchor foot (module docstring), or None."""
+def _anchor(
+    sample: PlanSample, state: MeasuredState, phase: Phase, landed: int | None = None
+) -> int | None:
+    """Index of the anchor foot (module docstring), or None. ``landed``: the foot that has
+    just touched down (a touchdown replan), the anchor when measured in contact."""
+    if landed is not None and state.contact[landed]:
+        return landed
     best, weight = None, -1.0
     for i in range(2):
         in_plan = phase.contact_r if i == 0 else phase.contact_l
@@ -290,7 +300,17 @@ def replan(
     first = phases[0]
 
     # frame: the anchor foot where it is measured
-    a = _anchor(old, state, first)
+    # at a touchdown (a double support starting now) the anchor is the landing foot: the
+    # stance foot of the single support to come
+    just_landed = None
+    at_start = abs(current.phases[k0].t_start - t0) < 2 * MIN_PHASE_LEFT_S
+    if p.anchor_landing and first.kind == "D" and at_start and k0 > 0:
+        swing = current.phases[k0 - 1].swing_foot if landed is None else None
+        if swing is not None:
+            just_landed = FOOTS.index(swing)
+    if landed is not None and p.anchor_landing:
+        just_landed = FOOTS.index(current.footsteps[landed].foot)
+    a = _anchor(old, state, first, just_landed)
     shift = np.zeros(3)
     if a is not None:
         j = first.foothold(FOOTS[a])

@@ -499,13 +499,18 @@ class _Validator:
         return tuple(steps)
 
     def replan(self, t: dict[str, Any]) -> tuple[tuple[str, float], ...]:
-        """``[replan]``: numbers >= 0 (integers >= 0 for integer fields) by field name."""
+        """``[replan]``: numbers >= 0 (integers >= 0 for integer fields, true / false for
+        switches) by field name."""
         keys = replan_keys()
         self.keys(t, "replan.", tuple(keys))
         out: list[tuple[str, float]] = []
         for key in sorted(t):
             name = f"replan.{key}"
-            if isinstance(keys[key], int) and not isinstance(keys[key], bool):
+            if isinstance(keys[key], bool):
+                if not isinstance(t[key], bool):
+                    self.fail(name, f"must be true or false, got {_show(t[key])}")
+                out.append((key, t[key]))
+            elif isinstance(keys[key], int):
                 v = t[key]
                 if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                     self.fail(name, f"must be an integer >= 0, got {_show(v)}")

@@ -183,6 +183,7 @@ BAD = {
     "negative replan value": (FIG8 + "\n[replan]\nblend_s = -0.1\n", "replan.blend_s"),
     "fractional adjust_steps": (FIG8 + "\n[replan]\nadjust_steps = 1.5\n",
                                 "replan.adjust_steps"),
+    "number switch": (FIG8 + "\n[replan]\nanchor_landing = 1\n", "replan.anchor_landing"),
     "replan not a table": (FIG8.split("[robot]")[0].replace('description', 'replan = true\n'
                            'description'), "replan"),  # fmt: skip
 }  # fmt: skip
@@ -238,7 +239,11 @@ def test_docs_document_every_key_and_default():
     from planner.scenario import replan_keys
 
     for key, default in replan_keys().items():
-        assert float(rows[f"`{key}`"][2]) == float(default), key
+        cell = rows[f"`{key}`"][2]
+        if isinstance(default, bool):
+            assert cell == str(default).lower(), key
+        else:
+            assert float(cell) == float(default), key
 
 
 @pytest.mark.parametrize(
