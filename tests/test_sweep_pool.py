@@ -59,6 +59,15 @@ base = "talos_short"
 "walk.initial_dsp" = 0.5
 "walk.final_dsp" = 0.4
 [[runs]]
+"walk.step_lengths" = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
+                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.0]
+                                                # 82 s simulated: far past the time limit
+[[runs]]
 "walk.step_lengths" = [0.15, 0.0]               # walks
 [[runs]]
 "planner.zmp_margin_y" = 0.07                   # wider than half the sole: the planner fails
@@ -66,32 +75,59 @@ base = "talos_short"
 "planner.l_flat" = 2.0                          # a 0.9 m flat-footed step: falls
 "walk.step_lengths" = [0.9, 0.0]
 [[runs]]
-"walk.step_lengths" = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
-                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2,
-                       0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.0]
-                                                # 33 s simulated: past the time limit
-[[runs]]
 "walk.step_lengths" = [0.2, 0.0]                # walks
 """
 
 
 def test_failed_fallen_and_timed_out_runs_are_rows_the_others_intact(tmp_path, capsys):
+    # one worker: the long walk comes first and takes the worker's first-run costs; the short
+    # walks after it took at most 7.5 s on a loaded host, the long one needs over 18 s idle
     sweep = write_sweep(tmp_path, FAILING, "failing.toml")
     out = tmp_path / "rows.csv"
-    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--timeout", "12",
+    code = cli_main(["sweep", str(sweep), "--out", str(out), "--workers", "1", "--timeout", "15",
                      "--no-progress"])  # fmt: skip
     assert code == 0
     assert "5 of 5 rows" in capsys.readouterr().out
     rows = read_rows(out)
     assert [r["run"] for r in rows] == [0, 1, 2, 3, 4]
-    ok0, err, fell, slow, ok4 = rows
+    slow, ok1, err, fell, ok4 = rows
     assert err["status"] == "error" and err["reason"].startswith("PlannerError: ZMP bounds")
     assert err["ended"] is None and err["zmp_rms_mm.all"] is None
     assert fell["status"] == "fell" and fell["fell"] is True
     assert fell["reason"] == fell["fall_reason"] and fell["reason"]
-    assert slow["status"] == "timeout" and slow["reason"] == "no result within 12 s"
-    assert slow["ended"] is None and slow["wall_s"] >= 12
-    for r in (ok0, ok4):
+    assert slow["status"] == "timeout" and slow["reason"] == "no result within 15 s"
+    assert slow["ended"] is None and slow["wall_s"] >= 15
+    for r in (ok1, ok4):
         assert r["status"] == "completed" and r["fell"] is False and r["zmp_rms_mm.all"] > 0
-    assert ok0["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
+    assert ok1["longest_step_m"] == 0.15 and ok4["longest_step_m"] == 0.2
     assert len(load_sweep(sweep).runs) == 5
+
+
+def test_a_worker_that_dies_is_a_crashed_row_and_is_replaced(tmp_path):
+    import multiprocessing as mp
+
+    from sim.sweep.pool import run_pool
+    from sim.sweep.task import Task
+
+    p = write_sweep(
+        tmp_path,
+        'base = "talos_short"\n[[runs]]\n"walk.step_lengths" = [0.15, 0.0]\n'
+        '[[runs]]\n"walk.ssp" = 0.7\n'  # the whole talos_short: 5.4 s simulated, still running
+        '[[runs]]\n"walk.step_lengths" = [0.2, 0.0]\n',
+        "three.toml",
+    )
+    runs = load_sweep(p).runs
+    results = {}
+
+    def on_result(task, result):
+        if not results:  # the first short run is done: kill every worker (the long run's too)
+            for child in mp.active_children():
+                child.kill()
+        results[task.index] = result
+
+    run_pool([Task(r.index, r.text, r.label) for r in runs], on_result, workers=2)
+    assert results[0]["status"] == "completed"
+    assert results[1]["status"] == "crashed"
+    assert results[1]["reason"] == "worker died (signal SIGKILL)"
+    assert results[2]["status"] == "completed"  # on a new worker
+    assert results[2]["stats"]["pid"] not in {results[0]["stats"]["pid"]}

@@ -9,6 +9,7 @@ from the paper stated in numbers. :func:`write_report` runs the sweeps that are 
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,19 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import HeeltoeError
+from planner.errors import HeeltoeError, ScenarioError
 from sim.analysis import figures
 from sim.analysis.gait import EARLY, FLAT, HEEL_OFF_DSP, HEEL_OFF_SSP, classify_steps
 from sim.sweep.execute import log_path
 from sim.sweep.spec import Sweep, load_sweep
 from sim.sweep.table import read_rows
 
-#: Experiments whose sweeps cannot be written yet, and why.
-PENDING = (
-    "Pushes: the largest impulse survived per direction and gait phase, flat contact and "
-    "heel-to-toe, with and without replanning; waits for the scenarios' `[[disturbances]]` "
-    "and replanning.",
-)
 #: The command that regenerates the whole document (run from the repository's root).
 COMMAND = "heeltoe report scenarios/sweeps/ --out docs/ --rerun --workers 2"
 SHORT_KIND = {FLAT: "flat", HEEL_OFF_DSP: "DSP", HEEL_OFF_SSP: "SSP", EARLY: "early"}
@@ -75,6 +70,8 @@ class Section:
     figure: Path
     table: str
     difference: str
+    #: the finding in a few words, for the summary table at the top
+    short: str = ""
 
 
 @dataclass(frozen=True)
@@ -84,6 +81,10 @@ class Experiment:
     claim: str
     needs_logs: bool
     analyse: Callable[[Context], Section]
+    #: the paper's claim in a few words, for the summary table at the top
+    paper_short: str = ""
+    #: what its sweep needs that may not exist yet (said when the sweep file is absent)
+    requires: str = ""
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -135,13 +136,13 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
     for L in lengths:
         cells = [f"{L:.2f}"]
         for g in gaits:
-            r = by_gait[g].get(L)
-            if r is None:
+            hit = by_gait[g].get(L)
+            if hit is None:
                 cells.append("-")
-            elif r["status"] == "completed":
-                cells.append(f"walks, {r['peak_speed_kmh']:.2f} km/h")
+            elif hit["status"] == "completed":
+                cells.append(f"walks, {hit['peak_speed_kmh']:.2f} km/h")
             else:
-                cells.append(outcome(r))
+                cells.append(outcome(hit))
         body.append(cells)
     best: dict[str, tuple[float | None, float | None, float | None]] = {}
     for g in gaits:
@@ -172,19 +173,58 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
         if lh is not None:
             diff += f" Heel-to-toe reaches {lh - ht_reach:+.2f} m against the paper's reach"
             diff += f" and {th - ht_speed:+.2f} km/h against its top speed." if th else "."
+    reasons = Counter(
+        re.sub(r"[0-9.]+ (m|deg) (below|beyond)", r"\2", str(r["reason"]))
+        for r in ctx.rows
+        if r["status"] == "fell"
+    )
+    if reasons:
+        diff += " The falls: " + ", ".join(f"{why} ({n})" for why, n in reasons.most_common()) + "."
+    if any(why.startswith("base height") for why in reasons):
+        from sim.runner import FallCriteria
+
+        standing = standing_base_height(robot)
+        fraction = FallCriteria().min_base_height_fraction
+        diff += (
+            f" A fall by base height is the base below {fraction:g} of its standing height "
+            f"(sim.runner.FallCriteria): {fraction * standing:.2f} m for {robot}, whose base "
+            f"stands {standing:.2f} m above its soles in its reference posture."
+        )
     if len(gaits) == 2 and best["flat contact"][0] is not None and best["heel-to-toe"][0]:
         gain = best["heel-to-toe"][0] - best["flat contact"][0]
         diff += f" Heel-to-toe adds {gain:+.2f} m of held step over flat contact"
         diff += " (the paper: +0.33 m)." if paper is not None else "."
-    return Section(_here(ctx), fig, table(["held step (m)", *gaits], body), diff)
+    short = "; ".join(
+        f"{g}: walks up to {_f(best[g][0], '.2f')} m"
+        + (f", {best[g][2]:.2f} km/h" if best[g][2] is not None else "")
+        for g in gaits
+    )
+    return Section(_here(ctx), fig, table(["held step (m)", *gaits], body), diff, short)
+
+
+def standing_base_height(robot_name: str) -> float:
+    """Height (m) of a robot's base above its soles in its reference posture (Pinocchio)."""
+    import pinocchio as pin
+
+    import models
+
+    robot = models.get_robot(robot_name)
+    model = models.build_pinocchio(robot)
+    q = models.reference_configuration(robot, model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    soles = [data.oMf[model.getFrameId(f.sole_frame)].translation[2] for f in robot.feet]
+    return float(q[2] - np.mean(soles))
 
 
 def _here(ctx: Context) -> str:
     n = len(ctx.rows)
     run_s = sum(r["wall_s"] or 0.0 for r in ctx.rows)
+    commits = sorted({str(r.get("commit")) for r in ctx.rows if r.get("commit")})
+    code = f"; code {', '.join(f'`{c}`' for c in commits)}" if commits else ""
     return (
         f"{ctx.sweep.description} ({n} runs of `{Path(ctx.sweep.base).name}`; "
-        f"{run_s / 60:.1f} min of run time in total)."
+        f"{run_s / 60:.1f} min of run time in total{code})."
     )
 
 
@@ -229,8 +269,8 @@ def analyse_gait(ctx: Context) -> Section:
     body = []
     for L in lengths_all:
         row = [f"{L:.1f}"]
-        for k in order:
-            c = cols[k].get(L)
+        for key in order:
+            c = cols[key].get(L)
             cell = ", ".join(f"{SHORT_KIND[x]} {n}" for x, n in sorted(c.items())) if c else "-"
             row.append(cell)
         body.append(row)
@@ -268,7 +308,8 @@ def analyse_gait(ctx: Context) -> Section:
     if falls:
         diff += " MuJoCo's steps are counted up to a fall: " + "; ".join(falls) + "."
     header = ["step (m)", *order]
-    return Section(_here(ctx), fig, table(header, body), diff)
+    short = f"heel-off in DSP: {dsp_plan} steps in the plan, {dsp_sim} in MuJoCo"
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 # ------------------------------------------------------------------------------ 3: sole shape
@@ -327,7 +368,10 @@ def analyse_sole(ctx: Context) -> Section:
         )
     header = ["sole", "result", "after heel contact: peak / RMS (mm)",
               "whole stance: peak / RMS (mm)", "heel contacts", "summary ZMP RMS (mm)"]  # fmt: skip
-    return Section(_here(ctx), fig, table(header, body), diff)
+    short = "ZMP x error peak after heel contact: " + ", ".join(
+        f"{k} {_f(m.after_contact_peak_mm)} mm" for k, m in metrics.items()
+    )
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 # ------------------------------------------------------------------------------ 4: knee
@@ -348,20 +392,23 @@ def analyse_knee(ctx: Context) -> Section:
             continue
         t0 = held[0].touchdown_t - 0.1
         t1 = max(s.touchdown_t or 0.0 for s in held) + 0.1
-        t, knee, contact = knee_trace(lg, "right")
-        kc = knee_cycles(t, knee, contact, t_range=(t0, t1))
-        if not kc.cycles_rad.shape[0]:
+        legs = [knee_cycles(*knee_trace(lg, foot), t_range=(t0, t1)) for foot in ("right", "left")]
+        cycles = np.concatenate([kc.cycles_rad for kc in legs])
+        if not cycles.shape[0]:
             continue
-        lo = float(np.mean(kc.liftoff_phase))
-        mn = float(np.degrees(np.mean(kc.min_near_liftoff_rad)))
+        phase = legs[0].phase
+        mean = cycles.mean(axis=0)
+        lo = float(np.mean(np.concatenate([kc.liftoff_phase for kc in legs])))
+        near = np.concatenate([kc.min_near_liftoff_rad for kc in legs])
+        mn = float(np.degrees(np.mean(near)))
         mins[(L, gait)] = mn
         style = "-" if L == held_all[-1] else "--"
-        curves.append((f"{gait}, {L:.1f} m", kc.phase, np.degrees(kc.mean_rad), lo, style))
+        curves.append((f"{gait}, {L:.1f} m", phase, np.degrees(mean), lo, style))
         body.append([f"{L:.1f}", gait, outcome(r), f"{mn:.1f}",
-                     f"{np.degrees(kc.mean_rad.min()):.1f}", f"{100 * lo:.0f}",
-                     str(kc.cycles_rad.shape[0])])  # fmt: skip
+                     f"{np.degrees(mean.min()):.1f}", f"{100 * lo:.0f}",
+                     str(cycles.shape[0])])  # fmt: skip
     fig = figures.knee_figure(
-        ctx.figure(), curves, "Right knee over the gait cycle (held steps, Talos)"
+        ctx.figure(), curves, "Knee over the gait cycle, both legs' held cycles (Talos)"
     )
     parts = []
     for L in held_all:
@@ -377,8 +424,110 @@ def analyse_knee(ctx: Context) -> Section:
         " heel-to-toe, much less near lift-off."
     )
     header = ["held step (m)", "gait", "result", "min knee near lift-off (deg)",
-              "min knee over the cycle (deg)", "lift-off (% of cycle)", "cycles"]  # fmt: skip
-    return Section(_here(ctx), fig, table(header, body), diff)
+              "min knee over the cycle (deg)", "lift-off (% of cycle)",
+              "cycles (both legs)"]  # fmt: skip
+    L = held_all[-1] if held_all else 0.0
+    a, b = mins.get((L, "flat contact")), mins.get((L, "heel-to-toe"))
+    short = f"min knee near lift-off at {L:.1f} m: flat {_f(a)} deg, heel-to-toe {_f(b)} deg"
+    return Section(_here(ctx), fig, table(header, body), diff, short)
+
+
+# ------------------------------------------------------------------------------ 6: pushes
+def push_direction(force: list[float]) -> str:
+    """forward / backward / left / right: the larger horizontal component's sign (world)."""
+    fx, fy = float(force[0]), float(force[1])
+    if abs(fx) >= abs(fy):
+        return "forward" if fx >= 0 else "backward"
+    return "left" if fy >= 0 else "right"
+
+
+def gait_phase(plan: Any, t: float, dt: float = 1e-3) -> str:
+    """``double support`` or ``single support, NN %`` of the plan at ``t`` (s)."""
+    phase = plan.sample(t).phase
+    if phase == "D":
+        return "double support"
+    start = t
+    while start - dt >= 0.0 and plan.sample(start - dt).phase == phase:
+        start -= dt
+    end = t
+    while end + dt <= plan.duration and plan.sample(end + dt).phase == phase:
+        end += dt
+    frac = (t - start) / max(end - start, dt)
+    return f"single support, {100 * frac:.0f} %"
+
+
+def analyse_pushes(ctx: Context) -> Section:
+    import tomllib
+
+    from planner.plan import plan as make_plan
+    from planner.scenario import parse_scenario
+    from sim.sweep.toml_write import dumps
+
+    plans: dict[str, Any] = {}
+    cells: dict[tuple[str, str], dict[str, list[tuple[float, bool, dict]]]] = {}
+    columns: list[str] = []
+    for r in ctx.rows:
+        run = ctx.sweep.runs[r["run"]]
+        doc = tomllib.loads(run.text)
+        (push,) = doc["disturbances"]
+        doc.pop("disturbances")
+        key = dumps(doc)
+        if key not in plans:  # the walk without its push: the plan the push meets
+            plans[key] = make_plan(parse_scenario(key, run.label))
+        force = push["force"]
+        impulse = float(np.linalg.norm(force)) * float(push.get("duration", 0.1))
+        where = (push_direction(force), gait_phase(plans[key], float(push["t"])))
+        loop = "replanning" if r.get("options.replan") else "open loop"
+        col = f"{gait_of(r, ctx.rows)}, {loop}"
+        if col not in columns:
+            columns.append(col)
+        cells.setdefault(where, {}).setdefault(col, []).append(
+            (impulse, r["status"] == "completed", r)
+        )
+    columns.sort()
+    best: dict[tuple[tuple[str, str], str], float] = {}
+    body = []
+    for where in sorted(cells):
+        row = [where[0], where[1]]
+        for col in columns:
+            pts = sorted(cells[where].get(col, []), key=lambda x: x[0])
+            ok = [i for i, survived, _ in pts if survived]
+            bad = [i for i, survived, _ in pts if not survived]
+            b = max(ok, default=0.0)
+            best[(where, col)] = b
+            text = f"{b:.0f} N s" if ok else "none"
+            if bad:  # every impulse it fell at (not always all above the largest walked)
+                text += " (falls at " + ", ".join(f"{x:.0f}" for x in sorted(set(bad))) + ")"
+            row.append(text)
+        body.append(row)
+    fig = figures.push_figure(
+        ctx.figure(),
+        [f"{d}, {p}" for d, p in sorted(cells)],
+        {c: [best[(w, c)] for w in sorted(cells)] for c in columns},
+    )
+    parts = []
+    for gait in ("flat contact", "heel-to-toe"):
+        o, rp = f"{gait}, open loop", f"{gait}, replanning"
+        if o in columns and rp in columns:
+            gains = [best[(w, rp)] - best[(w, o)] for w in cells]
+            better = sum(g > 0 for g in gains)
+            parts.append(
+                f"{gait}: replanning survives a larger push in {better} of {len(gains)} cases "
+                f"(median change {np.median(gains):+.0f} N s)"
+            )
+    for loop in ("open loop", "replanning"):
+        f, h = f"flat contact, {loop}", f"heel-to-toe, {loop}"
+        if f in columns and h in columns:
+            d = [best[(w, h)] - best[(w, f)] for w in cells]
+            parts.append(
+                f"{loop}: heel-to-toe against flat contact, median {np.median(d):+.0f} N s"
+            )
+    diff = "Here: " + "; ".join(parts) + ". The paper has no push experiment."
+    short = "; ".join(
+        f"{c}: median largest {np.median([best[(w, c)] for w in cells]):.0f} N s" for c in columns
+    )
+    header = ["push", "phase", *columns]
+    return Section(_here(ctx), fig, table(header, body), diff, short)
 
 
 EXPERIMENTS = (
@@ -389,6 +538,7 @@ EXPERIMENTS = (
         "steps; heel-to-toe walking reached 0.8 m steps and 4.6 km/h (Section 4).",
         False,
         lambda ctx: analyse_reach(ctx, (0.47, 0.8, 4.6)),
+        "flat contact fails at 0.47 m; heel-to-toe 0.8 m, 4.6 km/h",
     ),
     Experiment(
         "gait_types",
@@ -398,6 +548,7 @@ EXPERIMENTS = (
         "then to heel-off during single support.",
         True,
         analyse_gait,
+        "heel-off in DSP at DSP 0.2 s (Fig. 9b)",
     ),
     Experiment(
         "sole_shape",
@@ -407,6 +558,7 @@ EXPERIMENTS = (
         "from heel contact to mid-stance.",
         True,
         analyse_sole,
+        "much smaller ZMP spikes on the clothoid sole",
     ),
     Experiment(
         "knee_stretch",
@@ -416,6 +568,7 @@ EXPERIMENTS = (
         "near lift-off is significantly reduced.",
         True,
         analyse_knee,
+        "flat: knee almost straight near lift-off; heel-to-toe: much less",
     ),
     Experiment(
         "reach_g1",
@@ -425,6 +578,17 @@ EXPERIMENTS = (
         "0.88 m), so its steps are compared with its own flat-contact reach.",
         False,
         lambda ctx: analyse_reach(ctx, None),
+        "(no G1 in the paper)",
+    ),
+    Experiment(
+        "pushes",
+        "Pushes",
+        "Not in the paper. The largest push (impulse on the upper torso) survived per direction "
+        "and gait phase, flat contact against heel-to-toe, with and without replanning.",
+        False,
+        analyse_pushes,
+        "(no push experiment)",
+        "the scenarios' [[disturbances]] and replanning in the run loop (options.replan)",
     ),
 )
 
@@ -459,22 +623,32 @@ def write_report(
             raise ReportError(f"--only {name}: no such experiment; allowed: {', '.join(known)}")
     sections: list[str] = []
     missing: list[str] = []
+    summary: list[list[str]] = []
     for number, e in enumerate(EXPERIMENTS, start=1):
         sweep_file = Path(sweeps_dir) / f"{e.name}.toml"
         csv = results / f"{e.name}.csv"
         selected = not only or e.name in only
         if not sweep_file.exists():
-            missing.append(f"{number}. {e.title}: no sweep file `{sweep_file.name}` yet.")
+            needs = f" (it needs {e.requires})" if e.requires else ""
+            missing.append(f"{number}. {e.title}: no sweep file `{sweep_file.name}` yet{needs}.")
             continue
-        sweep = load_sweep(sweep_file)
+        try:
+            sweep = load_sweep(sweep_file)
+        except ScenarioError as exc:
+            if not e.requires:
+                raise
+            # written ahead of what it needs: not measured until the loader takes it
+            missing.append(f"{number}. {e.title}: it needs {e.requires}; here: {exc}")
+            continue
         logs_dir = logs / e.name
         if selected and (run or rerun):
-            complete = csv.exists() and len(read_rows(csv)) == len(sweep.runs)
+            ours = _rows_of(csv, sweep)  # None: no file, or another sweep's (or version's) rows
+            complete = ours is not None and ours == len(sweep.runs)
             have_logs = not e.needs_logs or all(
                 Path(log_path(logs_dir, r.index, len(sweep.runs))).exists() for r in sweep.runs
             )
             if rerun or not complete or not have_logs:
-                fresh = rerun or not have_logs
+                fresh = rerun or not have_logs or ours is None
                 say(f"running {sweep_file} ({len(sweep.runs)} runs) -> {csv}")
                 outcome = run_sweep(
                     sweep, csv, workers=workers, ray_address=ray_address, timeout_s=timeout_s,
@@ -493,12 +667,26 @@ def write_report(
         say(f"analysing {e.name}")
         s = e.analyse(ctx)
         sections.append(_section(number, e, s, sweep_file, out))
-    missing += [f"{len(EXPERIMENTS) + k + 1}. {p}" for k, p in enumerate(PENDING)]
-    doc = _document(sections, missing)
+        summary.append([str(number), f"[{e.title}](#{_anchor(number, e.title)})",
+                        e.paper_short, s.short])  # fmt: skip
+    doc = _document(sections, missing, summary)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.md"
     path.write_text(doc, encoding="utf-8")
     return path
+
+
+def _rows_of(csv: Path, sweep: Sweep) -> int | None:
+    """How many of ``sweep``'s rows ``csv`` holds; None when it does not exist or is not this
+    sweep's table (other runs or columns)."""
+    from sim.sweep.table import ResultTable, TableError
+
+    if not csv.exists():
+        return None
+    try:
+        return len(ResultTable(csv, sweep, resume=True).rows)
+    except TableError:
+        return None
 
 
 def _context(
@@ -506,6 +694,10 @@ def _context(
 ) -> Context:
     if not csv.exists():
         raise ReportError(f"{csv}: no rows for {e.name}; --run runs its sweep ({sweep_file})")
+    if _rows_of(csv, sweep) is None:
+        raise ReportError(
+            f"{csv}: not the rows of {sweep_file} as it is now; --rerun --only {e.name} runs it"
+        )
     rows = read_rows(csv)
     if len(rows) < len(sweep.runs):
         raise ReportError(f"{csv}: {len(rows)} of {len(sweep.runs)} rows; --run completes it")
@@ -534,10 +726,13 @@ def _section(number: int, e: Experiment, s: Section, sweep_file: Path, out: Path
     ])  # fmt: skip
 
 
-def _document(sections: list[str], missing: list[str]) -> str:
-    from sim.versions import git_info
+def _anchor(number: int, title: str) -> str:
+    """The GitHub-style anchor of the heading ``## <number>. <title>``."""
+    text = f"{number}. {title}".lower()
+    return re.sub(r"[^a-z0-9 _-]", "", text).replace(" ", "-")
 
-    commit = git_info().get("commit", "unavailable")
+
+def _document(sections: list[str], missing: list[str], summary: list[list[str]]) -> str:
     head = [
         "# Results: the paper's experiments as sweeps",
         "",
@@ -545,7 +740,7 @@ def _document(sections: list[str], missing: list[str]) -> str:
         "(do not edit by hand). Every number below comes from the sweep named in its section; "
         f"all of them are regenerated by `{COMMAND}` (see docs/scenarios.md for sweep files).",
         "",
-        f"Code: commit `{commit[:12]}`.",
+        table(["", "experiment", "the paper", "here"], summary),
     ]
     if missing:
         head += ["", "Not measured yet:", "", *[f"- {m}" for m in missing]]

@@ -35,6 +35,7 @@ class Task:
         label: the path the run's scenario reports (``<sweep>#<index>``).
         log: MCAP file to write, or None.
         timeout_s: time limit of the run (wall, s), or None.
+        options: keyword arguments of ``run_scenario`` (the sweep's ``options.*``).
     """
 
     index: int
@@ -42,6 +43,8 @@ class Task:
     label: str
     log: str | None = None
     timeout_s: float | None = None
+    #: keyword arguments of ``run_scenario`` (the sweep's ``options.*``)
+    options: tuple[tuple[str, Any], ...] = ()
 
 
 class RunTimeoutError(HeeltoeError):
@@ -56,7 +59,13 @@ def worker_setup() -> None:
     from sim import model_cache
 
     model_cache.enable()
-    import sim.run  # noqa: F401  (the heavy imports, once)
+    # the imports run_scenario makes on first use (scipy.signal alone ~1 s), once per worker
+    import control.qp  # noqa: F401
+    import planner.plan  # noqa: F401
+    import sim.controller_config  # noqa: F401
+    import sim.log.mcap_log  # noqa: F401
+    import sim.run  # noqa: F401
+    import sim.runner  # noqa: F401
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -72,7 +81,7 @@ def run_task(task: Task) -> dict[str, Any]:
     try:
         with timer:
             sc = parse_scenario(task.text, task.label)
-            summary = run_scenario(sc, log=task.log, progress=False)
+            summary = run_scenario(sc, log=task.log, progress=False, **dict(task.options))
         out["summary"] = summary
         if summary["fell"]:
             out["status"], out["reason"] = "fell", summary["fall_reason"]
@@ -94,7 +103,42 @@ def run_task(task: Task) -> dict[str, Any]:
     else:
         out["setup_s"] = None
     out["stats"] = {"pid": os.getpid(), "model_builds": model_cache.builds}
+    out["commit"] = code_commit()
     return out
+
+
+_commit: str | None = None
+
+
+#: What counts as the code for ``code_commit``'s ``+`` (not the docs a sweep writes).
+CODE_PATHS = ("planner", "control", "sim", "models", "scenarios", "pyproject.toml")
+
+
+def code_commit() -> str:
+    """The git commit of the heeltoe code in this process, ``+`` when its packages had
+    uncommitted changes (results written into docs/ do not count); "unavailable" for an
+    installed wheel. Looked up once per process."""
+    global _commit
+    if _commit is None:
+        import subprocess
+        from pathlib import Path
+
+        from sim.versions import git_info
+
+        g = git_info()
+        _commit = g["commit"][:12]
+        if g["commit"] != "unavailable":
+            root = Path(__file__).resolve().parents[2]
+            try:
+                st = subprocess.run(
+                    ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no",
+                     "--", *CODE_PATHS],
+                    capture_output=True, text=True, timeout=5,
+                )  # fmt: skip
+                _commit += "+" if st.stdout.strip() else ""
+            except (OSError, subprocess.SubprocessError):
+                pass
+    return _commit
 
 
 def one_line(text: str, limit: int = 300) -> str:
