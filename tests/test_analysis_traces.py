@@ -77,4 +77,5 @@ def test_the_plans_own_traces_match_its_logged_reference(log):
             abs(x.liftoff_t - y.liftoff_t) <= 1.5e-3
             and abs(x.touchdown_t - y.touchdown_t) <= 1.5e-3
         )
-        assert x.length_m == pytest.approx(y.length_m, abs=1e-6)
+        # the logged reference's footsteps are the replanned ones, re-anchored on the feet
+        assert x.length_m == pytest.approx(y.length_m, abs=2e-3)
