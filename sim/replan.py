@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from planner.errors import PlannerError
 from planner.lipm import G
@@ -133,27 +134,28 @@ class LoopReplanner:
         self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
 
     def _timing(self, plan: Any) -> None:
-        """Touchdown and lift-off ticks, and the single supports, of ``plan``'s phases."""
+        """Touchdown and lift-off ticks, and the single supports, of ``plan``'s phases; a
+        table of the single support (index into ``_ssp``, or -1) of every tick."""
         dt, sc = self.sim.dt, self.schedule
         self._touchdown: set[int] = set()
         self._liftoff: set[int] = set()
         self._ssp: list[tuple[int, int, int]] = []  # [lift-off, touchdown) ticks, swing foot
+        self._end = int(round(plan.duration / dt)) - 1
+        self._ssp_at = np.full(max(self._end + 2, 1), -1, dtype=np.int64)
         for ph in plan.phases:
             if ph.kind == "D":
                 continue
             k0, k1 = int(round(ph.t_start / dt)), int(round(ph.t_end / dt))
+            self._ssp_at[max(k0, 0) : max(k1, 0)] = len(self._ssp)
             self._ssp.append((k0, k1, 0 if ph.swing_foot == "right" else 1))
             if sc.liftoff:
                 self._liftoff.add(k0)
             if sc.touchdown:
                 self._touchdown.add(k1)
-        self._end = int(round(plan.duration / dt)) - 1
 
     def _in_ssp(self, k: int) -> tuple[int, int, int] | None:
-        for ssp in self._ssp:
-            if ssp[0] <= k < ssp[1]:
-                return ssp
-        return None
+        i = int(self._ssp_at[k]) if 0 <= k < self._ssp_at.size else -1
+        return self._ssp[i] if i >= 0 else None
 
     def due(self, k: int) -> str | None:
         """Why tick k replans (``"touchdown"``, ``"liftoff"``, ``"early touchdown"``,
@@ -197,19 +199,15 @@ class LoopReplanner:
         ``com_vel``: the controller's measured CoM; the reference taken relative to the
         measured support feet, as the controller does) and flag a replan when the DCM's is
         large."""
-        w, a = self._omega, self._alpha
         xpos = self.sim._site_arrays[1]
         r, l_ = self.sim._site_ids
-        wr, wl = sample.w_r, sample.w_l
-        pr, pl = xpos[r], xpos[l_]
-        e, c = self.dcm_error, self.com_error
-        for i in range(2):
-            feet = wr * (pr[i] - sample.foot_r_pos[i]) + wl * (pl[i] - sample.foot_l_pos[i])
-            dp = com[i] - sample.com[i] - feet
-            c[i] += a * (dp - c[i])
-            e[i] += a * (dp + (com_vel[i] - sample.com_vel[i]) / w - e[i])
+        e2 = _filter_errors(
+            self.dcm_error, self.com_error, com, com_vel, sample.com, sample.com_vel,
+            xpos[r], xpos[l_], sample.foot_r_pos, sample.foot_l_pos, sample.w_r, sample.w_l,
+            self._omega, self._alpha,
+        )  # fmt: skip
         lim = self.schedule.dcm_error_m
-        self._dcm_flag = lim > 0.0 and e[0] * e[0] + e[1] * e[1] > lim * lim
+        self._dcm_flag = lim > 0.0 and e2 > lim * lim
 
     def measured_state(self, t: float) -> MeasuredState:
         """The planner's view of the robot at time t (module docstring)."""
@@ -265,6 +263,20 @@ class LoopReplanner:
         self.dcm_error -= _shrink(self.dcm_error, self.schedule.dcm_deadband_m)
         self.com_error -= _shrink(self.com_error, self.schedule.com_deadband_m)
         return r
+
+
+@njit(cache=True)
+def _filter_errors(e, c, com, com_vel, com_ref, com_vel_ref, pr, pl, pr_ref, pl_ref, wr, wl, w, a):
+    """One tick of :meth:`LoopReplanner.watch`: the CoM (``c``) and DCM (``e``) errors (2,),
+    measured minus reference relative to the measured support feet (weights ``wr``, ``wl``
+    of the sole positions' offsets from the reference's), low-pass filtered with gain ``a``
+    in place; returns the DCM error's squared length."""
+    for i in range(2):
+        feet = wr * (pr[i] - pr_ref[i]) + wl * (pl[i] - pl_ref[i])
+        dp = com[i] - com_ref[i] - feet
+        c[i] += a * (dp - c[i])
+        e[i] += a * (dp + (com_vel[i] - com_vel_ref[i]) / w - e[i])
+    return e[0] * e[0] + e[1] * e[1]
 
 
 def _shrink(e: np.ndarray, band: float) -> np.ndarray:
