@@ -51,10 +51,9 @@ class TickRecord:
         tau_applied: (n_joints,) torques applied to MuJoCo at this tick (N m).
         qp_status: ``"solved"``, ``"infeasible"`` or ``"error"``.
         qp_solve_time_s: wall-clock time of the inverse-dynamics QP solve (s).
-        push_force: (3,) external force pushing the robot (N, world frame); zeros when no
-            push acts.
-        push_point: (3,) where it acts: the pushed body's origin (m, world frame); zeros when
-            no push acts.
+        push_force: (3,) the push acting during this tick (N, world; the sum of the pushes
+            of ``[[disturbances]]`` / ``--push``), zeros when none.
+        push_point: (3,) where it acts: the pushed body's origin (m, world), zeros when none.
     """
 
     t: float

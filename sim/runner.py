@@ -38,11 +38,15 @@ from control.ik import frame_chain
 from control.pd import DelayedDrive
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
+from planner.replan import ReplanParams
+from planner.scenario import Disturbance
 from sim import model_cache
 from sim.contact import ContactMeasure
 from sim.convert import JointMap, base_from_imu
+from sim.disturbance import Pushes
 from sim.progress import Progress
 from sim.record import TickRecord
+from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats
 from sim.summary import RunTrace, summarize
 from sim.torque_stats import TorqueTrace, group_columns
 
@@ -72,6 +76,14 @@ class RunOptions:
     records: bool = False  # keep every TickRecord in memory (tests)
     #: whole-body correction of the plan's CoM before the run (iterations 0: the plan as is)
     dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
+    #: replanning in the loop (sim.replan): the planner's settings, None: the plan as made
+    replan: ReplanParams | None = None
+    replan_schedule: ReplanSchedule = field(default_factory=ReplanSchedule)
+    #: pushes (sim.disturbance), the error field of each (default ``disturbances[i].body``)
+    #: and the scenario file they came from
+    disturbances: tuple[Disturbance, ...] = ()
+    disturbance_fields: tuple[str, ...] = ()
+    scenario_path: str = "<scenario>"
 
 
 def foot_pitch(R: np.ndarray) -> float:
@@ -199,6 +211,11 @@ class Simulation:
         self.torques = TorqueTrace.allocate(n_ticks, self.jmap.n_joints)
         self._torque_columns = group_columns(robot.joint_groups, tuple(self.pin_model.names[2:]))
         self.records: list[TickRecord] = []
+        fields = list(opt.disturbance_fields) or None
+        self.pushes = Pushes(mjm, robot, opt.disturbances, opt.scenario_path, fields)
+        self.replanner = None if opt.replan is None else LoopReplanner(
+            self, opt.replan, opt.replan_schedule
+        )  # fmt: skip
         say("the robot settles on its soles")
         self._init_state()
 
@@ -265,6 +282,11 @@ class Simulation:
         """Advance one control period; returns the tick's record (or None when not kept)."""
         d, mjm = self.mj_data, self.mj_model
         clock = time.perf_counter
+        replanner = self.replanner
+        if replanner is not None:
+            why = replanner.due(self.k)
+            if why is not None:
+                replanner.run(self.k, why)
         t0 = clock()
         t = self.k * self.dt
         s = self.plan.sample(min(t, self._plan_duration))
@@ -273,8 +295,11 @@ class Simulation:
         t2 = clock()
         out = self.controller.step(s, q, v, gyro, self._contact_meas)
         t3 = clock()
+        if replanner is not None:
+            replanner.watch(s, self.controller.com_meas, self.controller.com_vel_meas)
         applied = self.drive.push(out.tau)
         self.jmap.write_ctrl(self._ctrl, applied)
+        self.pushes.apply(self.k, d)
         mujoco.mj_step(mjm, d)
         t4 = clock()
         self.last_output = out
@@ -353,6 +378,8 @@ class Simulation:
             tau_applied=applied,
             qp_status=out.qp_status,
             qp_solve_time_s=out.qp_solve_time_s,
+            push_force=self.pushes.force.copy(),
+            push_point=self.pushes.point.copy(),
         )
         if self.options.records:
             self.records.append(rec)
@@ -461,4 +488,7 @@ class Simulation:
             step_period_s=step_period_s,
         )
         summary.update(self.torques.summary(self.k, self.dt, self.tau_limit, self._torque_columns))
+        summary["disturbances"] = self.pushes.summary()
+        rp = self.replanner
+        summary["replan"] = (rp.stats if rp is not None else ReplanStats()).summary(rp is not None)
         return summary

@@ -106,6 +106,12 @@ def test_explicit_footsteps_and_frozen():
         sc.planner = None  # type: ignore[misc]
 
 
+def test_replan_overrides():
+    sc = parse_scenario(FIG8 + "\n[replan]\nadjust_steps = 3\nmax_width = 0.35\n")
+    assert sc.replan == (("adjust_steps", 3), ("max_width", 0.35))
+    assert parse_scenario(FIG8).replan == ()
+
+
 def test_cost_weights_reach_stage_1():
     text = FIG8.replace("swing_pitch_order = 5", "swing_pitch_order = 5\nreg_zmp = 0.003\n"
                         "max_iterations = 7")  # fmt: skip
@@ -173,6 +179,13 @@ BAD = {
                            FOOTSTEPS_TEXT), "footsteps"),
     "timing unknown key": (_sub("ssp = 0.6", "ssp = 0.6\ntsp = 0.1", FOOTSTEPS_TEXT),
                            "timing.tsp"),
+    "unknown replan key": (FIG8 + "\n[replan]\nstep_weigth = 3\n", "replan.step_weigth"),
+    "negative replan value": (FIG8 + "\n[replan]\nblend_s = -0.1\n", "replan.blend_s"),
+    "fractional adjust_steps": (FIG8 + "\n[replan]\nadjust_steps = 1.5\n",
+                                "replan.adjust_steps"),
+    "number switch": (FIG8 + "\n[replan]\nanchor_landing = 1\n", "replan.anchor_landing"),
+    "replan not a table": (FIG8.split("[robot]")[0].replace('description', 'replan = true\n'
+                           'description'), "replan"),  # fmt: skip
 }  # fmt: skip
 
 
@@ -223,6 +236,14 @@ def test_docs_document_every_key_and_default():
     }
     for key, default in cost_keys().items():
         assert float(rows[f"`{key}`"][2]) == float(default), key
+    from planner.scenario import replan_keys
+
+    for key, default in replan_keys().items():
+        cell = rows[f"`{key}`"][2]
+        if isinstance(default, bool):
+            assert cell == str(default).lower(), key
+        else:
+            assert float(cell) == float(default), key
 
 
 @pytest.mark.parametrize(
