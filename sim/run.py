@@ -184,7 +184,7 @@ def run_scenario(
                 step_period_s=sc.timing.ssp + sc.timing.dsp,
             )
             summary.update(res)
-        except Exception:
+        except BaseException:  # an error, or a sweep's time limit (sim.sweep.task)
             if logger is not None:
                 logger.close({**summary, "ended": "error"})
                 logger = None

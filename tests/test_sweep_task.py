@@ -63,3 +63,29 @@ def test_time_limit_and_errors_are_statuses(tmp_path):
     err = run_task(Task(1, bad.text, bad.label))
     assert err["status"] == "error" and err["reason"].startswith("PlannerError: ZMP bounds")
     assert "\n" not in err["reason"] and err["stats"]["model_builds"] >= 0
+
+
+COMPILED = """
+import sys
+from numba.core.registry import CPUDispatcher
+from sim.sweep.task import compile_kernels
+compile_kernels()
+loop = ("control", "sim", "planner", "models")
+found = [(m, v) for m, mod in list(sys.modules.items()) if m.split(".")[0] in loop
+         for v in vars(mod).values() if isinstance(v, CPUDispatcher) and v.__module__ == m]
+# a kernel that only others call is compiled into its callers: count the ones called from Python
+print(len(found), sum(1 for _, v in found if v.overloads or v._cache_hits or v._cache_misses))
+"""
+
+
+def test_a_workers_warm_up_compiles_every_kernel_the_loop_calls(tmp_path):
+    # a fresh numba cache: every kernel compiles in the warm-up, none later under a time limit
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    out = subprocess.run([sys.executable, "-W", "ignore", "-c", COMPILED], env=env,
+                         capture_output=True, text=True, check=True).stdout.split()  # fmt: skip
+    total, compiled = map(int, out)
+    assert total >= 30 and compiled == total

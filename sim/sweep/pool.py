@@ -154,6 +154,11 @@ def run_pool(tasks: Sequence[Task], on_result: OnResult, workers: int | None = N
                 elif kind == "result" and w.task is not None:
                     task, w.task = w.task, None
                     on_result(task, payload)
+                    if payload.get("status") == "timeout":
+                        # stopped half-way (a model being cached, a kernel being compiled):
+                        # a fresh worker takes the next run
+                        w.stop()
+                        pool[i] = _Worker(ctx)
                 elif kind == "died":
                     # its run (if any) is a crashed row; a new worker takes its place
                     lost, was_ready = w.task, w.ready

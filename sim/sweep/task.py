@@ -8,7 +8,9 @@ a walk that falls is ``status = "fell"`` with the fall as its reason, an excepti
 
 The time limit is enforced twice: here with an interval timer (``SIGALRM``) that raises
 :class:`RunTimeoutError` in the run (again every second, in case a caller swallowed it), and by the
-executor, which kills a worker that has not answered a few seconds after that.
+executor, which kills a worker that has not answered a few seconds after that. A pool worker
+whose run timed out is replaced either way: the run may have been stopped half-way through
+building a cached model or compiling a kernel, which the worker's later runs would reuse.
 """
 
 from __future__ import annotations
@@ -18,8 +20,6 @@ import signal
 import time
 from dataclasses import dataclass
 from typing import Any
-
-from planner.errors import HeeltoeError
 
 #: Seconds the executor waits past a run's time limit before it kills the worker.
 HARD_KILL_GRACE_S = 10.0
@@ -47,8 +47,12 @@ class Task:
     options: tuple[tuple[str, Any], ...] = ()
 
 
-class RunTimeoutError(HeeltoeError):
-    """The run went past its time limit."""
+class RunTimeoutError(BaseException):
+    """The run went past its time limit.
+
+    A ``BaseException`` like ``KeyboardInterrupt``: the handlers that turn a failure into a
+    result (a QP back end's error, a replan that fails) must not swallow it, nor may numba's
+    compiler when the limit falls inside a kernel's first compilation."""
 
 
 def worker_setup() -> None:
@@ -66,6 +70,36 @@ def worker_setup() -> None:
     import sim.log.mcap_log  # noqa: F401
     import sim.run  # noqa: F401
     import sim.runner  # noqa: F401
+
+    compile_kernels()
+
+
+#: the walk whose first ticks compile the loop's numba kernels in a new worker
+WARM_UP_SCENARIO = "talos_short"
+
+
+def compile_kernels(ticks: int = 5) -> None:
+    """Compile (or load from numba's cache) the control loop's kernels before any run's time
+    limit starts: plan :data:`WARM_UP_SCENARIO`, build its simulation and step ``ticks``
+    ticks. The kernels' types do not depend on the robot, so one walk serves every sweep; a
+    first compilation takes seconds, and one stopped by a time limit breaks the kernel for
+    the rest of the process."""
+    import scenarios
+    from planner.plan import plan
+    from planner.scenario import load_scenario
+    from sim.controller_config import scenario_controller
+    from sim.run import dynamics_filter_params, scenario_replan, scenario_robot
+    from sim.runner import RunOptions, Simulation
+
+    sc = load_scenario(scenarios.resolve(WARM_UP_SCENARIO))
+    options = RunOptions(
+        controller=scenario_controller(sc),
+        dynamics_filter=dynamics_filter_params(None),
+        replan=scenario_replan(sc),
+    )
+    sim = Simulation(plan(sc), scenario_robot(sc), sc.sole, options)
+    for _ in range(ticks):
+        sim.step()
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -92,8 +126,11 @@ def run_task(task: Task) -> dict[str, Any]:
     except RunTimeoutError:
         out["status"], out["reason"] = "timeout", f"no result within {task.timeout_s:g} s"
     except Exception as exc:  # a failed run is a row, not the end of the sweep
-        out["status"] = "error"
-        out["reason"] = one_line(f"{type(exc).__name__}: {exc}")
+        if timer.fired:  # the limit struck code that turned it into another error
+            out["status"], out["reason"] = "timeout", f"no result within {task.timeout_s:g} s"
+        else:
+            out["status"] = "error"
+            out["reason"] = one_line(f"{type(exc).__name__}: {exc}")
     wall = time.perf_counter() - t0
     out["wall_s"] = round(wall, 3)
     s = out["summary"]
@@ -156,8 +193,10 @@ class _Timer:
         self.seconds = seconds
         self.previous: Any = None
         self.armed = False
+        self.fired = False
 
     def _fire(self, signum: int, frame: Any) -> None:
+        self.fired = True
         raise RunTimeoutError(f"no result within {self.seconds:g} s")
 
     def __enter__(self) -> _Timer:
