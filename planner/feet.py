@@ -20,6 +20,20 @@ dphi/dd * d_dot) and the start of the next; then
 d = phi^-1(phi) and p''(d). The contact point p~(d) is the sole's lowest point, so the swing
 sole's lowest point is exactly at the footbase height (never below the ground).
 
+Where the swing pitch crosses zero (from toe-off to heel strike) the lowest point jumps from
+the toe end of the flat section to its heel end: the sole frame's position stays continuous
+but its vertical velocity steps by (l_toe + l_heel) times the pitch rate (12.5 cm/s in
+``talos_heeltoe``, 17.7 cm/s in ``talos_fast_hold``), which the whole-body controller follows
+in one tick. With
+``swing_pivot_blend_s`` = w > 0 the offset is instead a blend of the foot pitched about the
+toe end and about the heel end, ``p'' = (1 - b) p''_toe(phi) + b p''_heel(phi)``, with b
+rising from 0 to 1 along :func:`planner.blend.rise` over [t_c - h, t_c + h] about the
+crossing t_c, h = min(w/2, half the time to lift-off and to touchdown): the velocity is then
+continuous. Inside that window the lowest sole point is below the footbase by at most
+b |phi| (l_toe + l_heel) (0.3 mm in ``talos_heeltoe``, 0.4 mm in ``talos_fast_hold``, where
+the footbase is 1-4 cm up; ``benchmarks/swing_pivot.py`` prints both figures);
+everywhere else the geometry is the Appendix's. w = 0 switches at once.
+
 Velocities are analytic. Rolling without slip (the contact point does not move along the
 footbase x axis) makes dp''/dt depend on the pitch rate only:
 
@@ -50,7 +64,7 @@ from planner.blend import fade, rise
 from planner.errors import PlannerError
 from planner.footsteps import FOOTS, Footstep, rot_z
 from planner.phases import Phase, phase_index
-from planner.sole import SoleProfile
+from planner.sole import SoleProfile, rot_xz
 
 SWING_PITCH_ORDERS = (3, 5)
 #: ``swing_ramp_fraction`` of the paper's cycloid, eq. (15)
@@ -265,6 +279,24 @@ def _swing_progress_and_height(s: np.ndarray, ramp: float) -> tuple[np.ndarray, 
     return c_h, c_v, dc_h, dc_v
 
 
+def _pivot_offset(
+    sole: SoleProfile, d: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(p'', dp''/dt) (..., 2): the sole frame in the footbase x-z plane with the sole point
+    p~(d) on the footbase and the foot at pitch phi (Appendix: p'' = [d, 0] - R(phi) p~(d),
+    rolling or about a fixed point of the flat section alike)."""
+    pt = sole.contact_point(d)
+    off = np.stack([d, np.zeros_like(d)], -1) - np.einsum("...ij,...j->...i", rot_xz(phi), pt)
+    return off, _offset_rate(pt, phi, phi_dot)
+
+
+def _offset_rate(pt: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
+    """dp''/dt = -(d R(-phi) / d phi) p~ phi_dot (..., 2), for a fixed or rolling p~ (..., 2)."""
+    cph, sph = np.cos(phi), np.sin(phi)
+    px, pz = pt[..., 0], pt[..., 1]
+    return np.stack([sph * px - cph * pz, cph * px + sph * pz], -1) * phi_dot[..., None]
+
+
 def _polynomial(coef: np.ndarray, s: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
     """sum_n c_n s^n and its time derivative (s = t / T) for coefficients (..., 6)."""
     n = np.arange(6)
@@ -299,6 +331,9 @@ class FootTrajectories:
             this range (the eq. (20) range of its pitch limits): where stage 1 could not keep
             the ZMP inside its bounds (a replan after a push too large to absorb), the foot
             does not follow it onto an arbitrary pitch. None: eq. (17) unclipped.
+        swing_pivot_blend_s: width (s) of the blend of the swing foot's pivot from the toe
+            end to the heel end of the flat section where its pitch crosses zero (module
+            docstring); 0 switches at once.
     """
 
     def __init__(
@@ -316,6 +351,7 @@ class FootTrajectories:
         first_swing: SwingContinuation | None = None,
         support_start: tuple[ArrayLike, ArrayLike, float] | None = None,
         d_limits: ArrayLike | None = None,
+        swing_pivot_blend_s: float = 0.0,
     ) -> None:
         swing_progress(0.0, swing_ramp_fraction)  # validates it
         self.swing_ramp_fraction = float(swing_ramp_fraction)
@@ -420,6 +456,15 @@ class FootTrajectories:
             rate1 = float(sole.dphi_dd(d1)) * r1
             corr = SwingCorrection(float(t_knots[0]), base1 - end, phi1 - phi_end, rate1 - rate_end)
             self.first_swing = first_swing.corrected(corr)
+        # where each swing's pitch crosses zero from toe-down to toe-up: the pivot's blend
+        if not (math.isfinite(swing_pivot_blend_s) and swing_pivot_blend_s >= 0.0):
+            raise PlannerError(f"swing_pivot_blend_s: {swing_pivot_blend_s!r}; must be >= 0 s")
+        self.swing_pivot_blend_s = float(swing_pivot_blend_s)
+        self._pivot_tc = np.full((N, 2), np.nan)
+        self._pivot_h = np.zeros((N, 2))
+        if swing_pivot_blend_s > 0.0:
+            for k, i in zip(*np.nonzero(swing), strict=True):
+                self._pivot_window(int(k), int(i))
         # a replanned first phase: each support foot's d starts at the given value and rate
         # and fades into eq. (17) over a window (planner.blend.fade)
         self._start = None
@@ -430,6 +475,30 @@ class FootTrajectories:
             e1 = np.nan_to_num(np.asarray(rate_start, dtype=float) - self._dd[0])
             if h > 0.0:
                 self._start = (h, np.where(swing[0], 0.0, e0), np.where(swing[0], 0.0, e1))
+
+    def _swing_pitch(self, k: int, i: int, t: np.ndarray) -> np.ndarray:
+        """Pitch (rad) at times t of foot i's swing in phase k."""
+        if k == 0 and self.first_swing is not None:
+            return self.first_swing.evaluate(t)[4]
+        return _polynomial(self._coef[k, i], (t - self._t0[k]) / self._tau[k], self._tau[k])[0]
+
+    def _pivot_window(self, k: int, i: int) -> None:
+        """The crossing t_c and half-width h of the pivot's blend in the swing (k, i): the
+        first sign change of the pitch from > 0 to <= 0 inside the swing (bisected), if any."""
+        t0, t1 = float(self._t0[k]), float(self._t0[k] + self._tau[k])
+        t = np.linspace(t0, t1, 201)
+        phi = self._swing_pitch(k, i, t)
+        down = np.nonzero((phi[:-1] > 0.0) & (phi[1:] <= 0.0))[0]
+        if not len(down):
+            return
+        a, b = float(t[down[0]]), float(t[down[0] + 1])
+        for _ in range(40):
+            m = 0.5 * (a + b)
+            a, b = (m, b) if self._swing_pitch(k, i, np.array([m]))[0] > 0.0 else (a, m)
+        tc = 0.5 * (a + b)
+        h = min(0.5 * self.swing_pivot_blend_s, 0.5 * (tc - t0), 0.5 * (t1 - tc))
+        if h > 0.0:
+            self._pivot_tc[k, i], self._pivot_h[k, i] = tc, h
 
     def _support_d(
         self, t: np.ndarray, k: np.ndarray, dt: np.ndarray, tau: np.ndarray
@@ -547,10 +616,23 @@ class FootTrajectories:
 
         # the foot in the footbase x-z plane (Appendix): p''(d) and its rate (rolling)
         off = self.sole.foot_offset(d)  # (S, 2, 2)
-        pt = self.sole.contact_point(d)
-        cph, sph = np.cos(phi), np.sin(phi)
-        px, pz = pt[..., 0], pt[..., 1]
-        off_dot = np.stack([sph * px - cph * pz, cph * px + sph * pz], -1) * phi_dot[..., None]
+        off_dot = _offset_rate(self.sole.contact_point(d), phi, phi_dot)
+        if self.swing_pivot_blend_s > 0.0:
+            tc, h = self._pivot_tc[k], self._pivot_h[k]  # (S, 2)
+            inside = sw & (np.abs(t[..., None] - tc) < h)  # NaN: no window
+            if inside.any():
+                # pitched about the toe end and about the heel end of the flat section
+                l_toe, l_heel = self.sole.l_toe, -self.sole.l_heel
+                d_t = np.where(phi > 0.0, d, l_toe)
+                d_h = np.where(phi < 0.0, d, l_heel)
+                o_t, od_t = _pivot_offset(self.sole, d_t, phi, phi_dot)
+                o_h, od_h = _pivot_offset(self.sole, d_h, phi, phi_dot)
+                hs = np.where(inside, h, 1.0)
+                P, dP, _, _, _, _ = rise((t[..., None] - tc + hs) / (2.0 * hs))
+                b, db = P[..., None], (dP / (2.0 * hs))[..., None]
+                m = inside[..., None]
+                off = np.where(m, (1.0 - b) * o_t + b * o_h, off)
+                off_dot = np.where(m, (1.0 - b) * od_t + b * od_h + db * (o_h - o_t), off_dot)
 
         # eq. (14)
         Rz = rot_z(yaw)  # (S, 2, 3, 3)

@@ -463,6 +463,7 @@ def plan(scenario: Scenario, solver: str = "banded") -> Plan:
         sc.planner.support_blend_s,
         sc.planner.swing_ramp_fraction,
         d_limits=support_limits(sc.sole, traj.footsteps, com_zmp_params(sc.planner)),
+        swing_pivot_blend_s=sc.planner.swing_pivot_blend_s,
     )
     t2 = time.perf_counter()
     return Plan(sc, traj, feet, t1 - t0, t2 - t1)

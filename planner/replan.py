@@ -430,6 +430,7 @@ def replan(
         first_swing=None if swing is None else swing.shifted(shift),
         support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
         d_limits=support_limits(sole, traj.footsteps, com_zmp_params(planner_settings)),
+        swing_pivot_blend_s=planner_settings.swing_pivot_blend_s,
     )
     t2 = time.perf_counter()
     # the CoM join: old reference (translated) minus the new one, both with com_offset

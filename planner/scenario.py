@@ -8,6 +8,7 @@ documented in docs/scenarios.md; in short::
     [planner]  com_height, l_flat, k_heel_deg_per_m, k_toe_deg_per_m, h_lift,
                swing_pitch_order (3 | 5, default 5), support_blend_s (s, default 0.01),
                swing_ramp_fraction (0 < a <= 0.5, default 0.5: the cycloid of eq. (15)),
+               swing_pivot_blend_s (s, default 0.06),
                optional stage-1 cost weights
                (the fields of planner.com_zmp.ComZmpParams other than l_flat, k_*)
     [sole]     kind = "clothoid" | "circular", l_heel, l_toe, width,
@@ -55,6 +56,8 @@ PLANNER_REQUIRED: dict[str, str] = {
 DEFAULT_SWING_PITCH_ORDER = 5
 #: Default C1 blend width (s) of the support foot's contact coordinate (planner.feet).
 DEFAULT_SUPPORT_BLEND_S = 0.01
+#: ``[planner] swing_pivot_blend_s`` unless given (s)
+DEFAULT_SWING_PIVOT_BLEND_S = 0.06
 #: ComZmpParams fields that ``[planner]`` gives under their own names (required above).
 _PLANNER_SHARED = ("l_flat", "k_heel_deg_per_m", "k_toe_deg_per_m")
 
@@ -97,6 +100,9 @@ class PlannerSettings:
         swing_ramp_fraction: fraction of the swing over which the footbase's horizontal rate
             ramps up (and, at the end, down); 0.5 is the cycloid of eq. (15), smaller values
             cruise in between (``planner.feet.swing_progress``).
+        swing_pivot_blend_s: width of the blend of the swing foot's pivot from the toe end
+            to the heel end of the flat section where its pitch crosses zero (s); 0 switches
+            at once (``planner.feet``).
         cost: overrides of ``planner.com_zmp.ComZmpParams`` fields (name, value), sorted.
     """
 
@@ -108,6 +114,7 @@ class PlannerSettings:
     swing_pitch_order: int = DEFAULT_SWING_PITCH_ORDER
     support_blend_s: float = DEFAULT_SUPPORT_BLEND_S
     swing_ramp_fraction: float = CYCLOID_RAMP_FRACTION
+    swing_pivot_blend_s: float = DEFAULT_SWING_PIVOT_BLEND_S
     cost: tuple[tuple[str, float], ...] = ()
 
 
@@ -383,7 +390,7 @@ class _Validator:
         costs = cost_keys()
         allowed = (
             *PLANNER_REQUIRED, "swing_pitch_order", "support_blend_s", "swing_ramp_fraction",
-            *costs,
+            "swing_pivot_blend_s", *costs,
         )  # fmt: skip
         self.keys(t, "planner.", allowed, tuple(PLANNER_REQUIRED))
         vals = {}
@@ -402,6 +409,10 @@ class _Validator:
         blend = self.number(
             t.get("support_blend_s", DEFAULT_SUPPORT_BLEND_S), "planner.support_blend_s", "s",
             ge=0.0,
+        )  # fmt: skip
+        pivot = self.number(
+            t.get("swing_pivot_blend_s", DEFAULT_SWING_PIVOT_BLEND_S),
+            "planner.swing_pivot_blend_s", "s", ge=0.0,
         )  # fmt: skip
         ramp = self.number(
             t.get("swing_ramp_fraction", CYCLOID_RAMP_FRACTION), "planner.swing_ramp_fraction",
@@ -431,6 +442,7 @@ class _Validator:
             swing_pitch_order=int(order),
             support_blend_s=blend,
             swing_ramp_fraction=ramp,
+            swing_pivot_blend_s=pivot,
             cost=tuple(cost),
         )
 

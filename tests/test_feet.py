@@ -69,16 +69,18 @@ def synthetic_zmp(footsteps, phases, d_land, d_lift):
 
 
 def make_walk(
-    sole, lengths=(0.3, 0.5, 0.7, 0.5, 0.0), heel=-0.3, toe=0.5, order=5, dsp=0.1, ramp=0.5
-):
+    sole, lengths=(0.3, 0.5, 0.7, 0.5, 0.0), heel=-0.3, toe=0.5, order=5, dsp=0.1, ramp=0.5,
+    pivot=0.0,
+):  # fmt: skip
     steps = straight_walk(list(lengths), 0.205, "right")
     phases = make_phases(steps, ssp=0.5, dsp=dsp, initial_dsp=0.8, final_dsp=0.8)
     d_land = (lambda j: float(sole.phi_inv_heel(heel))) if heel < 0 else (lambda j: 0.0)
     d_lift = (lambda j: float(sole.phi_inv_toe(toe))) if toe > 0 else (lambda j: 0.0)
     t, knots, vel = synthetic_zmp(steps, phases, d_land, d_lift)
     feet = FootTrajectories(
-        steps, phases, t, knots, vel, sole, H_LIFT, order, swing_ramp_fraction=ramp
-    )
+        steps, phases, t, knots, vel, sole, H_LIFT, order, swing_ramp_fraction=ramp,
+        swing_pivot_blend_s=pivot,
+    )  # fmt: skip
     return steps, phases, t, knots, vel, feet
 
 
@@ -383,3 +385,77 @@ def test_cruising_swing_lowers_the_peak_footbase_speed():
         speed = np.linalg.norm(fb[2, :2] - fb[0, :2]) / (0.2 * ph.duration)
         assert speed == pytest.approx(dist / ((1 - a) * ph.duration), rel=1e-9)
         np.testing.assert_allclose(fb[:, 2], fb_paper[:, 2], atol=1e-15)
+
+
+def _pitch_zero_crossings(feet, phases):
+    """(t_c, foot, pitch rate) where a swing's pitch goes from toe-down to toe-up."""
+    out = []
+    for ph in phases:
+        if ph.swing_foot is None:
+            continue
+        i = FOOTS.index(ph.swing_foot)
+        t = np.linspace(ph.t_start, ph.t_end, 20001)
+        s = feet.evaluate(t)
+        for k in np.nonzero((s.pitch[:-1, i] > 0.0) & (s.pitch[1:, i] <= 0.0))[0]:
+            a, b = t[k], t[k + 1]
+            for _ in range(40):  # bisection to well below the probes' 1 ns
+                m = 0.5 * (a + b)
+                a, b = (m, b) if feet.evaluate(np.array([m])).pitch[0, i] > 0.0 else (a, m)
+            tc = 0.5 * (a + b)
+            out.append((tc, i, float(feet.evaluate(np.array([tc])).pitch_rate[0, i])))
+    return out
+
+
+@pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
+def test_the_swing_pivots_blend_leaves_no_velocity_step_where_the_pitch_crosses_zero(sole):
+    # pitched about the toe end before the crossing and about the heel end after it, the sole
+    # frame's vertical velocity steps by (l_toe + l_heel) times the pitch rate; the blend
+    # spreads that change over its window
+    *_, phases, _, _, _, sharp = make_walk(sole)
+    *_, blended = make_walk(sole, pivot=0.06)
+    crossings = _pitch_zero_crossings(sharp, phases)
+    assert len(crossings) >= 3
+    dt = 1e-9  # the clothoid arc leaves the flat end as sqrt(time): probe close
+    for tc, i, rate in crossings:
+        a, b = sharp.evaluate(np.array([tc - dt, tc + 2 * dt])).vel[:, i, 2]
+        assert abs(b - a) == pytest.approx((sole.l_toe + sole.l_heel) * abs(rate), rel=1e-3)
+        v = blended.evaluate(np.array([tc - dt, tc + 2 * dt])).vel[:, i, 2]
+        assert abs(v[1] - v[0]) < 1e-3 * abs(b - a)  # an acceleration over 3 ns
+    # through every swing: the velocity is the position's derivative, and has no step
+    t = np.arange(0.0, blended.duration, 1e-4)
+    s = blended.evaluate(t)
+    swing = ~s.contact[1:] & ~s.contact[:-1]  # (T-1, 2)
+    # (the clothoid's arc leaves the flat end as the square root of the pitch: finite
+    # differences are poor within 0.5 ms of a crossing, where the step check below holds)
+    smooth = swing.copy()
+    for tc, i, _ in crossings:
+        smooth[np.abs(t[:-1] - tc) < 5e-4, i] = False
+    fd = np.diff(s.pos, axis=0) / 1e-4
+    np.testing.assert_allclose(fd[smooth], 0.5 * (s.vel[1:] + s.vel[:-1])[smooth], atol=5e-5)
+    # over 0.1 ms the largest change of the vertical velocity in a swing is a small share of
+    # the sharp pivot's step (the clothoid's square root: at most 0.008 of 0.33 m/s)
+    dv = np.abs(np.diff(s.vel, axis=0))[..., 2]
+    assert dv[swing].max() < 0.05 * (sole.l_toe + sole.l_heel) * max(abs(c[2]) for c in crossings)
+
+
+@pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
+def test_the_swing_pivots_blend_keeps_the_sole_off_the_ground_and_near_the_footbase(sole):
+    steps, phases, tk, knots, vel, feet = make_walk(sole, pivot=0.06)
+    ol = dense_outline(sole)
+    for ph in phases:
+        if ph.swing_foot is None:
+            continue
+        i = FOOTS.index(ph.swing_foot)
+        t = np.linspace(ph.t_start, ph.t_end, 401)
+        s = feet.evaluate(t)
+        lowest = np.array([world_outline(s, n, i, ol)[:, 2].min() for n in range(len(t))])
+        assert lowest.min() > -1e-9  # never below the ground
+        below = s.footbase[:, i, 2] - lowest
+        # within the window (|t - t_c| < 0.03 s) by at most |phi| (l_toe + l_heel) below the
+        # footbase (a blend weight <= 1), elsewhere exactly on it (the Appendix's geometry)
+        bound = np.abs(s.pitch[:, i]) * (sole.l_toe + sole.l_heel) + 2e-6
+        assert np.all(below <= bound)
+        near = np.zeros(len(t), dtype=bool)
+        for tc, _, _ in _pitch_zero_crossings(feet, [ph]):
+            near |= np.abs(t - tc) < 0.03 + 1e-9
+        np.testing.assert_allclose(below[~near], 0.0, atol=2e-6)

@@ -147,6 +147,8 @@ BAD = {
                                     "swing_ramp_fraction = 0.6"), "planner.swing_ramp_fraction"),
     "zero ramp": (_sub("swing_pitch_order = 5", "swing_pitch_order = 5\nswing_ramp_fraction = 0"),
                   "planner.swing_ramp_fraction"),
+    "negative pivot blend": (_sub("swing_pitch_order = 5", "swing_pitch_order = 5\n"
+                                  "swing_pivot_blend_s = -0.01"), "planner.swing_pivot_blend_s"),
     "bad first foot": (_sub('first_foot = "right"', 'first_foot = "middle"'), "walk.first_foot"),
     "empty steps": (_sub("[0.3, 0.4, 0.5, 0.6, 0.7, 0.6, 0.5, 0.4, 0.3, 0.0]", "[]"),
                     "walk.step_lengths"),
@@ -220,7 +222,8 @@ def test_docs_document_every_key_and_default():
     )
 
     readme = (SCENARIOS.parent / "docs" / "scenarios.md").read_text()
-    keys = [*PLANNER_REQUIRED, "swing_pitch_order", "swing_ramp_fraction", *SOLE_COMMON_REQUIRED,
+    keys = [*PLANNER_REQUIRED, "swing_pitch_order", "swing_ramp_fraction", "swing_pivot_blend_s",
+            *SOLE_COMMON_REQUIRED,
             *SOLE_OPTIONAL, *WALK_KEYS, *TIMING_KEYS, *FOOTSTEP_KEYS, "description",
             "kind"]  # fmt: skip
     for kind_keys in SOLE_KIND_REQUIRED.values():
