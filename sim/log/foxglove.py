@@ -9,8 +9,8 @@ channel that logs the encoded bytes. Conventions of these types: times are
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import Any, TypeAlias
 
 import numpy as np
 from foxglove import Schema
@@ -24,12 +24,14 @@ from foxglove.messages import (
     FrameTransforms,
     LinePrimitive,
     LinePrimitiveLineType,
+    ModelPrimitive,
     Point3,
     Pose,
     Quaternion,
     SceneEntity,
     SceneUpdate,
     SpherePrimitive,
+    TextPrimitive,
     Timestamp,
     TriangleListPrimitive,
     Vector3,
@@ -46,7 +48,18 @@ LINE_LOOP = LinePrimitiveLineType.LineLoop
 LINE_LIST = LinePrimitiveLineType.LineList
 
 #: Message types by schema name (the channels that carry SDK-encoded messages).
-TYPES = {FRAME_TRANSFORMS: FrameTransforms, SCENE_UPDATE: SceneUpdate}
+TYPES: dict[str, type[FrameTransforms] | type[SceneUpdate]] = {
+    FRAME_TRANSFORMS: FrameTransforms,
+    SCENE_UPDATE: SceneUpdate,
+}
+
+#: A vector given as a sequence of floats or a numpy array.
+Vec: TypeAlias = Sequence[float] | np.ndarray
+#: A primitive of a ``SceneEntity``.
+Primitive: TypeAlias = (
+    ArrowPrimitive | CubePrimitive | CylinderPrimitive | LinePrimitive | SpherePrimitive
+    | TriangleListPrimitive | TextPrimitive | ModelPrimitive
+)  # fmt: skip
 
 
 def schema(name: str) -> Schema:
@@ -64,7 +77,7 @@ def color(r: float, g: float, b: float, a: float = 1.0) -> Color:
     return Color(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
-def pose(position: Sequence[float] = (0.0, 0.0, 0.0), quat_wxyz: Sequence[float] = (1, 0, 0, 0)):
+def pose(position: Vec = (0.0, 0.0, 0.0), quat_wxyz: Vec = (1, 0, 0, 0)) -> Pose:
     """Foxglove ``Pose`` from a position (3,) and a quaternion given as w x y z."""
     w, x, y, z = (float(v) for v in quat_wxyz)
     px, py, pz = (float(v) for v in position)
@@ -76,27 +89,27 @@ def points(pts: np.ndarray) -> list[Point3]:
     return [Point3(x=x, y=y, z=z) for x, y, z in np.asarray(pts, dtype=float).tolist()]
 
 
-def vector3(v: Sequence[float]) -> Vector3:
+def vector3(v: Vec) -> Vector3:
     x, y, z = (float(c) for c in v)
     return Vector3(x=x, y=y, z=z)
 
 
-def sphere(position: Sequence[float], diameter: float, rgba: Color) -> SpherePrimitive:
+def sphere(position: Vec, diameter: float, rgba: Color) -> SpherePrimitive:
     d = float(diameter)
     return SpherePrimitive(pose=pose(position), size=Vector3(x=d, y=d, z=d), color=rgba)
 
 
 def cube(
-    position: Sequence[float],
-    size: Sequence[float],
+    position: Vec,
+    size: Vec,
     rgba: Color,
-    quat_wxyz: Sequence[float] = (1, 0, 0, 0),
+    quat_wxyz: Vec = (1, 0, 0, 0),
 ) -> CubePrimitive:
     return CubePrimitive(pose=pose(position, quat_wxyz), size=vector3(size), color=rgba)
 
 
 def cylinder(
-    position: Sequence[float], quat_wxyz: Sequence[float], radius: float, length: float, rgba
+    position: Vec, quat_wxyz: Vec, radius: float, length: float, rgba: Color
 ) -> CylinderPrimitive:
     """A cylinder along its frame's z axis: ``radius`` and ``length`` (m)."""
     d = 2.0 * float(radius)
@@ -109,7 +122,12 @@ def cylinder(
     )
 
 
-def line(pts: np.ndarray, rgba: Color, thickness: float = 0.005, kind=LINE_STRIP) -> LinePrimitive:
+def line(
+    pts: np.ndarray,
+    rgba: Color,
+    thickness: float = 0.005,
+    kind: LinePrimitiveLineType = LINE_STRIP,
+) -> LinePrimitive:
     """``LinePrimitive`` through (N, 3) points, thickness in metres (world scale)."""
     return LinePrimitive(
         type=kind, pose=pose(), thickness=float(thickness), scale_invariant=False,
@@ -121,8 +139,8 @@ def triangle_list(
     vertices: np.ndarray,
     faces: np.ndarray,
     rgba: Color,
-    position: Sequence[float] = (0.0, 0.0, 0.0),
-    quat_wxyz: Sequence[float] = (1, 0, 0, 0),
+    position: Vec = (0.0, 0.0, 0.0),
+    quat_wxyz: Vec = (1, 0, 0, 0),
 ) -> TriangleListPrimitive:
     """``TriangleListPrimitive`` of a mesh: vertices (V, 3), faces (F, 3) vertex indices."""
     return TriangleListPrimitive(
@@ -133,7 +151,7 @@ def triangle_list(
     )
 
 
-def arrow_to(tip: Sequence[float], vector: Sequence[float], length_m: float, rgba: Color):
+def arrow_to(tip: Vec, vector: Vec, length_m: float, rgba: Color) -> ArrowPrimitive:
     """An ``ArrowPrimitive`` of length ``length_m`` along ``vector`` whose head touches ``tip``.
 
     Foxglove draws an arrow from its pose's position along the pose's x axis.
@@ -163,7 +181,7 @@ def scene_entity(
     *,
     frame_id: str = WORLD_FRAME,
     frame_locked: bool = False,
-    **primitives: list[Any],
+    **primitives: Sequence[Primitive],
 ) -> SceneEntity:
     """A ``SceneEntity`` with the given primitive lists (arrows=, cubes=, spheres=, lines=, ...);
     its lifetime is zero: it stays until replaced."""
@@ -172,9 +190,10 @@ def scene_entity(
         raise ValueError(
             f"scene_entity: unknown primitive kinds {sorted(unknown)}; allowed {_KINDS}"
         )
+    lists: Mapping[str, Any] = primitives  # each kind's element type: checked by the SDK
     return SceneEntity(
         timestamp=timestamp(t_ns), frame_id=frame_id, id=entity_id, lifetime=Duration(0, 0),
-        frame_locked=bool(frame_locked), **primitives,
+        frame_locked=bool(frame_locked), **lists,
     )  # fmt: skip
 
 
@@ -217,7 +236,9 @@ class Markers:
         self._sizes = [Vector3(x=d, y=d, z=d) for _name, _rgba, d in styles]
         self._identity = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
 
-    def __call__(self, t_ns: int, positions: np.ndarray, arrow: Any = None) -> SceneUpdate:
+    def __call__(
+        self, t_ns: int, positions: np.ndarray, arrow: ArrowPrimitive | None = None
+    ) -> SceneUpdate:
         ok = np.all(np.isfinite(positions), axis=1)
         spheres = [
             SpherePrimitive(

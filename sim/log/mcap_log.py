@@ -45,10 +45,11 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from types import TracebackType
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -80,6 +81,10 @@ from sim.versions import git_info, versions
 
 if TYPE_CHECKING:
     import mujoco
+    from google.protobuf.message import Message
+    from mcap.records import Channel, Schema
+
+    from planner.plan import Plan
 
 
 class LogError(HeeltoeError):
@@ -174,7 +179,10 @@ class WriterProcess:
             start_new_session=True,
             cwd=str(Path(__file__).resolve().parent.parent.parent),
         )
-        self._pipe = self._proc.stdin
+        stdin, stdout = self._proc.stdin, self._proc.stdout
+        assert stdin is not None and stdout is not None  # both are pipes (PIPE above)
+        self._pipe: IO[bytes] = stdin
+        self._out: IO[bytes] = stdout
         try:  # a 1 MiB pipe buffers ~0.6 s of ticks if the writer falls behind
             import fcntl
 
@@ -198,7 +206,7 @@ class WriterProcess:
     def _status_line(self, timeout_s: float) -> str:
         import selectors
 
-        out = self._proc.stdout
+        out = self._out
         with selectors.DefaultSelector() as sel:
             sel.register(out, selectors.EVENT_READ)
             if not sel.select(timeout_s):
@@ -262,7 +270,7 @@ class WriterProcess:
             self._proc.kill()
             code = self._proc.wait()
         with contextlib.suppress(OSError):
-            self._proc.stdout.close()
+            self._out.close()
         return code
 
 
@@ -296,13 +304,13 @@ class McapLogger:
         mj_model: mujoco.MjModel,
         scenario_text: str,
         scenario_path: str | Path,
-        plan: Any,
+        plan: Plan | None,
         joint_names: Sequence[str],
         rate_hz: float = 100.0,
         metadata: dict[str, Any] | None = None,
         compression: str = "zstd",
         process: WriterProcess | None = None,
-        pace: Any = None,
+        pace: Callable[[float], float] | None = None,
     ) -> None:
         if not rate_hz >= MIN_RATE_HZ:
             raise LogError(
@@ -318,7 +326,7 @@ class McapLogger:
         self.joint_names = list(joint_names)
         self._last_state_k = -1
         self._last_state_ns = -1
-        self._last_data: Any = None
+        self._last_data: mujoco.MjData | None = None
         self._last_t = -math.inf
         self._closed = False
         self._pace = pace
@@ -390,7 +398,7 @@ class McapLogger:
             self._closed = True
             raise LogError(f"{self._name}: {exc}") from exc
 
-    def tick(self, record: TickRecord, mj_data: Any) -> None:
+    def tick(self, record: TickRecord, mj_data: mujoco.MjData) -> None:
         """Log one control tick (time series), and the state and poses at ``rate_hz``."""
         t = float(record.t)
         if not t >= self._last_t:
@@ -416,7 +424,7 @@ class McapLogger:
                 self._proc.flush()  # what is queued is published while the loop waits
                 time.sleep(wait)
 
-    def _log_state(self, mj_data: Any) -> None:
+    def _log_state(self, mj_data: mujoco.MjData) -> None:
         """``/tf``, ``/sim/state`` and ``/scene`` markers, stamped with the state's own time.
 
         The body poses are recomputed from ``qpos`` (``mj_kinematics`` on a private MjData),
@@ -469,7 +477,12 @@ class McapLogger:
     def __enter__(self) -> McapLogger:
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         if self._closed:
             return
         if exc_type is None:
@@ -538,7 +551,7 @@ def _decode_metadata(name: str, data: dict[str, str]) -> dict[str, Any]:
     return dict(data)
 
 
-def _has_summary(f) -> bool:
+def _has_summary(f: IO[bytes]) -> bool:
     """Whether an open MCAP file has its summary section (a finished file)."""
     from mcap.exceptions import McapError
     from mcap.reader import SeekingReader
@@ -559,7 +572,7 @@ class _Decoders:
         self._by_schema: dict[int, Any] = {}
         self._protobuf: Any = None
 
-    def __call__(self, schema: Any, channel: Any, data: bytes) -> Any:
+    def __call__(self, schema: Schema | None, channel: Channel, data: bytes) -> Any:
         if channel.message_encoding == "json":
             return json.loads(data)
         sid = schema.id if schema is not None else 0
@@ -579,7 +592,9 @@ class _Decoders:
         return decode(data)
 
 
-def iter_messages(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[tuple]:
+def iter_messages(
+    path: str | Path, topics: Sequence[str] | None = None
+) -> Iterator[tuple[str, str, int, Any]]:
     """``(topic, schema_name, log_time_ns, message)`` in log-time order: ``message`` is a dict
     for JSON channels and a protobuf message for protobuf ones (:func:`as_dict` turns it into
     a dict).
@@ -610,7 +625,7 @@ def iter_messages(path: str | Path, topics: Sequence[str] | None = None) -> Iter
                 raise
 
 
-def as_dict(message: Any) -> dict[str, Any]:
+def as_dict(message: dict[str, Any] | Message) -> dict[str, Any]:
     """A decoded message as a dict: JSON messages as they are, protobuf ones with their field
     names (every field present; times as ``{"sec", "nsec"}``, as in Foxglove's JSON)."""
     if isinstance(message, dict):
@@ -671,13 +686,14 @@ def channels(path: str | Path) -> list[ChannelInfo]:
     for cid, ch in sorted(summary.channels.items()):
         sch = summary.schemas.get(ch.schema_id)
         json_schema = sch is not None and sch.encoding == "jsonschema" and sch.data
+        doc = json.loads(sch.data) if sch is not None and json_schema else {}
         out.append(
             ChannelInfo(
                 topic=ch.topic,
                 message_encoding=ch.message_encoding,
                 schema_name=sch.name if sch else "",
                 schema_encoding=sch.encoding if sch else "",
-                schema=json.loads(sch.data) if json_schema else {},
+                schema=doc,
                 count=int(counts.get(cid, 0)),
             )
         )

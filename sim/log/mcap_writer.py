@@ -23,12 +23,18 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
+from foxglove.websocket import ServerListener
 
 from sim.log import foxglove as fx
 from sim.record import QP_STATUSES, TickRecord
+
+if TYPE_CHECKING:
+    from foxglove import Channel, Context, MCAPWriter, Schema
+    from foxglove.messages import ArrowPrimitive
+    from foxglove.websocket import ChannelView, Client, WebSocketServer
 
 TF_TOPIC = "/tf"
 SCENE_TOPIC = "/scene"
@@ -239,7 +245,8 @@ class _TopicFormatter:
     """
 
     def __init__(self, fields: Sequence[Field], offset: int) -> None:
-        fixed, floating = [], []
+        fixed: list[str] = []
+        floating: list[str] = []
         self.bools: list[int] = []
         self.enums: list[tuple[int, tuple[str, ...]]] = []
         self.exact: list[int] = []
@@ -339,7 +346,7 @@ LIVE_LINGER_S = 0.3
 ZSTD_LEVEL = 1
 
 
-def push_arrow(force: np.ndarray, point: np.ndarray) -> Any:
+def push_arrow(force: np.ndarray, point: np.ndarray) -> ArrowPrimitive | None:
     """The ``ArrowPrimitive`` of a push (None when the force is zero or not finite)."""
     n = float(np.linalg.norm(force))
     if not n > 0.0 or not math.isfinite(n) or not np.all(np.isfinite(point)):
@@ -351,10 +358,10 @@ def push_arrow(force: np.ndarray, point: np.ndarray) -> Any:
 class _Topic:
     """One topic published on every sink: the MCAP file's context and the live server's."""
 
-    def __init__(self, topic: str, sinks: _Sinks, schema: Any, encoding: str) -> None:
+    def __init__(self, topic: str, sinks: _Sinks, schema: Schema, encoding: str) -> None:
         from foxglove import Channel
 
-        def make(ctx: Any) -> Any:
+        def make(ctx: Context) -> Channel:
             return Channel(topic, schema=schema, message_encoding=encoding, context=ctx)
 
         self.file = make(sinks.file_ctx) if sinks.file_ctx is not None else None
@@ -379,7 +386,7 @@ def _sdk_topic(topic: str, sinks: _Sinks, name: str) -> _Topic:
     return _Topic(topic, sinks, fx.schema(name), "protobuf")
 
 
-class _Sinks:
+class _Sinks(ServerListener):
     """Where the child publishes: an MCAP file (opened at set-up) and/or the live server.
 
     The server is also the listener of its own events: a client that subscribes to ``/scene``
@@ -389,10 +396,10 @@ class _Sinks:
     def __init__(self, live_port: int | None) -> None:
         import threading
 
-        self.file_ctx: Any = None
-        self.writer: Any = None
-        self.live_ctx: Any = None
-        self.server: Any = None
+        self.file_ctx: Context | None = None
+        self.writer: MCAPWriter | None = None
+        self.live_ctx: Context | None = None
+        self.server: WebSocketServer | None = None
         self.scene_wanted = threading.Event()
         self.subscriptions = 0
         if live_port is not None:
@@ -406,15 +413,15 @@ class _Sinks:
             )  # fmt: skip
 
     # ServerListener protocol (foxglove.websocket.ServerListener)
-    def on_subscribe(self, client: Any, channel: Any) -> None:
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self.subscriptions += 1
         if channel.topic == SCENE_TOPIC:
             self.scene_wanted.set()
 
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         self.subscriptions -= 1
 
-    def open_file(self, path: str, compression: str, metadata: dict[str, dict[str, str]]):
+    def open_file(self, path: str, compression: str, metadata: dict[str, dict[str, str]]) -> None:
         import foxglove
         from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
@@ -450,7 +457,7 @@ class _Sinks:
             self.server = None
 
 
-def _writer_main(sinks: _Sinks, inp: Any = None) -> int:
+def _writer_main(sinks: _Sinks, inp: IO[bytes] | None = None) -> int:
     """Read frames from ``inp`` (stdin) and publish them to ``sinks`` (the child process)."""
     inp = sys.stdin.buffer if inp is None else inp
 
@@ -482,7 +489,7 @@ def _writer_main(sinks: _Sinks, inp: Any = None) -> int:
         fmt = _TopicFormatter(fs, offset)
         formatters.append((_json_topic(topic, sinks, ts_message_schema(topic, fs)), fmt))
         offset = fmt.stop
-    index = {}
+    index: dict[str, int] = {}
     offset = 0
     for fs in fields.values():
         for f in fs:
@@ -524,8 +531,8 @@ def _writer_main(sinks: _Sinks, inp: Any = None) -> int:
         kind, t_ns, payload = frame
         if kind == _ROW:
             row = np.frombuffer(payload, dtype=np.float64)
-            for topic, fmt in formatters:
-                topic.log(fmt(row).encode(), t_ns)
+            for ts_topic, fmt in formatters:
+                ts_topic.log(fmt(row).encode(), t_ns)
             last_row = row
         elif kind == _STATE:
             v = np.frombuffer(payload, dtype=np.float64)

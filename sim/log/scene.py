@@ -12,12 +12,18 @@ reference CoM and ZMP paths.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from sim.log import foxglove as fx
+
+if TYPE_CHECKING:
+    from foxglove.messages import Color, LinePrimitive, SceneEntity, SceneUpdate
+
+    from planner.footsteps import Footstep
+    from planner.plan import Plan
 
 #: MuJoCo geom groups drawn: 1 visual, 2 soles (see sim.mjmodel).
 DRAWN_GROUPS = (1, 2)
@@ -26,7 +32,7 @@ SOLE_GROUP = 2
 PATH_DT_S = 0.01
 
 
-def _geom_rgba(m: mujoco.MjModel, g: int) -> Any:
+def _geom_rgba(m: mujoco.MjModel, g: int) -> Color:
     mat = int(m.geom_matid[g])
     rgba = m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
     return fx.color(*rgba)
@@ -60,7 +66,7 @@ def convex_hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pts, faces
 
 
-def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[Any]]:
+def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[fx.Primitive]]:
     """Foxglove primitives of one geom, in its body's frame."""
     pos, quat, size = m.geom_pos[g], m.geom_quat[g], m.geom_size[g]
     rgba = _geom_rgba(m, g)
@@ -79,7 +85,7 @@ def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[Any]]:
         return {"spheres": [fx.sphere(pos, 2 * size[0], rgba)]}
     if t in (G.mjGEOM_CYLINDER, G.mjGEOM_CAPSULE):
         r, h = float(size[0]), float(size[1])
-        out: dict[str, list[Any]] = {"cylinders": [fx.cylinder(pos, quat, r, 2 * h, rgba)]}
+        out: dict[str, list[fx.Primitive]] = {"cylinders": [fx.cylinder(pos, quat, r, 2 * h, rgba)]}
         if t == G.mjGEOM_CAPSULE:
             axis = np.zeros(3)
             mujoco.mju_rotVecQuat(axis, np.array([0.0, 0.0, h]), quat)
@@ -88,9 +94,9 @@ def _geom_primitives(m: mujoco.MjModel, g: int) -> dict[str, list[Any]]:
     return {}
 
 
-def robot_entities(m: mujoco.MjModel, t_ns: int = 0) -> list[Any]:
+def robot_entities(m: mujoco.MjModel, t_ns: int = 0) -> list[SceneEntity]:
     """One entity per body with drawn geoms, locked to the body frame."""
-    per_body: dict[int, dict[str, list[Any]]] = {}
+    per_body: dict[int, dict[str, list[fx.Primitive]]] = {}
     for g in range(m.ngeom):
         body = int(m.geom_bodyid[g])
         if body == 0 or int(m.geom_group[g]) not in DRAWN_GROUPS:
@@ -129,7 +135,7 @@ def sole_extent(m: mujoco.MjModel, side: str) -> tuple[float, float, float, floa
     )
 
 
-def _plan_footsteps(plan: Any) -> list[Any]:
+def _plan_footsteps(plan: Plan) -> list[Footstep]:
     steps = getattr(plan, "footsteps", None)
     if steps is None:
         traj = getattr(plan, "com_zmp", None)
@@ -137,9 +143,9 @@ def _plan_footsteps(plan: Any) -> list[Any]:
     return list(steps or [])
 
 
-def plan_entities(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> list[Any]:
+def plan_entities(m: mujoco.MjModel, plan: Plan, t_ns: int = 0) -> list[SceneEntity]:
     """Footprints of the plan's footsteps and its reference CoM / ZMP paths (world frame)."""
-    lines = []
+    lines: list[LinePrimitive] = []
     colors = {"right": fx.color(0.9, 0.2, 0.2), "left": fx.color(0.2, 0.4, 0.9)}
     for step in _plan_footsteps(plan):
         ext = sole_extent(m, step.foot)
@@ -170,7 +176,9 @@ def plan_entities(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> list[Any]:
     return [fx.scene_entity("plan", t_ns, lines=lines)] if lines else []
 
 
-def ground_entity(x_range: tuple[float, float], y_range: tuple[float, float], t_ns: int = 0):
+def ground_entity(
+    x_range: tuple[float, float], y_range: tuple[float, float], t_ns: int = 0
+) -> SceneEntity:
     """A grey ground slab with a 0.5 m grid."""
     (x0, x1), (y0, y1) = x_range, y_range
     slab = fx.cube(
@@ -187,7 +195,7 @@ def ground_entity(x_range: tuple[float, float], y_range: tuple[float, float], t_
     return fx.scene_entity("ground", t_ns, cubes=[slab], lines=[grid])
 
 
-def static_scene(m: mujoco.MjModel, plan: Any, t_ns: int = 0) -> Any:
+def static_scene(m: mujoco.MjModel, plan: Plan | None, t_ns: int = 0) -> SceneUpdate:
     """The ``foxglove.SceneUpdate`` written once at the start of a run."""
     xs, ys = [-1.0, 2.0], [-1.0, 1.0]
     for step in _plan_footsteps(plan) if plan is not None else []:
