@@ -19,6 +19,10 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from foxglove.layouts import Layout, PlotPanel
 
 LAYOUT_PATH = Path(__file__).with_name("heeltoe_layout.json")
 #: The body the 3D panel follows.
@@ -26,7 +30,7 @@ FOLLOW_FRAME = "base_link"
 RIGHT, LEFT = "#d62728", "#1f77b4"
 
 
-def _plot(title: str, ylabel: str, series: Sequence[tuple[str, str, str, bool]]):
+def _plot(title: str, ylabel: str, series: Sequence[tuple[str, str, str, bool]]) -> PlotPanel:
     """A time plot: ``series`` of (message path, label, colour, dashed)."""
     import foxglove.layouts as fl
 
@@ -53,7 +57,7 @@ def _plot(title: str, ylabel: str, series: Sequence[tuple[str, str, str, bool]])
     )
 
 
-def layout():
+def layout() -> Layout:
     """The layout (``foxglove.layouts.Layout``)."""
     import foxglove.layouts as fl
 

@@ -17,10 +17,20 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from foxglove.websocket import ServerListener
 
 from sim.log.mcap_log import LogError, WriterProcess
 from sim.log.mcap_writer import LIVE_HOST, LIVE_LINGER_S, SCENE_TOPIC
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from foxglove.websocket import ChannelView, Client
+    from mcap.records import Channel as McapChannel
+    from mcap.records import Message as McapMessage
+    from mcap.records import Schema as McapSchema
 
 #: The port Foxglove's app suggests for a WebSocket connection.
 DEFAULT_PORT = 8765
@@ -84,6 +94,7 @@ class RealTimePacer:
         if wait < -self.behind_s:
             if not self.behind:
                 self.behind = True
+                assert self._first is not None  # set with the schedule's first origin
                 first_wall, first_sim = self._first
                 rtf = (t_sim - first_sim) / max(now - first_wall, 1e-9)
                 if self.notify is not None:
@@ -114,6 +125,7 @@ class LiveView:
         notify: Callable[[str], None] | None = _stderr,
     ) -> None:
         self.process = WriterProcess(live_port=check_port(port))
+        assert self.process.port is not None  # a writer with a live port reports the port
         self.port = int(self.process.port)
         self.url = url(self.port)
         self.pace = None if fast else RealTimePacer(notify=notify)
@@ -134,7 +146,7 @@ class LiveView:
 
 
 # --------------------------------------------------------------------------- recorded logs
-class _Listener:
+class _Listener(ServerListener):
     """The server's listener: who subscribed, and whether ``/scene`` must be sent again."""
 
     def __init__(self) -> None:
@@ -143,13 +155,13 @@ class _Listener:
         self.subscribed = threading.Event()
         self.scene_wanted = threading.Event()
 
-    def on_subscribe(self, client: Any, channel: Any) -> None:
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self.subscribed.set()
         if channel.topic == SCENE_TOPIC:
             self.scene_wanted.set()
 
 
-def _recorded_messages(path: Path):
+def _recorded_messages(path: Path) -> Iterator[tuple[McapSchema | None, McapChannel, McapMessage]]:
     """``(schema, channel, message)`` of a log in log-time order (a file cut short: its
     complete chunks, in file order)."""
     from mcap.exceptions import McapError
@@ -168,7 +180,7 @@ def _recorded_messages(path: Path):
                 raise LogError(f"{path}: not a readable MCAP log: {exc}") from exc
 
 
-def _recorded_channels(path: Path) -> dict[int, tuple[Any, Any]]:
+def _recorded_channels(path: Path) -> dict[int, tuple[McapSchema | None, McapChannel]]:
     """Channel id -> (schema, channel) of every channel of a log (from its summary section,
     or from a pass over a file cut short)."""
     from mcap.exceptions import McapError
@@ -182,11 +194,12 @@ def _recorded_channels(path: Path) -> dict[int, tuple[Any, Any]]:
                 summary = SeekingReader(f).get_summary()
             except McapError as exc:
                 raise LogError(f"{path}: not a readable MCAP log: {exc}") from exc
+            assert summary is not None  # _has_summary found it
             return {
                 cid: (summary.schemas.get(ch.schema_id), ch)
                 for cid, ch in sorted(summary.channels.items())
             }
-    out: dict[int, tuple[Any, Any]] = {}
+    out: dict[int, tuple[McapSchema | None, McapChannel]] = {}
     for schema, ch, _msg in _recorded_messages(path):
         out.setdefault(ch.id, (schema, ch))
     return out
@@ -232,7 +245,7 @@ def serve_log(
             raise LogError(f"{path}: the log has no channels to serve")
         channels = {}  # every channel advertised before the first message
         for cid, (schema, ch) in recorded.items():
-            sch = {}
+            sch: Schema | dict[str, Any] = {}
             if schema is not None:
                 sch = Schema(name=schema.name, encoding=schema.encoding, data=schema.data)
             channels[cid] = Channel(ch.topic, schema=sch, message_encoding=ch.message_encoding,

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
@@ -27,6 +28,9 @@ from matplotlib.patches import Polygon
 from planner.plot import COLORS, _footprint, _runs
 from sim.log.mcap_log import LogError, RunLog, read_log
 from sim.summary import SUPPORT_WEIGHT
+
+if TYPE_CHECKING:
+    from planner.scenario import Scenario
 
 SIDES = (("right", "r"), ("left", "l"))
 FIGURES = ("fig8a_com_zmp", "fig9_pitch", "fig11_weight_zmp", "torques")
@@ -38,7 +42,7 @@ def _new_figure(size: tuple[float, float]) -> Figure:
     return fig
 
 
-def _scenario(log: RunLog) -> Any:
+def _scenario(log: RunLog) -> Scenario:
     from planner.scenario import parse_scenario
 
     if not log.scenario_text:
@@ -46,7 +50,15 @@ def _scenario(log: RunLog) -> Any:
     return parse_scenario(log.scenario_text, log.scenario_path or str(log.path))
 
 
-def _ref_vs_meas(ax, t, ref, meas, color, ylabel: str, lw: tuple[float, float] = (1.0, 1.3)):
+def _ref_vs_meas(
+    ax: Axes,
+    t: np.ndarray,
+    ref: np.ndarray,
+    meas: np.ndarray,
+    color: str,
+    ylabel: str,
+    lw: tuple[float, float] = (1.0, 1.3),
+) -> None:
     """One panel of a reference (dashed black) against its measurement (``color``), with
     grid and legend; ``lw``: line widths (reference, measured)."""
     ax.plot(t, ref, "--", color="k", lw=lw[0], label="reference")
@@ -113,7 +125,7 @@ def fig9(log: RunLog) -> Figure:
     ts = log.ts
     t = ts["t"]
     fig = _new_figure((13.0, 6.0))
-    axes = []
+    axes: list[Axes] = []
     for row, (foot, s) in enumerate(SIDES):
         ax = fig.add_subplot(2, 1, row + 1, sharex=axes[0] if axes else None)
         axes.append(ax)

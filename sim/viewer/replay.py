@@ -21,14 +21,17 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sim.log.mcap_log import LogError, RunLog, deferred_sigint, read_log
 
+if TYPE_CHECKING:  # mujoco is imported late: MUJOCO_GL must be set before its first import
+    import mujoco
 
-def model_from_log(log: RunLog) -> Any:
+
+def model_from_log(log: RunLog) -> mujoco.MjModel:
     """The MuJoCo model of the logged run, rebuilt from its scenario (raises LogError)."""
     import models
     from planner.scenario import parse_scenario
@@ -54,8 +57,8 @@ class Replay:
     """A log and its model; :meth:`states` sets each logged state into ``data``."""
 
     log: RunLog
-    model: Any
-    data: Any
+    model: mujoco.MjModel
+    data: mujoco.MjData
 
     @classmethod
     def open(cls, path: str | Path) -> Replay:
@@ -71,7 +74,7 @@ class Replay:
     def duration_s(self) -> float:
         return float(self.log.state_t[-1] - self.log.state_t[0])
 
-    def set_state(self, i: int) -> Any:
+    def set_state(self, i: int) -> mujoco.MjData:
         """Put logged state ``i`` into ``data`` and run ``mj_forward``; returns ``data``."""
         import mujoco
 
@@ -82,7 +85,7 @@ class Replay:
         mujoco.mj_forward(self.model, d)
         return d
 
-    def states(self) -> Iterator[Any]:
+    def states(self) -> Iterator[mujoco.MjData]:
         for i in range(len(self.log.state_t)):
             yield self.set_state(i)
 
@@ -91,7 +94,7 @@ class Replay:
         i = np.searchsorted(self.log.state_t, np.asarray(t) + 1e-9, side="right") - 1
         return np.clip(i, 0, len(self.log.state_t) - 1)
 
-    def span(self, start_s: float | None = None, end_s: float | None = None):
+    def span(self, start_s: float | None = None, end_s: float | None = None) -> tuple[float, float]:
         """(start, end) simulated times (s) within the log; a one-line LogError when the
         window is empty or outside the logged states."""
         t0, t1 = float(self.log.state_t[0]), float(self.log.state_t[-1])
@@ -158,7 +161,7 @@ def camera_view(name: str) -> CameraView:
         raise LogError(f"--camera: {name!r} not allowed; allowed: " + ", ".join(CAMERAS)) from None
 
 
-def _camera(view: CameraView) -> Any:
+def _camera(view: CameraView) -> mujoco.MjvCamera:
     import mujoco
 
     cam = mujoco.MjvCamera()
@@ -174,7 +177,7 @@ def _camera(view: CameraView) -> Any:
     return cam
 
 
-def _follow(cam: Any, view: CameraView, data: Any) -> None:
+def _follow(cam: mujoco.MjvCamera, view: CameraView, data: mujoco.MjData) -> None:
     """A free camera's look-at point follows the base (body 1) in x and y."""
     if not view.track:
         cam.lookat[:] = (data.xpos[1, 0], data.xpos[1, 1], view.lookat_z_m)
