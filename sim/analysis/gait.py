@@ -62,7 +62,9 @@ class Step:
     length_m: float | None = None
 
 
-def contact_intervals(t: np.ndarray, contact: np.ndarray, debounce_s: float = DEBOUNCE_S):
+def contact_intervals(
+    t: np.ndarray, contact: np.ndarray, debounce_s: float = DEBOUNCE_S
+) -> list[tuple[int, int]]:
     """Contact periods [(start index, end index exclusive)] of one foot's boolean trace
     (n,), after filling gaps shorter than ``debounce_s`` and dropping contacts shorter than
     it."""

@@ -14,7 +14,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,11 @@ from sim.analysis.gait import EARLY, FLAT, HEEL_OFF_DSP, HEEL_OFF_SSP, classify_
 from sim.sweep.execute import log_path
 from sim.sweep.spec import Sweep, load_sweep
 from sim.sweep.table import read_rows
+
+if TYPE_CHECKING:
+    from planner.plan import Plan
+    from planner.scenario import Scenario
+    from sim.log.mcap_log import RunLog
 
 #: The command that regenerates the whole document (run from the repository's root).
 COMMAND = "heeltoe report scenarios/sweeps/ --out docs/ --rerun --workers 2"
@@ -47,12 +52,12 @@ class Context:
     def log_file(self, index: int) -> Path:
         return Path(log_path(self.logs_dir, index, len(self.sweep.runs)))
 
-    def log(self, index: int) -> Any:
+    def log(self, index: int) -> RunLog:
         from sim.log.mcap_log import read_log
 
         return read_log(self.log_file(index))
 
-    def scenario(self, index: int) -> Any:
+    def scenario(self, index: int) -> Scenario:
         from planner.scenario import parse_scenario
 
         run = self.sweep.runs[index]
@@ -239,6 +244,8 @@ def analyse_gait(ctx: Context) -> Section:
     dsp_values = sorted({r["walk.dsp"] for r in ctx.rows})
     for r in ctx.rows:
         sc = ctx.scenario(r["run"])
+        if sc.walk is None:
+            raise ReportError(f"{sc.path}: the gait experiment varies [walk]; the run has none")
         lengths = list(sc.walk.step_lengths)
         g = plan_gait_traces(make_plan(sc))
         plan_steps = classify_steps(g.t, g.contact, g.pitch)
@@ -441,7 +448,7 @@ def push_direction(force: list[float]) -> str:
     return "left" if fy >= 0 else "right"
 
 
-def gait_phase(plan: Any, t: float, dt: float = 1e-3) -> str:
+def gait_phase(plan: Plan, t: float, dt: float = 1e-3) -> str:
     """``double support`` or ``single support, NN %`` of the plan at ``t`` (s)."""
     phase = plan.sample(t).phase
     if phase == "D":
@@ -463,7 +470,7 @@ def analyse_pushes(ctx: Context) -> Section:
     from planner.scenario import parse_scenario
     from sim.sweep.toml_write import dumps
 
-    plans: dict[str, Any] = {}
+    plans: dict[str, Plan] = {}
     cells: dict[tuple[str, str], dict[str, list[tuple[float, bool, dict]]]] = {}
     columns: list[str] = []
     for r in ctx.rows:

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sim.summary import SUPPORT_WEIGHT
+
+if TYPE_CHECKING:
+    from planner.plan import Plan
+    from sim.log.mcap_log import RunLog
 
 
 @dataclass(frozen=True)
@@ -24,7 +28,7 @@ def _pair(ts: dict[str, np.ndarray], fmt: str) -> np.ndarray:
     return np.stack([ts[fmt.format(s)] for s in ("r", "l")], axis=1)
 
 
-def gait_traces(log: Any, reference: bool = False) -> GaitTraces:
+def gait_traces(log: RunLog, reference: bool = False) -> GaitTraces:
     """Measured contacts (MuJoCo) and sole pitch, or with ``reference`` the plan's; the foot
     positions are the plan's footholds either way (so both tables share step lengths)."""
     ts = log.ts
@@ -35,7 +39,7 @@ def gait_traces(log: Any, reference: bool = False) -> GaitTraces:
     return GaitTraces(np.asarray(ts["t"], float), contact, pitch, foot_x)
 
 
-def support_mask(log: Any) -> np.ndarray:
+def support_mask(log: RunLog) -> np.ndarray:
     """(n, 2) bool: the support-foot ticks of the summary's ZMP tracking (reference contact,
     reference weight >= SUPPORT_WEIGHT, measured contact)."""
     ts = log.ts
@@ -45,7 +49,7 @@ def support_mask(log: Any) -> np.ndarray:
     return c_ref & (w_ref >= SUPPORT_WEIGHT) & c_meas
 
 
-def zmp_error_x(log: Any) -> np.ndarray:
+def zmp_error_x(log: RunLog) -> np.ndarray:
     """(n, 2) measured minus reference ZMP x, each in its sole frame (m)."""
     ts = log.ts
     meas = np.stack([ts["zmp_r_meas_foot"][:, 0], ts["zmp_l_meas_foot"][:, 0]], axis=1)
@@ -65,7 +69,7 @@ def knee_joint(robot_name: str, foot: str = "right") -> str:
     return f.leg_joints[3]
 
 
-def knee_trace(log: Any, foot: str = "right") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def knee_trace(log: RunLog, foot: str = "right") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t (n,), knee angle (n,) rad, measured contact (n,) bool) of one leg."""
     ts = log.ts
     name = knee_joint(str(log.run["robot"]), foot)
@@ -74,7 +78,7 @@ def knee_trace(log: Any, foot: str = "right") -> tuple[np.ndarray, np.ndarray, n
     return np.asarray(ts["t"], float), np.asarray(ts["q"][:, j], float), ts[f"contact_{s}_meas"]
 
 
-def plan_gait_traces(plan: Any, dt: float = 1e-3) -> GaitTraces:
+def plan_gait_traces(plan: Plan, dt: float = 1e-3) -> GaitTraces:
     """The plan's own contacts, pitch and footholds sampled every ``dt`` over its duration
     (the whole plan, also where a simulation of it fell)."""
     t = np.arange(int(np.floor(plan.duration / dt)) + 1) * dt

@@ -15,12 +15,15 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
 import scenarios
 from planner.errors import HeeltoeError
+
+if TYPE_CHECKING:
+    from planner.plan import Plan
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -65,7 +68,7 @@ def _write_atomic(path: Path, write: Callable[[IO[bytes]], None]) -> None:
         raise
 
 
-def summary_lines(p) -> list[str]:  # noqa: ANN001 (planner.plan.Plan)
+def summary_lines(p: Plan) -> list[str]:
     """The summary that ``heeltoe plan`` prints."""
     a = p.to_arrays(1e-3)
     n = len(p.footsteps)
