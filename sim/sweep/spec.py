@@ -35,10 +35,13 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planner.errors import ScenarioError
 from sim.sweep.toml_write import TomlWriteError, dumps
+
+if TYPE_CHECKING:
+    from planner.scenario import Scenario
 
 #: Top-level keys of a sweep file.
 SWEEP_KEYS = ("description", "base", "set", "grid", "runs")
@@ -392,7 +395,7 @@ def _option(sp: str, field: str, name: str, value: Any, index: int) -> tuple[str
     return key, value
 
 
-def _check_stages(sc: Any) -> None:
+def _check_stages(sc: Scenario) -> None:
     """What ``heeltoe run`` checks before planning: the robot, the controller overrides and
     the QP back end they name."""
     from control.qp import QpBackendError, make_backend

@@ -17,6 +17,7 @@ import os
 import signal
 import time
 from dataclasses import dataclass
+from types import FrameType
 from typing import Any
 
 from planner.errors import HeeltoeError
@@ -157,7 +158,7 @@ class _Timer:
         self.previous: Any = None
         self.armed = False
 
-    def _fire(self, signum: int, frame: Any) -> None:
+    def _fire(self, signum: int, frame: FrameType | None) -> None:
         raise RunTimeoutError(f"no result within {self.seconds:g} s")
 
     def __enter__(self) -> _Timer:
