@@ -60,7 +60,9 @@ class FootContact:
 
 
 @njit(cache=True)
-def cop_on_plane(force, torque, point, ground_z) -> np.ndarray:
+def cop_on_plane(
+    force: np.ndarray, torque: np.ndarray, point: np.ndarray, ground_z: float
+) -> np.ndarray:
     """Centre of pressure on the plane z = ``ground_z`` of a wrench.
 
     Args:
@@ -80,7 +82,15 @@ def cop_on_plane(force, torque, point, ground_z) -> np.ndarray:
 
 
 @njit(cache=True)
-def body_wrench_contacts(cfrc_ext, subtree_com, bodies, roots, ground_z, min_force, out) -> None:
+def body_wrench_contacts(
+    cfrc_ext: np.ndarray,
+    subtree_com: np.ndarray,
+    bodies: np.ndarray,
+    roots: np.ndarray,
+    ground_z: float,
+    min_force: float,
+    out: np.ndarray,
+) -> None:
     """Per-foot contact from MuJoCo's external body wrenches (``cfrc_ext`` (nbody, 6):
     [torque about ``subtree_com`` of the body's root; force], world) of the sole bodies
     ``bodies`` (n,) with root bodies ``roots`` (n,).

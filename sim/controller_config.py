@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import models
 from control.controller import ControllerParams
 from control.joints import override_problems
 from planner.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from planner.scenario import Scenario
 
 #: annotation of the group -> number fields (``IkParams.acc_limits``)
 _GROUP_MAP = "tuple[tuple[str, float], ...]"
@@ -39,7 +42,7 @@ _NAMES = "tuple[str, ...] | None"
 _GROUP_NAMES = "tuple[str, ...]"
 
 
-def scenario_controller(sc: Any, base: ControllerParams | None = None) -> ControllerParams:
+def scenario_controller(sc: Scenario, base: ControllerParams | None = None) -> ControllerParams:
     """``base`` (default: the defaults) with the overrides of scenario ``sc``'s
     ``[controller]`` table (see the module docstring)."""
     params = _apply(base or ControllerParams(), sc.controller, "controller", sc.path)

@@ -29,7 +29,15 @@ def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def base_from_imu(site_quat, R_bS, site_gyro, w_rel, vel_world, q, v) -> None:
+def base_from_imu(
+    site_quat: np.ndarray,
+    R_bS: np.ndarray,
+    site_gyro: np.ndarray,
+    w_rel: np.ndarray,
+    vel_world: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> None:
     """The base's orientation and velocity from an IMU on a link above it.
 
     ``site_quat`` (4,) w x y z: the IMU's orientation (world); ``R_bS`` (3, 3): the IMU axes
@@ -54,7 +62,7 @@ def base_from_imu(site_quat, R_bS, site_gyro, w_rel, vel_world, q, v) -> None:
 
 
 @njit(cache=True)
-def _gather(dst, dst_idx, src, src_idx) -> None:
+def _gather(dst: np.ndarray, dst_idx: np.ndarray, src: np.ndarray, src_idx: np.ndarray) -> None:
     for i in range(dst_idx.shape[0]):
         dst[dst_idx[i]] = src[src_idx[i]]
 

@@ -9,13 +9,16 @@ mass; the force at the origin is that force plus the moment (origin - CoM) x for
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
 from planner.errors import HeeltoeError, ScenarioError
 from planner.scenario import DEFAULT_PUSH_DURATION_S, Disturbance
+
+if TYPE_CHECKING:
+    from models.description import RobotDescription
 
 #: the help text of ``heeltoe run --push``
 PUSH_FORMAT = "T,FX,FY[,FZ[,DURATION[,BODY]]]"
@@ -49,7 +52,7 @@ def parse_push(text: str) -> Disturbance:
     return Disturbance("push", body, t, duration, (fx, fy, fz))
 
 
-def upper_torso(mj_model: mujoco.MjModel, robot: Any) -> str:
+def upper_torso(mj_model: mujoco.MjModel, robot: RobotDescription) -> str:
     """The body that the robot's last torso joint moves (Talos: torso_2_link)."""
     j = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, robot.torso[-1])
     return mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_BODY, int(mj_model.jnt_bodyid[j]))
@@ -105,7 +108,7 @@ class Pushes:
     def __init__(
         self,
         mj_model: mujoco.MjModel,
-        robot: Any,
+        robot: RobotDescription,
         disturbances: tuple[Disturbance, ...] | list[Disturbance],
         path: str = "<pushes>",
         fields: list[str] | None = None,

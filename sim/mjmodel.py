@@ -45,7 +45,7 @@ import numpy as np
 from models.description import RobotDescription
 from planner.errors import HeeltoeError
 from planner.sole import SoleProfile
-from sim.sole_mesh import DEFAULT_N_PER_ARC, make_sole_mesh, make_sole_parts
+from sim.sole_mesh import DEFAULT_N_PER_ARC, SoleMesh, make_sole_mesh, make_sole_parts
 
 TIMESTEP_S = 1e-3
 ROOT_JOINT = "root_joint"
@@ -86,7 +86,7 @@ def sole_thickness(robot: RobotDescription, sole: SoleProfile) -> float:
     return max(robot.sole_thickness_m, float(tips) + 0.01)
 
 
-def _add_mesh(spec: mujoco.MjSpec, name: str, mesh) -> str:
+def _add_mesh(spec: mujoco.MjSpec, name: str, mesh: SoleMesh) -> str:
     m = spec.add_mesh(name=name)
     m.uservert = mesh.vertices.ravel().tolist()
     m.userface = mesh.faces.ravel().tolist()

@@ -10,10 +10,17 @@ Off by default, so a single ``heeltoe run`` builds its models as before.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import mujoco
+    import pinocchio as pin
+
+    from models.description import RobotDescription
+    from planner.sole import SoleProfile
 
 _enabled = False
-_models: dict[tuple[Any, Any], tuple[Any, Any]] = {}
+_models: dict[tuple[RobotDescription, SoleProfile], tuple[pin.Model, mujoco.MjModel]] = {}
 #: number of (Pinocchio, MuJoCo) model pairs this process has built through :func:`models`
 builds = 0
 
@@ -30,7 +37,7 @@ def enabled() -> bool:
     return _enabled
 
 
-def models(robot: Any, sole: Any) -> tuple[Any, Any]:
+def models(robot: RobotDescription, sole: SoleProfile) -> tuple[pin.Model, mujoco.MjModel]:
     """(Pinocchio model, MuJoCo model) of ``robot`` (``models.RobotDescription``) with ``sole``
     (``planner.sole.SoleProfile``); cached per process when :func:`enable` was called."""
     global builds

@@ -7,14 +7,22 @@ whole path scenario file -> planner -> controller -> MuJoCo -> summary (and MCAP
 from __future__ import annotations
 
 import sys
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from planner.footsteps import step_lengths
 
+if TYPE_CHECKING:
+    from control.dynamics_filter import DynamicsFilterParams
+    from models.description import RobotDescription
+    from planner.replan import ReplanParams
+    from planner.scenario import Disturbance, Scenario
+    from sim.viewer.live import LiveView
 
-def scenario_robot(sc: Any) -> Any:
+
+def scenario_robot(sc: Scenario) -> RobotDescription:
     """The robot a scenario names in ``[robot] name``; a one-line ScenarioError otherwise."""
     import models
     from planner.errors import ScenarioError
@@ -34,7 +42,7 @@ def scenario_robot(sc: Any) -> Any:
         ) from None
 
 
-def check_scenario(sc: Any) -> list[str]:
+def check_scenario(sc: Scenario) -> list[str]:
     """Check the tables of scenario ``sc`` that the planner carries untouched: ``[robot]``
     (when it names a robot) and ``[controller]``; a one-line ScenarioError at the first
     mistake. Returns what was checked (for ``heeltoe check``)."""
@@ -52,7 +60,9 @@ def check_scenario(sc: Any) -> list[str]:
     return checked
 
 
-def check_disturbances(sc: Any, robot: Any, extra: tuple = ()) -> None:
+def check_disturbances(
+    sc: Scenario, robot: RobotDescription, extra: tuple[Disturbance, ...] = ()
+) -> None:
     """The bodies of the scenario's pushes (and ``extra`` ones from ``--push``) exist on the
     robot's MuJoCo model; a one-line ScenarioError naming the field otherwise."""
     from sim.disturbance import Pushes
@@ -63,7 +73,9 @@ def check_disturbances(sc: Any, robot: Any, extra: tuple = ()) -> None:
         Pushes(build_mujoco_model(robot, sc.sole), robot, pushes, sc.path, fields)
 
 
-def disturbance_list(sc: Any, extra: tuple = ()) -> tuple[tuple, list[str]]:
+def disturbance_list(
+    sc: Scenario, extra: tuple[Disturbance, ...] = ()
+) -> tuple[tuple[Disturbance, ...], list[str]]:
     """(the scenario's pushes and ``extra`` ones, the error field of each)."""
     fields = [f"disturbances[{i}].body" for i in range(len(sc.disturbances))]
     fields += ["--push"] * len(extra)
@@ -74,14 +86,15 @@ def disturbance_list(sc: Any, extra: tuple = ()) -> tuple[tuple, list[str]]:
 REPLAN_DEFAULT = True
 
 
-def scenario_replan(sc: Any) -> Any:
+def scenario_replan(sc: Scenario) -> ReplanParams:
     """``planner.replan.ReplanParams`` with the scenario's ``[replan]`` overrides."""
     from planner.replan import ReplanParams
 
-    return ReplanParams(**dict(sc.replan))
+    overrides: dict[str, Any] = dict(sc.replan)  # each value checked against its field's type
+    return ReplanParams(**overrides)
 
 
-def dynamics_filter_params(passes: int | None) -> Any:
+def dynamics_filter_params(passes: int | None) -> DynamicsFilterParams:
     """``DynamicsFilterParams`` with ``passes`` iterations (None: the default); a negative
     count is a one-line HeeltoeError naming ``--dynamics-filter``."""
     from dataclasses import replace
@@ -96,7 +109,7 @@ def dynamics_filter_params(passes: int | None) -> Any:
 
 
 def run_scenario(
-    path: Any,
+    path: str | Path | Scenario,
     qp: str | None = None,
     log: str | None = None,
     progress: bool = True,
@@ -105,7 +118,7 @@ def run_scenario(
     live: bool = False,
     live_port: int = 8765,
     live_fast: bool = False,
-    pushes: tuple = (),
+    pushes: tuple[Disturbance, ...] = (),
     replan: bool | None = None,
 ) -> dict[str, Any]:
     """Plan and simulate scenario ``path`` (a file, or a validated ``Scenario``); returns the
@@ -227,7 +240,7 @@ def run_scenario(
     return summary
 
 
-def start_live_view(port: int, fast: bool) -> Any:
+def start_live_view(port: int, fast: bool) -> LiveView:
     """The live view of ``heeltoe run --live`` (:class:`sim.viewer.live.LiveView`), its
     address printed on stderr."""
     from sim.viewer.live import LiveView

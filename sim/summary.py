@@ -33,8 +33,9 @@ from __future__ import annotations
 
 import math
 import types
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -44,6 +45,27 @@ if TYPE_CHECKING:
 #: Reference weight from which a foot in contact counts as a support foot for ZMP tracking.
 SUPPORT_WEIGHT = 0.25
 KMH_PER_MPS = 3.6
+
+
+class ReferenceTick(Protocol):
+    """What :meth:`RunTrace.add` reads of a tick's reference (a ``planner.plan.PlanSample``)."""
+
+    @property
+    def contact_r(self) -> bool: ...
+    @property
+    def contact_l(self) -> bool: ...
+    @property
+    def w_r(self) -> float: ...
+    @property
+    def w_l(self) -> float: ...
+    @property
+    def foot_r_pos(self) -> np.ndarray: ...
+    @property
+    def foot_l_pos(self) -> np.ndarray: ...
+
+
+#: A point (3,): a tuple of floats or an array.
+Point = Sequence[float] | np.ndarray
 
 
 @dataclass
@@ -80,21 +102,21 @@ class RunTrace:
 
     def add(
         self,
-        k,
-        t,
-        s,
-        base,
-        com,
-        zr_f,
-        zl_f,
-        zr_ref,
-        zl_ref,
-        w_r,
-        w_l,
-        c_r,
-        c_l,
-        qp_failed,
-        world=None,
+        k: int,
+        t: float,
+        s: ReferenceTick,
+        base: np.ndarray,
+        com: np.ndarray,
+        zr_f: Point,
+        zl_f: Point,
+        zr_ref: Point,
+        zl_ref: Point,
+        w_r: float,
+        w_l: float,
+        c_r: bool,
+        c_l: bool,
+        qp_failed: bool,
+        world: tuple[Point, Point, Point, Point] | None = None,
     ) -> None:
         """Store tick k (foot-frame ZMPs (3,) measured and reference; ``world``: optional
         world-frame ZMPs (3,) (right measured, left measured, right reference, left
