@@ -57,7 +57,8 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     options = RunOptions(controller=scenario_controller(sc), dynamics_filter=dyn)
     sim = Simulation(pl, robot, sc.sole, options)
     res = replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
-    feet = tuple(f.sole_frame for f in robot.feet)
+    right, left = robot.feet
+    feet = (right.sole_frame, left.sole_frame)
 
     def contacts(t: float) -> tuple[bool, bool]:
         s = sim.plan.sample(t)
