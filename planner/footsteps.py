@@ -15,13 +15,13 @@ import numpy as np
 
 from planner.errors import PlannerError
 
-FOOTS: tuple[str, str] = ("right", "left")
-"""Foot labels; arrays indexed by foot use 0 = right, 1 = left."""
-
 Foot = Literal["right", "left"]
 
+FOOTS: tuple[Foot, Foot] = ("right", "left")
+"""Foot labels; arrays indexed by foot use 0 = right, 1 = left."""
 
-def other_foot(foot: str) -> str:
+
+def other_foot(foot: Foot) -> Foot:
     """The other foot's label."""
     return "left" if foot == "right" else "right"
 
@@ -89,7 +89,7 @@ def validate_footsteps(footsteps: Sequence[Footstep]) -> tuple[Footstep, ...]:
 
 
 def straight_walk(
-    step_lengths: Sequence[float], lateral_spacing: float, first_foot: str = "right"
+    step_lengths: Sequence[float], lateral_spacing: float, first_foot: Foot = "right"
 ) -> tuple[Footstep, ...]:
     """Footsteps of a straight walk along +x.
 

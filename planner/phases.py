@@ -136,7 +136,9 @@ def make_phases(
     phases: list[Phase] = []
     t = 0.0
 
-    def add(kind: str, duration: float, w_r0: float, w_r1: float, swing_to: int | None) -> None:
+    def add(
+        kind: PhaseKind, duration: float, w_r0: float, w_r1: float, swing_to: int | None
+    ) -> None:
         nonlocal t
         phases.append(
             Phase(

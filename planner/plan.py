@@ -160,7 +160,8 @@ class ComBlend:
         pos = e0 * H0[..., None] + e1 * (w * H1)[..., None]
         vel = e0 * (dH0 / w)[..., None] + e1 * dH1[..., None]
         acc = e0 * (ddH0 / w**2)[..., None] + e1 * (ddH1 / w)[..., None]
-        return tuple(np.where(on, x, 0.0) for x in (pos, vel, acc))
+        pos, vel, acc = (np.where(on, x, 0.0) for x in (pos, vel, acc))
+        return pos, vel, acc
 
 
 @dataclass(frozen=True)
@@ -363,6 +364,7 @@ class Plan:
             row = scalars[r]
             for setter, j in _SCALAR_SET:
                 setter(out, row[j])
+            assert self._vector_setters is not None  # set by _chunk
             for setter, v in zip(self._vector_setters, vectors, strict=True):
                 setter(out, v[r])
             return out
@@ -391,7 +393,7 @@ class Plan:
 
     def supports(self) -> list[tuple[int, str, float, float]]:
         """``(footstep, foot, t_land, t_leave)`` of each footstep landed on and left (2..n-3)."""
-        out = []
+        out: list[tuple[int, str, float, float]] = []
         for j in range(2, len(self.footsteps) - 2):
             foot = self.footsteps[j].foot
             land = next(p for p in self.phases if p.swing_to == j).t_end

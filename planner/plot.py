@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import IO
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
@@ -78,7 +79,7 @@ def figure(p: Plan, dt: float = 1e-3) -> Figure:
     )
 
     lo, hi = p.com_zmp.bounds.pitch_lower, p.com_zmp.bounds.pitch_upper
-    axes = []
+    axes: list[Axes] = []
     for row, (foot, s) in enumerate((("right", "r"), ("left", "l"))):
         axp = fig.add_subplot(gs[row + 1], sharex=axes[0] if axes else None)
         axes.append(axp)

@@ -37,12 +37,15 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from planner.errors import ScenarioError
 from planner.feet import CYCLOID_RAMP_FRACTION, SWING_PITCH_ORDERS
-from planner.footsteps import FOOTS, Footstep, straight_walk
+from planner.footsteps import FOOTS, Foot, Footstep, straight_walk
 from planner.sole import SOLE_KINDS, SoleProfile, make_sole
+
+if TYPE_CHECKING:
+    from planner.com_zmp import ComZmpParams
 
 #: Keys of ``[planner]`` that every scenario must give, with their units.
 PLANNER_REQUIRED: dict[str, str] = {
@@ -134,7 +137,7 @@ class Walk:
 
     step_lengths: tuple[float, ...]
     lateral_spacing: float
-    first_foot: str
+    first_foot: Foot
 
 
 @dataclass(frozen=True)
@@ -282,15 +285,16 @@ def walk_duration(footsteps: tuple[Footstep, ...], timing: Timing) -> float:
     return total_duration(make_phases(footsteps, tm.ssp, tm.dsp, tm.initial_dsp, tm.final_dsp))
 
 
-def com_zmp_params(settings: PlannerSettings) -> Any:
+def com_zmp_params(settings: PlannerSettings) -> ComZmpParams:
     """The ``planner.com_zmp.ComZmpParams`` of a ``[planner]`` table (defaults for the rest)."""
     from planner.com_zmp import ComZmpParams
 
+    cost: dict[str, Any] = dict(settings.cost)  # each value checked against its field's type
     return ComZmpParams(
         l_flat=settings.l_flat,
         k_heel_deg_per_m=settings.k_heel_deg_per_m,
         k_toe_deg_per_m=settings.k_toe_deg_per_m,
-        **dict(settings.cost),
+        **cost,
     )
 
 
@@ -316,7 +320,7 @@ class _Validator:
     def __init__(self, path: str) -> None:
         self.path = path
 
-    def fail(self, field_name: str, problem: str) -> None:
+    def fail(self, field_name: str, problem: str) -> NoReturn:
         raise ScenarioError(self.path, field_name, problem)
 
     def passthrough(self, doc: Mapping[str, Any], name: str) -> dict[str, Any]:
@@ -373,7 +377,7 @@ class _Validator:
             self.fail(field_name, f"must be {allowed}, got {x:g}")
         return x
 
-    def foot(self, value: Any, field_name: str) -> str:
+    def foot(self, value: Any, field_name: str) -> Foot:
         if value not in FOOTS:
             self.fail(field_name, f'must be "right" or "left", got {_show(value)}')
         return value
@@ -441,6 +445,7 @@ class _Validator:
                 "sole.kind",
                 f"must be one of {', '.join(map(repr, sorted(SOLE_KINDS)))}, got {_show(kind)}",
             )
+        assert isinstance(kind, str)  # one of SOLE_KINDS
         required = (*SOLE_COMMON_REQUIRED, *SOLE_KIND_REQUIRED[kind])
         self.keys(t, "sole.", ("kind", *required, *SOLE_OPTIONAL), required)
         params = {}
@@ -482,7 +487,7 @@ class _Validator:
             self.fail("footsteps", "must be an array of tables [[footsteps]]")
         if len(raw) < 3:
             self.fail("footsteps", f"need at least 3 (2 initial + 1 step), got {len(raw)}")
-        steps = []
+        steps: list[Footstep] = []
         for j, t in enumerate(raw):
             pre = f"footsteps[{j}]."
             self.keys(t, pre, FOOTSTEP_KEYS, ("foot", "x", "y"))
@@ -548,8 +553,8 @@ class _Validator:
             force = t["force"]
             if not isinstance(force, list) or len(force) != 3:
                 self.fail(pre + "force", f"must be [fx, fy, fz] (N, world), got {_show(force)}")
-            f = tuple(self.number(x, f"{pre}force[{i}]", "N") for i, x in enumerate(force))
-            out.append(Disturbance(kind, body, start, duration, f))
+            fx, fy, fz = (self.number(x, f"{pre}force[{i}]", "N") for i, x in enumerate(force))
+            out.append(Disturbance(kind, body, start, duration, (fx, fy, fz)))
         return tuple(out)
 
     def reachable_pitch(

@@ -129,11 +129,13 @@ class SoleProfile:
     @property
     def d_min(self) -> float:
         """Heel tip: the smallest contact coordinate on the sole (m)."""
+        assert self.heel_arc_length is not None  # sized in __post_init__
         return -self.l_heel - self.heel_arc_length
 
     @property
     def d_max(self) -> float:
         """Toe tip: the largest contact coordinate on the sole (m)."""
+        assert self.toe_arc_length is not None  # sized in __post_init__
         return self.l_toe + self.toe_arc_length
 
     @property
