@@ -2,27 +2,41 @@
 
 Variables x = [qdd (nv,); w_r (6,); w_l (6,)]: generalized accelerations and the contact
 wrenches of both feet (world axes, moment about each measured sole-frame origin, see
-:mod:`control.wrench`). The number of variables is fixed (nv + 12) so that back ends with a
-fixed sparsity pattern (native OSQP) can be updated in place; the wrench of a foot out of
-contact is bounded to zero.
+:mod:`control.wrench`); the problem that lets the contacts give way (below) adds the slacks
+s_r, s_l (6,) of the feet's contact accelerations. The number of variables is fixed so that
+back ends with a fixed sparsity pattern (native OSQP) can be updated in place; the wrench of
+a foot out of contact is bounded to zero.
 
-    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2
+    min  |W_q (qdd - qdd_des)|^2 + sum_i |W_f (w_i - w_i,des)|^2 + w_s sum_i |s_i|^2
     s.t. M_b qdd + h_b = sum_i J_i,b^T w_i                (6 floating-base rows)
-         J_i qdd + Jd_i v = a_i,des                         (loaded feet: contact)
+         J_i qdd + Jd_i v = a_i,des (+ s_i)                 (loaded feet: contact)
          per loaded foot, in its contact frame (origin on the ground contact, yaw axes):
          F_z >= f_min, |F_x|, |F_y| <= mu F_z               (unilateral, friction pyramid)
          x_min F_z <= -N_y <= x_max F_z                     (CoP x in the contact region)
          y_min F_z <=  N_x <= y_max F_z                     (CoP y)
          |N_z| <= mu_z F_z                                  (yaw moment)
+         tau_lo <= M_j qdd + h_j - sum_i J_i,j^T w_i <= tau_hi   (with torque bounds)
 
 A flat foot's contact region is the rectangle of the sole's flat section; a foot rolling on
 its heel or toe touches the ground along a LINE (the contact line of the curved sole at
-x = d): its region is x_min = x_max = 0 about that line, within a small tolerance.
+x = d): its region is x_min = x_max = 0 about that line, within a small tolerance (or, blended, a
+band that shrinks from the rectangle to the line as the foot starts to roll).
 Output: tau = (M qdd + h - sum_i J_i^T w_i) on the actuated rows.
+
+Priorities with torque bounds: the floating-base rows, the cones and the torque bounds are
+hard; the contact accelerations are hard too unless no torque within the bounds meets them:
+then the tick is solved again with the slacks, weighted w_s (large), a problem feasible on
+every tick (any tau within the bounds and any wrench in the cones, with
+qdd from the equations of motion, satisfies the hard rows); then the balance wrenches and the
+accelerations, by their weights. The bounds are never dropped. They keep room for the PD
+feedback that the drive adds on top: per joint [max(-L, -L - p), min(L, L - p)], L the bound
+and p the PD torque (clipped to a share of the limit by the caller), so that tau + p stays
+within L too.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,10 +62,12 @@ class IdQpParams:
     f_min: float = 0.0  # N, unilateral bound
     cop_margin: float = 0.95  # fraction of the contact region the CoP may use
     line_tolerance_m: float = 0.003  # half-width of the CoP band on a rolling foot's line
-    #: the QP's joint torques stay within this fraction of the motor limits (0: no torque
-    #: rows, the default: with them Talos's fast walks fall, see docs/controller.md); the
-    #: rest of the limit is room for the PD feedback on top
-    torque_fraction: float = 0.0
+    #: weight of the contact-acceleration slacks with torque bounds ((m/s^2)^-2, (rad/s^2)^-2),
+    #: in the ticks whose bounds leave no torque that meets the contacts exactly
+    w_contact_slack: float = 1.0e5
+    #: share of each motor limit the PD feedback may take from the QP's torque bounds (its
+    #: torque is clipped to this for the bounds; the drive's clip handles the rest)
+    pd_share: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -208,6 +224,9 @@ class IdQpInput:
     w_des: tuple[np.ndarray, np.ndarray]  # (6,) desired wrenches
     loaded: tuple[bool, bool]
     geom: tuple[ContactGeometry | None, ContactGeometry | None]
+    #: (nv - 6,) the PD torque the drive adds to the QP's (N m): the torque bounds keep room
+    #: for it (None: zero)
+    tau_offset: np.ndarray | None = None
 
 
 class IdQp:
@@ -215,8 +234,9 @@ class IdQp:
 
     Constraint rows: 0:6 floating base, 6:12 and 12:18 the loaded feet's contact
     accelerations (equalities; free rows when the foot is not loaded), then 11 cone rows per
-    foot. The Hessian is diagonal (tracking of qdd_des and of the desired wrenches), so the
-    problem is well conditioned for every back end.
+    foot, then (with torque bounds) one row per joint. The Hessian is diagonal (tracking of
+    qdd_des and of the desired wrenches, the slacks), so the problem is well conditioned for
+    every back end.
     """
 
     def __init__(
@@ -229,12 +249,21 @@ class IdQp:
     ) -> None:
         """``leg_dofs``: the v indices that each foot's Jacobian depends on besides the base
         (structural sparsity for back ends with a fixed pattern; None: dense).
-        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows (None: no
-        torque rows; the PD output is clipped anyway)."""
+        ``tau_limit`` (nv - 6,): joint torque bounds |tau| <= tau_limit as QP rows, one per
+        joint with a finite bound, with contact accelerations that give way when the bounds
+        leave no other choice (None: no torque rows; the PD output is clipped anyway)."""
         self.nv = nv
-        self.tau_limit = None if tau_limit is None else np.asarray(tau_limit, float)
-        self.n_tau = 0 if tau_limit is None else nv - 6
+        #: (k,) the bounded joints (indices into the actuated joints) and their bounds
+        self.tau_joints = np.zeros(0, dtype=np.int64)
+        self.tau_limit: np.ndarray | None = None
+        if tau_limit is not None:
+            lim = np.asarray(tau_limit, float)
+            self.tau_joints = np.flatnonzero(np.isfinite(lim))
+            self.tau_limit = lim[self.tau_joints]
+        self.n_tau = self.tau_joints.size
         self.leg_dofs = leg_dofs
+        #: the contact slacks of the problem solved when the torque bounds leave no choice
+        self.n_slack = 12 if self.n_tau else 0
         self.n = nv + 12
         self.backend = backend
         self._params = params or IdQpParams()
@@ -248,11 +277,23 @@ class IdQp:
         self._cone_S = _cone_template(p)
         self.last_x: np.ndarray | None = None
         self.failures = 0
-        #: ticks whose torque bounds conflicted with contact and floating base: solved again
-        #: without them (the PD clip then bounds the torques)
-        self.torque_relaxed = 0
+        #: ticks whose contact accelerations gave way to the torque bounds (solved again with
+        #: the slacks free)
+        self.contact_relaxed = 0
+        #: the contact slacks (12,) of the last tick solved with them (m/s^2, rad/s^2)
+        self.last_slack = np.zeros(self.n_slack)
         self.last_result: QpSolution | None = None
-        backend.set_pattern(np.eye(self.n, dtype=bool), self._structure_pattern())
+        pattern = self._structure_pattern()
+        backend.set_pattern(np.eye(self.n, dtype=bool), pattern)
+        self._soft_backend: QpBackend | None = None
+        if self.n_slack:
+            # the same back end, for the larger problem (its own solver state and pattern)
+            self._soft_backend = copy.copy(backend)
+            self._soft_backend._reset()
+            soft = np.zeros((self.m, self.n + self.n_slack), bool)
+            soft[:, : self.n] = pattern
+            soft[6:18, self.n :] = np.eye(12, dtype=bool)
+            self._soft_backend.set_pattern(np.eye(self.n + self.n_slack, dtype=bool), soft)
 
     @property
     def params(self) -> IdQpParams:
@@ -269,7 +310,7 @@ class IdQp:
         nv, n = self.nv, self.n
         mask = np.zeros((self.m, n), bool)
         mask[:6, :nv] = True
-        mask[:6, nv:] = True
+        mask[:6, nv : nv + 12] = True
         for i in range(2):
             cols = slice(nv + 6 * i, nv + 6 * i + 6)
             mask[6 + 6 * i : 12 + 6 * i, :nv] = True if self.leg_dofs is None else False
@@ -295,6 +336,19 @@ class IdQp:
         self._upper = np.full(n + m, np.inf)
         self._lb, self._lo = self._lower[:n], self._lower[n:]
         self._ub, self._hi = self._upper[:n], self._upper[n:]
+        if self.n_slack:
+            # the problem with the contact slacks: [x; s], rows J_i qdd - s_i = a_des - J' v
+            k = self.n_slack
+            self._P_soft = np.zeros((n + k, n + k))
+            self._P_soft[range(n, n + k), range(n, n + k)] = self.params.w_contact_slack
+            self._q_soft = np.zeros(n + k)
+            self._C_soft = np.zeros((m, n + k))
+            self._C_soft[6:18, n:] = -np.eye(k)
+            self._lower_soft = np.full(n + k + m, -np.inf)
+            self._upper_soft = np.full(n + k + m, np.inf)
+            self._soft = QpProblem(
+                self._P_soft, self._q_soft, self._C_soft, self._lower_soft, self._upper_soft
+            )
         self._loaded_prev: list[bool | None] = [None, None]
         self._problem = QpProblem(self._P, self._q, self._C, self._lower, self._upper)
 
@@ -346,35 +400,27 @@ class IdQp:
             cone = C[r0 : r0 + N_CONE_ROWS, c0 : c0 + 6]
             write_cone_rows(cone, self._cone_S, g.rot, g.offset, g.x_min, g.x_max, g.y_min, g.y_max)
             hi[r0] = -p.f_min
-        if self.tau_limit is not None:
-            # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within +-tau_limit
-            C[tau_rows:, :nv] = inp.M[6:]
-            for i in range(2):
-                if inp.loaded[i]:
-                    c0 = nv + 6 * i
-                    np.negative(inp.J[i][:, 6:].T, out=C[tau_rows:, c0 : c0 + 6])
-            np.subtract(-self.tau_limit, inp.h[6:], out=lo[tau_rows:])
-            np.subtract(self.tau_limit, inp.h[6:], out=hi[tau_rows:])
+        if self.n_tau:
+            # joint torques M_j qdd + h_j - sum_i J_i,j^T w_i within the bounds
+            write_torque_rows(
+                C[tau_rows:], lo[tau_rows:], hi[tau_rows:], self.tau_joints, self.tau_limit,
+                inp.M, inp.h, inp.J[0], inp.J[1], inp.loaded[0], inp.loaded[1], inp.tau_offset,
+            )  # fmt: skip
         return P, q, C, lo, hi, lb, ub
 
     def solve(self, inp: IdQpInput) -> tuple[np.ndarray, QpSolution]:
         """Solve; returns (x (n,), result). On failure x is the last feasible solution.
 
-        Priorities: the floating-base equations, the loaded soles' contact and their cones
-        are hard; the torque bounds are hard too unless they conflict with them: then the
-        tick is solved again without them (counted in ``torque_relaxed``). The accelerations
-        and wrenches are tracked in the cost, so they give way to the bounds."""
+        With torque bounds the problem is feasible on every tick (module docstring); the
+        ticks whose contact accelerations gave way are counted in ``contact_relaxed``."""
         self.build(inp)
         res = self.backend.solve(self._problem)
-        if res.status != "solved" and self.tau_limit is not None:
-            t = 18 + 2 * N_CONE_ROWS
-            lo, hi = self._lo[t:].copy(), self._hi[t:].copy()
-            self._lo[t:], self._hi[t:] = -np.inf, np.inf
-            relaxed = self.backend.solve(self._problem)
-            self._lo[t:], self._hi[t:] = lo, hi
-            if relaxed.status == "solved":
-                self.torque_relaxed += 1
-                res = relaxed
+        if res.status != "solved" and self._soft_backend is not None:
+            soft = self._solve_soft()
+            if soft.status == "solved" and soft.x is not None:
+                self.contact_relaxed += 1
+                self.last_slack = soft.x[self.n :].copy()
+                res = QpSolution(soft.x[: self.n].copy(), "solved", soft.solve_time_s)
         self.last_result = res
         if res.status == "solved" and res.x is not None:
             self.last_x = res.x
@@ -382,11 +428,27 @@ class IdQp:
         self.failures += 1
         if self.last_x is None:
             # nothing feasible yet: hold the desired accelerations and wrenches
-            x = np.concatenate(
-                (inp.qdd_des, inp.w_des[0] * inp.loaded[0], inp.w_des[1] * inp.loaded[1])
-            )
+            x = np.zeros(self.n)
+            x[: self.nv] = inp.qdd_des
+            for i in range(2):
+                if inp.loaded[i]:
+                    x[self.nv + 6 * i : self.nv + 6 * i + 6] = inp.w_des[i]
             return x, res
         return self.last_x, res
+
+    def _solve_soft(self) -> QpSolution:
+        """The built problem with the contact slacks (:meth:`_alloc`), solved by the soft
+        back end."""
+        n, k = self.n, self.n_slack
+        self._P_soft[:n, :n] = self._P
+        self._q_soft[:n] = self._q
+        self._C_soft[:, :n] = self._C
+        self._lower_soft[:n] = self._lb
+        self._upper_soft[:n] = self._ub
+        self._lower_soft[n + k :] = self._lo
+        self._upper_soft[n + k :] = self._hi
+        assert self._soft_backend is not None
+        return self._soft_backend.solve(self._soft)
 
     def torques(self, inp: IdQpInput, x: np.ndarray) -> np.ndarray:
         """(nv,) generalized forces M qdd + h - sum_i J_i^T w_i (rows 6: are the joints)."""
@@ -394,3 +456,27 @@ class IdQp:
         tau = np.empty(self.nv)
         generalized_forces(inp.M, inp.h, x, J_r, J_l, inp.loaded[0], inp.loaded[1], tau)
         return tau
+
+
+@njit(cache=True)
+def write_torque_rows(C, lo, hi, joints, limit, M, h, J_r, J_l, loaded_r, loaded_l, offset):
+    """The torque rows (k, n) of the bounded ``joints`` (k,) (actuated-joint indices) and
+    their bounds: row r is M_j qdd - sum_i J_i,j^T w_i for j = 6 + joints[r] (the wrench
+    columns of an unloaded foot are left as they are: zero), within
+    [max(-L, -L - p), min(L, L - p)] - h_j (L = ``limit[r]``, p = ``offset[joints[r]]``,
+    offset None: 0)."""
+    nv = M.shape[0]
+    for r in range(joints.shape[0]):
+        j = 6 + joints[r]
+        for c in range(nv):
+            C[r, c] = M[j, c]
+        if loaded_r:
+            for k in range(6):
+                C[r, nv + k] = -J_r[k, j]
+        if loaded_l:
+            for k in range(6):
+                C[r, nv + 6 + k] = -J_l[k, j]
+        L = limit[r]
+        p = 0.0 if offset is None else offset[joints[r]]
+        lo[r] = -L - min(p, 0.0) - h[j]
+        hi[r] = L - max(p, 0.0) - h[j]

@@ -233,6 +233,7 @@ def run_scenario(
         "torque_hf_share",
         "disturbances",
         "replan",
+        "torque_clip_pct",
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:

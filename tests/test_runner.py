@@ -52,6 +52,7 @@ SUMMARY_KEYS = (
     "torque_hf_share",
     "disturbances",
     "replan",
+    "torque_clip_pct",
 )
 
 
