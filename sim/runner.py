@@ -25,14 +25,14 @@ import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 import models
-from control.controller import ControllerParams, SoleRegion, WholeBodyController
+from control.controller import ControllerParams, ControlOutput, SoleRegion, WholeBodyController
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
 from control.ik import frame_chain
 from control.pd import DelayedDrive
@@ -49,6 +49,12 @@ from sim.record import TickRecord
 from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats
 from sim.summary import RunTrace, summarize
 from sim.torque_stats import TorqueTrace, group_columns
+
+if TYPE_CHECKING:
+    from models.description import RobotDescription
+    from planner.plan import Plan
+    from planner.sole import SoleProfile
+    from sim.log.mcap_log import McapLogger
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,7 @@ class Simulation:
     """One robot, one plan, one MuJoCo model, stepped tick by tick.
 
     Args:
-        plan: object with ``sample(t) -> PlanSample`` and ``duration`` (s).
+        plan: the ``planner.plan.Plan`` to walk.
         robot: ``models.RobotDescription``.
         sole: the scenario's ``planner.sole.SoleProfile`` (mesh and contact region).
         options: run options.
@@ -103,12 +109,12 @@ class Simulation:
 
     def __init__(
         self,
-        plan: Any,
-        robot: Any,
-        sole: Any,
+        plan: Plan,
+        robot: RobotDescription,
+        sole: SoleProfile,
         options: RunOptions | None = None,
         status: Callable[[str], None] | None = None,
-    ):
+    ) -> None:
         self.plan = plan
         self.robot = robot
         self.sole = sole
@@ -203,7 +209,7 @@ class Simulation:
         self.fell = False
         self.fall_time_s: float | None = None
         self.fall_reason = ""
-        self.last_output = None
+        self.last_output: ControlOutput | None = None
         self.last_applied = np.zeros(self.jmap.n_joints)
         n_ticks = int(round((plan.duration + opt.settle_s) / self.dt)) + 1
         self.n_ticks = n_ticks
@@ -351,16 +357,16 @@ class Simulation:
             return None
         pr, pl = foot_pitch(R_r), foot_pitch(R_l)
         quat = np.array([q[6], q[3], q[4], q[5]])
-        zr_f, zl_f, zr_ref, zl_ref = (np.array(x) for x in (zr_f, zl_f, zr_ref, zl_ref))
+        zr_fa, zl_fa, zr_refa, zl_refa = (np.array(x) for x in (zr_f, zl_f, zr_ref, zl_ref))
         rec = TickRecord(
             t=t,
             ref=s,
             zmp_r_meas=cr.zmp,
             zmp_l_meas=cl.zmp,
-            zmp_r_meas_foot=zr_f,
-            zmp_l_meas_foot=zl_f,
-            zmp_r_ref_foot=zr_ref,
-            zmp_l_ref_foot=zl_ref,
+            zmp_r_meas_foot=zr_fa,
+            zmp_l_meas_foot=zl_fa,
+            zmp_r_ref_foot=zr_refa,
+            zmp_l_ref_foot=zl_refa,
             w_r_meas=cr.weight_ratio,
             w_l_meas=cl.weight_ratio,
             contact_r_meas=cr.in_contact,
@@ -385,7 +391,7 @@ class Simulation:
             self.records.append(rec)
         return rec
 
-    logger: Any = None
+    logger: McapLogger | None = None
 
     def _maybe_non_sole_contact(self) -> bool:
         """Whether some floor contact involves a geom other than the soles' (fast pre-test of
@@ -433,7 +439,7 @@ class Simulation:
     # ------------------------------------------------------------------ whole run
     def run(
         self,
-        logger: Any = None,
+        logger: McapLogger | None = None,
         progress: Progress | bool = False,
         step_period_s: float | None = None,
     ) -> dict[str, Any]:
@@ -461,6 +467,7 @@ class Simulation:
                     break
                 rec = self.step()
                 if logger is not None:
+                    assert rec is not None  # step() keeps the record while a logger is set
                     logger.tick(rec, self.mj_data)
                 if bar is not None and self.k % 50 == 0:
                     bar.update(self.k, self.k * self.dt)
