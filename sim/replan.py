@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -31,6 +31,10 @@ from numba import njit
 from planner.errors import PlannerError
 from planner.lipm import G
 from planner.replan import MeasuredState, Replanned, ReplanParams, replan
+
+if TYPE_CHECKING:
+    from planner.plan import Plan, PlanSample
+    from sim.runner import Simulation
 
 
 @dataclass(frozen=True)
@@ -111,7 +115,10 @@ class LoopReplanner:
     """
 
     def __init__(
-        self, sim: Any, params: ReplanParams | None = None, schedule: ReplanSchedule | None = None
+        self,
+        sim: Simulation,
+        params: ReplanParams | None = None,
+        schedule: ReplanSchedule | None = None,
     ) -> None:
         self.sim = sim
         self.params = params or ReplanParams()
@@ -133,7 +140,7 @@ class LoopReplanner:
         self.com_error = np.zeros(2)  # ... and CoM position (m)
         self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
 
-    def _timing(self, plan: Any) -> None:
+    def _timing(self, plan: Plan) -> None:
         """Touchdown and lift-off ticks, and the single supports, of ``plan``'s phases; a
         table of the single support (index into ``_ssp``, or -1) of every tick."""
         dt, sc = self.sim.dt, self.schedule
@@ -194,7 +201,7 @@ class LoopReplanner:
             return "period"
         return None
 
-    def watch(self, sample: Any, com: np.ndarray, com_vel: np.ndarray) -> None:
+    def watch(self, sample: PlanSample, com: np.ndarray, com_vel: np.ndarray) -> None:
         """After a tick's controller step: filter the measured CoM and DCM errors (``com``,
         ``com_vel``: the controller's measured CoM; the reference taken relative to the
         measured support feet, as the controller does) and flag a replan when the DCM's is
