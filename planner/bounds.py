@@ -43,14 +43,20 @@ STEP_TOLERANCE = 1e-9
 
 
 class BoundParams(Protocol):
-    """The fields of ``planner.com_zmp.ComZmpParams`` that the bounds use."""
+    """The fields of ``planner.com_zmp.ComZmpParams`` that the bounds use (read only)."""
 
-    l_flat: float
-    k_heel_deg_per_m: float
-    k_toe_deg_per_m: float
-    pitch_margin_deg: float
-    zmp_margin_x: float
-    zmp_margin_y: float
+    @property
+    def l_flat(self) -> float: ...
+    @property
+    def k_heel_deg_per_m(self) -> float: ...
+    @property
+    def k_toe_deg_per_m(self) -> float: ...
+    @property
+    def pitch_margin_deg(self) -> float: ...
+    @property
+    def zmp_margin_x(self) -> float: ...
+    @property
+    def zmp_margin_y(self) -> float: ...
 
 
 def _eq19(
