@@ -300,7 +300,7 @@ def _build_problem(
     hold = bounds.foothold  # (N+1, 2)
     p_foot = fs_xy[hold]  # (N+1, 2, 2)
     g = _axes(fs_yaw[hold])  # (N+1, 2, 2, 2) [knot, foot, local axis, world x-y]
-    free = set(freedom.free) if aug else set()
+    free = set(freedom.free) if freedom is not None and aug else set()
     landings = _landing_knots(phases)
 
     x0 = np.zeros(n)
@@ -355,12 +355,14 @@ def _build_problem(
         else:
             s[1:, 6 + 2 * i : 8 + 2 * i] = sr * p_foot[1:, i]
     if aug:
+        assert freedom is not None  # aug: freedom has free footsteps
         sw = math.sqrt(freedom.step_weight)
         for j in free:
             k, i = landings[j]
             S[k, 10 + 2 * i : 12 + 2 * i, _HOLD[i]] = sw * eye2
             s[k, 10 + 2 * i : 12 + 2 * i] = sw * fs_xy[j]
     if prior is not None:  # last 4 rows: the prior of the ZMP relative to the foothold
+        assert start is not None  # the prior is the start's
         sp = math.sqrt(start.prior_weight)
         r0 = n_rows - 4
         for k in range(1, N + 1):
@@ -382,7 +384,7 @@ def _build_problem(
     r_diag[:, :4] = np.repeat(p.reg_u * tau[:, None] * contact, 2, axis=1)
     u_ref = None
     vprior = None if start is None else start.zmp_vel_prior
-    if vprior is not None and start.vel_prior_weight > 0.0:
+    if vprior is not None and start is not None and start.vel_prior_weight > 0.0:
         wv = np.repeat(start.vel_prior_weight * tau[:, None] * contact, 2, axis=1)  # (N, 4)
         u_ref = np.zeros((N, m))
         total = r_diag[:, :4] + wv
@@ -411,6 +413,7 @@ def _build_problem(
                 lo[:, 2 * i + a] += shift
                 hi[:, 2 * i + a] += shift
     if aug:
+        assert freedom is not None  # aug: freedom has free footsteps
         for j, (k, i) in landings.items():
             if j not in free and j - 1 not in free:
                 continue
@@ -612,7 +615,7 @@ def solve_com_zmp_from(
         current, warm = moved, (gn.X, gn.U)
         if not free or shift < FOOTHOLD_TOL:
             break
-    if free and reach_violation(current, free, freedom) > reach_tol:
+    if free and freedom is not None and reach_violation(current, free, freedom) > reach_tol:
         current = _project_reach(current, free, freedom)
         bounds = zmp_bounds(current, phases, sole, params)
         prob = _build_problem(current, phases, bounds, T, params, start)
