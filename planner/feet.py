@@ -351,7 +351,7 @@ class FootTrajectories:
                 dest[k, i] = ph.swing_to if swing[k, i] else hold[k, i]
         if swing[-1].any() or (swing[0].any() and first_swing is None):
             raise PlannerError("feet: the first and the last phase must be double support")
-        if swing[0].any() and not swing[0, first_swing.foot]:
+        if swing[0].any() and first_swing is not None and not swing[0, first_swing.foot]:
             raise PlannerError("feet: first_swing is not the foot that swings in the first phase")
         self._swing = swing
         base0 = np.stack([fx[hold], fy[hold], np.zeros_like(fx[hold])], -1)
@@ -410,6 +410,7 @@ class FootTrajectories:
         # touchdown (footstep position, and the pitch and rate of the next support's start)
         self.first_swing = None
         if swing[0].any():
+            assert first_swing is not None  # checked above
             i = first_swing.foot
             base1 = np.array([fx[dest[0, i]], fy[dest[0, i]], 0.0])
             end, phi_end, rate_end = first_swing.touchdown()
@@ -499,7 +500,7 @@ class FootTrajectories:
     def evaluate(self, t: ArrayLike) -> FeetSample:
         """Both feet at times ``t`` (any shape S; clipped to [t_0, duration], t_0 = 0 unless
         replanned)."""
-        t = np.clip(np.asarray(t, dtype=float), self.t_knots[0], self.duration)
+        t = np.asarray(t, dtype=float).clip(self.t_knots[0], self.duration)
         k = phase_index(self.phases, t)
         dt = t - self._t0[k]
         tau = self._tau[k]
