@@ -387,7 +387,10 @@ class DenseSolver:
         return solve_lq_dense(self.prob, Q, q)
 
 
-LQ_SOLVERS = {"banded": BandedSolver, "dense": DenseSolver}
+LQ_SOLVERS: dict[str, type[BandedSolver] | type[DenseSolver]] = {
+    "banded": BandedSolver,
+    "dense": DenseSolver,
+}
 
 
 @dataclass(frozen=True)

@@ -385,14 +385,14 @@ def replan(
         active = current.com_zmp.active[:, k0:].copy()
         active[:, 0] = False
     planner_settings = sc.planner
-    params = com_zmp_params(planner_settings)
+    stage1 = com_zmp_params(planner_settings)
     if p.terminal_factor != 1.0:
-        params = replace(params, terminal_weight=params.terminal_weight * p.terminal_factor)
+        stage1 = replace(stage1, terminal_weight=stage1.terminal_weight * p.terminal_factor)
     traj = solve_com_zmp_from(
         steps,
         phases,
         sole,
-        params,
+        stage1,
         planner_settings.com_height,
         start,
         freedom,
@@ -403,9 +403,9 @@ def replan(
     n = len(traj.phases)
     # the swing of the first phase as the old reference has it (asked mid-phase: at a
     # lift-off, t0 may round to the phase before)
-    swing = None
+    old_swing = None
     if first.swing_foot is not None:
-        swing = current.feet.swing_at(0.5 * (t0 + first.t_end))
+        old_swing = current.feet.swing_at(0.5 * (t0 + first.t_end))
     d0, rate0 = current.feet.support_contact(t0)
     # a foot landing now joins the old swing's touchdown pitch rate (d rate = pitch rate /
     # dphi/dd; none where the sole is flat there)
@@ -427,7 +427,7 @@ def replan(
         planner_settings.swing_pitch_order,
         planner_settings.support_blend_s,
         planner_settings.swing_ramp_fraction,
-        first_swing=None if swing is None else swing.shifted(shift),
+        first_swing=None if old_swing is None else old_swing.shifted(shift),
         support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
         d_limits=support_limits(sole, traj.footsteps, com_zmp_params(planner_settings)),
     )
