@@ -19,6 +19,7 @@ import os
 import signal
 import time
 from dataclasses import dataclass
+from types import FrameType
 from typing import Any
 
 #: Seconds the executor waits past a run's time limit before it kills the worker.
@@ -195,7 +196,7 @@ class _Timer:
         self.armed = False
         self.fired = False
 
-    def _fire(self, signum: int, frame: Any) -> None:
+    def _fire(self, signum: int, frame: FrameType | None) -> None:
         self.fired = True
         raise RunTimeoutError(f"no result within {self.seconds:g} s")
 
