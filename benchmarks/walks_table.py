@@ -5,9 +5,11 @@
 Each scenario runs exactly as ``heeltoe run NAME`` runs it (:func:`sim.run.run_scenario`),
 in a process of its own (``--workers`` at a time). The table has, per scenario: how the run
 ended, the longest step, the peak and mean speed, the support-foot ZMP RMS error in the sole
-frame and in the world, and the weight RMS error. ``--update FILE`` replaces the table between
-the ``<!-- walks-table:start -->`` and ``<!-- walks-table:end -->`` lines of FILE (the
-README's "What Talos walks" section), together with the command line that made it.
+frame and in the world, the weight RMS error, and per joint group the share of ticks with a
+joint at its torque limit and the share of the torque variance above 20 Hz. ``--update FILE``
+replaces the table between the ``<!-- walks-table:start -->`` and ``<!-- walks-table:end -->``
+lines of FILE (the README's "What Talos walks" section), together with the command line that
+made it.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ DEFAULT = (
     "talos_fast",
     "talos_fast_hold",
 )
+#: the joint groups of the torque columns (``sim.torque_stats``)
+GROUPS = ("legs", "torso", "arms")
+TORQUE_AT_LIMIT, TORQUE_HF = "torque_saturation_pct", "torque_hf_share"
 START, END = "<!-- walks-table:start -->", "<!-- walks-table:end -->"
 
 
@@ -47,7 +52,9 @@ def row(name: str, s: dict[str, Any]) -> str:
         f"| `{name}` | {ended} | {s['longest_step_m']:.2f} m "
         f"| {s['peak_speed_kmh']:.2f} / {s['mean_speed_kmh']:.2f} "
         f"| {s['zmp_rms_mm']['all']:.1f} ({s['zmp_world_rms_mm']['all']:.1f}) "
-        f"| {s['weight_rms']:.3f} |"
+        f"| {s['weight_rms']:.3f} "
+        f"| {' / '.join(f'{s[TORQUE_AT_LIMIT][g]:.1f}' for g in GROUPS)} "
+        f"| {' / '.join(f'{100 * s[TORQUE_HF][g]:.1f}' for g in GROUPS)} |"
     )
 
 
@@ -56,8 +63,9 @@ def table(names: tuple[str, ...], workers: int, replan: bool | None = None) -> l
         summaries = list(pool.map(walk, names, [replan] * len(names)))
     return [
         "| scenario | result | longest step | peak / mean km/h | ZMP RMS mm, sole (world) "
-        "| weight RMS |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| weight RMS | ticks at a torque limit %, legs / torso / arms "
+        "| torque variance above 20 Hz %, legs / torso / arms |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
         *(row(n, s) for n, s in zip(names, summaries, strict=True)),
     ]
 

@@ -179,7 +179,12 @@ def test_swing_lifts_to_h_lift_and_never_penetrates(paper_plan):
         f = p.evaluate(ts)
         low = lowest_points(f[f"foot_{s}_pos"], f[f"foot_{s}_rot"], pts)
         _, c_v, _, _ = cycloid(np.linspace(0.0, 1.0, 41))
-        np.testing.assert_allclose(low[:, 2], c_v * h_lift, atol=2e-6)
+        # on the footbase (eq. (15)), but where the swing's pivot blends from the toe end to
+        # the heel end (planner.feet): below it by at most |pitch| (l_toe + l_heel)
+        below = c_v * h_lift - low[:, 2]
+        reach = np.abs(f[f"pitch_{s}"]) * (p.sole.l_toe + p.sole.l_heel)
+        assert np.all(below > -2e-6) and np.all(below < reach + 2e-6)
+        assert np.mean(np.abs(below) < 2e-6) > 0.8
         assert low[20, 2] == pytest.approx(h_lift, abs=2e-6)
         assert np.all(np.degrees(np.abs(f[f"pitch_{s}"])) < 60.0)  # stays on the sole
 
