@@ -147,6 +147,9 @@ class RobotDescription:
         ik_locked: joints the IK holds at the posture (v = 0).
         acc_limits: joint acceleration limit (rad/s^2) per joint group for the IK (groups
             not listed: none).
+        replan_schedule: overrides of ``sim.replan.ReplanSchedule``'s defaults for this robot
+            (field -> value): the deadbands must exceed how far its CoM and DCM depart from
+            the reference walking unpushed.
         notes: how the defaults were chosen.
     """
 
@@ -179,6 +182,7 @@ class RobotDescription:
     pd_gains: dict[str, JointGains] = field(default_factory=dict, hash=False)
     ik_locked: tuple[str, ...] = ()
     acc_limits: dict[str, float] = field(default_factory=dict, hash=False)
+    replan_schedule: dict[str, float] = field(default_factory=dict, hash=False)
     notes: str = ""
 
     @property

@@ -96,6 +96,11 @@ PD_GAINS = {
 }
 #: joint acceleration limits of the IK (rad/s^2), see the module docstring
 ACC_LIMITS = {"arms": 150.0}
+#: replanning's deadbands and DCM trigger (m): walking unpushed (the reach sweep's 0.3 m
+#: heel-to-toe walk), the G1's filtered DCM error reaches 79 mm and its CoM error 60 mm
+#: (``talos_fast_hold``'s: 30 and 24 mm); with Talos's 35 / 25 mm deadbands the replans move
+#: the next footsteps by up to 0.32 m and that walk falls
+REPLAN_SCHEDULE = {"dcm_error_m": 0.1, "dcm_deadband_m": 0.085, "com_deadband_m": 0.065}
 
 STANDING = {
     "left_hip_pitch_joint": -0.2,
@@ -155,5 +160,6 @@ def describe(robots_dir: str | Path | None = None) -> RobotDescription:
         reference_joints=STANDING,
         pd_gains=PD_GAINS,
         acc_limits=ACC_LIMITS,
+        replan_schedule=REPLAN_SCHEDULE,
         notes=__doc__ or "",
     )

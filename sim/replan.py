@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -76,6 +76,19 @@ class ReplanSchedule:
     dcm_filter_s: float = 0.02
     dcm_deadband_m: float = 0.035
     com_deadband_m: float = 0.025
+
+
+def robot_schedule(robot: Any) -> ReplanSchedule:
+    """:class:`ReplanSchedule` with ``robot``'s overrides (``RobotDescription.replan_schedule``);
+    an unknown name is a ValueError that lists the fields."""
+    known = {f.name for f in fields(ReplanSchedule)}
+    bad = sorted(set(robot.replan_schedule) - known)
+    if bad:
+        raise ValueError(
+            f"{robot.name}: replan_schedule: {', '.join(bad)} not allowed; "
+            f"allowed: {', '.join(sorted(known))}"
+        )
+    return replace(ReplanSchedule(), **robot.replan_schedule)
 
 
 @dataclass

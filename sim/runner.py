@@ -46,7 +46,7 @@ from sim.convert import JointMap, base_from_imu
 from sim.disturbance import Pushes
 from sim.progress import Progress
 from sim.record import TickRecord
-from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats
+from sim.replan import LoopReplanner, ReplanSchedule, ReplanStats, robot_schedule
 from sim.summary import RunTrace, summarize
 from sim.torque_stats import TorqueTrace, group_columns
 
@@ -84,7 +84,8 @@ class RunOptions:
     dynamics_filter: DynamicsFilterParams = field(default_factory=DynamicsFilterParams)
     #: replanning in the loop (sim.replan): the planner's settings, None: the plan as made
     replan: ReplanParams | None = None
-    replan_schedule: ReplanSchedule = field(default_factory=ReplanSchedule)
+    #: when to replan; None: the robot's (``sim.replan.robot_schedule``)
+    replan_schedule: ReplanSchedule | None = None
     #: pushes (sim.disturbance), the error field of each (default ``disturbances[i].body``)
     #: and the scenario file they came from
     disturbances: tuple[Disturbance, ...] = ()
@@ -220,7 +221,7 @@ class Simulation:
         fields = list(opt.disturbance_fields) or None
         self.pushes = Pushes(mjm, robot, opt.disturbances, opt.scenario_path, fields)
         self.replanner = None if opt.replan is None else LoopReplanner(
-            self, opt.replan, opt.replan_schedule
+            self, opt.replan, opt.replan_schedule or robot_schedule(robot)
         )  # fmt: skip
         say("the robot settles on its soles")
         self._init_state()

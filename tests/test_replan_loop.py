@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import models
 import scenarios
 from planner.scenario import Disturbance, load_scenario
 from sim.log.mcap_log import read_log
@@ -65,3 +66,22 @@ def test_replanning_survives_the_push_and_logs_it(short, tmp_path) -> None:
     assert t[0] == pytest.approx(2.0) and t[-1] == pytest.approx(2.099)
     # the origin of torso_2_link: about a metre up, where the torso is
     assert np.all((point[on, 2] > 0.9) & (point[on, 2] < 1.4))
+
+
+@pytest.mark.parametrize("name", models.list_robots())
+def test_each_robots_replanning_schedule_names_the_schedules_fields(name) -> None:
+    from dataclasses import asdict, replace
+
+    from sim.replan import ReplanSchedule, robot_schedule
+
+    robot = models.get_robot(name)
+    sched = asdict(robot_schedule(robot))
+    default = asdict(ReplanSchedule())
+    for key, value in sched.items():
+        assert value == robot.replan_schedule.get(key, default[key])
+    # a deadband below the trigger's error passes what exceeds it to the planner
+    assert sched["dcm_deadband_m"] < sched["dcm_error_m"]
+    with pytest.raises(
+        ValueError, match=r"g1: replan_schedule: dcm_deadband not allowed; allowed:"
+    ):
+        robot_schedule(replace(models.get_robot("g1"), replan_schedule={"dcm_deadband": 0.1}))
