@@ -16,9 +16,11 @@ that single support, 0.1 s long: all of it).
 
     python -W ignore benchmarks/push_recovery.py [--jobs 2] [--walks flat heeltoe]
         [--impulses 10 20 40 60] [--replan off on] [--period S] [--no-dcm]
-        [--out push_recovery.json]
+        [--set NAME=VALUE ...] [--out push_recovery.json]
 
-Prints one row per walk, direction and timing: survived (``ok``) or the time of the fall, per
+``--set`` overrides a replanning setting (a field of ``planner.replan.ReplanParams`` or of
+``sim.replan.ReplanSchedule``) in every case, to compare settings. Prints one row per walk,
+direction and timing: survived (``ok``) or the time of the fall, per
 impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
 Each run is one process of the pool (``--jobs``, niced by 10).
 """
@@ -65,15 +67,23 @@ def run_case(case: dict) -> dict:
     f = case["impulse"] / DURATION_S
     dx, dy = DIRECTIONS[case["direction"]]
     push = Disturbance("push", None, t, DURATION_S, (f * dx, f * dy, 0.0))
+    from dataclasses import fields, replace
+
     from sim.replan import ReplanSchedule
 
     schedule = ReplanSchedule(
         period_s=case.get("period_s", 0.0),
         dcm_error_m=ReplanSchedule.dcm_error_m if case.get("dcm", True) else 0.0,
     )
+    params = scenario_replan(sc)
+    for name, value in case.get("set", {}).items():
+        if name in {f.name for f in fields(params)}:
+            params = replace(params, **{name: value})
+        else:
+            schedule = replace(schedule, **{name: value})
     opt = RunOptions(
         controller=scenario_controller(sc),
-        replan=scenario_replan(sc) if case["replan"] else None,
+        replan=params if case["replan"] else None,
         replan_schedule=schedule,
         disturbances=(push,),
         scenario_path=sc.path,
@@ -90,6 +100,25 @@ def run_case(case: dict) -> dict:
         "wall_s": time.perf_counter() - wall,
         "summary": summary,
     }
+
+
+def parse_setting(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of ``--set``: a ReplanParams or ReplanSchedule field and its value."""
+    from dataclasses import fields
+
+    from planner.replan import ReplanParams
+    from sim.replan import ReplanSchedule
+
+    name, _, value = text.partition("=")
+    known = {f.name: f for f in (*fields(ReplanParams), *fields(ReplanSchedule))}
+    if name not in known or not value:
+        raise SystemExit(
+            f"--set: {text!r}; allowed: NAME=VALUE with NAME one of {', '.join(known)}"
+        )
+    if value.lower() in ("true", "false"):
+        return name, value.lower() == "true"
+    number = float(value)
+    return name, int(number) if number.is_integer() and known[name].type == "int" else number
 
 
 def cell(r: dict) -> str:
@@ -112,11 +141,19 @@ def main() -> None:
         help="also replan every this many seconds of single support (s; 0: off)",
     )
     ap.add_argument("--no-dcm", action="store_true", help="no replans on the DCM error")
+    ap.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a ReplanParams or ReplanSchedule field (a number or true/false)",
+    )
     a = ap.parse_args()
+    overrides = dict(parse_setting(text) for text in a.set)
     cases = [
         {"walk": w, "scenario": WALKS[w][0], "ssp_index": WALKS[w][1], "direction": d,
          "timing": tm, "impulse": imp, "replan": rp == "on", "period_s": a.period,
-         "dcm": not a.no_dcm}
+         "dcm": not a.no_dcm, "set": overrides}
         for w in a.walks for d in a.directions for tm in a.timings for imp in a.impulses
         for rp in a.replan
     ]  # fmt: skip

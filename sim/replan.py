@@ -56,6 +56,10 @@ class ReplanSchedule:
             (``planner.replan.replan(touchdown=True)``: later steps come earlier; 0: off).
             Undisturbed, an early heel contact is the controller's business (its early
             touchdown handling): in heel-to-toe walking the heel often lands a little early.
+            Off by default: on ``benchmarks/push_recovery.py``'s 96 pushes 40 walks survive
+            without it and 38 with 0.03 s (it loses a 10 N s and a 20 N s push and saves
+            none), and on the 0.5 m heel-to-toe walk of ``scenarios/sweeps/pushes.toml`` a
+            10 N s forward push in mid single support is survived only without it.
         dcm_in_dsp: the DCM error also replans in double support (the final one included).
         dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM
             errors (s).
@@ -71,7 +75,7 @@ class ReplanSchedule:
     period_s: float = 0.0
     dcm_error_m: float = 0.05
     min_interval_s: float = 0.1
-    early_touchdown_s: float = 0.03
+    early_touchdown_s: float = 0.0
     dcm_in_dsp: bool = True
     dcm_filter_s: float = 0.02
     dcm_deadband_m: float = 0.035
