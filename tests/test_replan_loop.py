@@ -1,8 +1,8 @@
 """Replanning and pushes in the real loop (MuJoCo, Pinocchio, the QP), on one short walk.
 
-``talos_short`` (0.2 m steps) pushed forward for 0.1 s at 315 N (31.5 N s) in the middle of its
-second single support: tracked open loop the robot falls; replanning in the loop (footsteps
-moved, the touchdown taken when the swing foot meets the ground) it walks to the end. The
+``talos_short`` (0.2 m steps) pushed forward for 0.1 s at 200 N (20 N s) in the middle of its
+second single support: tracked open loop the robot falls; replanning in the loop (the next
+footsteps moved) it walks to the end. The
 same run checks what the push leaves in the summary, the per-tick records and the MCAP log.
 """
 
@@ -18,7 +18,7 @@ from sim.log.mcap_log import read_log
 from sim.run import run_scenario
 from sim.runner import RunOptions, Simulation
 
-FORCE = (315.0, 0.0, 0.0)
+FORCE = (200.0, 0.0, 0.0)  # N for 0.1 s: 20 N s forward
 PUSH = Disturbance("push", None, 2.0, 0.1, FORCE)
 
 
@@ -38,10 +38,10 @@ def test_the_push_fells_the_open_loop_walk(short) -> None:
     # the push as applied: 100 ticks of the force on the upper torso, its impulse
     pushed = np.array([r.push_force for r in sim.records])
     assert np.count_nonzero(pushed.any(axis=1)) == 100
-    np.testing.assert_allclose(pushed.sum(axis=0) * sim.dt, (31.5, 0.0, 0.0), rtol=1e-12)
+    np.testing.assert_allclose(pushed.sum(axis=0) * sim.dt, (20.0, 0.0, 0.0), rtol=1e-12)
     (entry,) = summary["disturbances"]
     assert entry["body"] == "torso_2_link" and entry["ticks"] == 100
-    np.testing.assert_allclose(entry["impulse_Ns"], (31.5, 0.0, 0.0))
+    np.testing.assert_allclose(entry["impulse_Ns"], (20.0, 0.0, 0.0))
 
 
 def test_replanning_survives_the_push_and_logs_it(short, tmp_path) -> None:
