@@ -103,6 +103,19 @@ def world_outline(sample, idx, foot, ol):
     return sample.pos[idx, foot] + pts @ sample.rot[idx, foot].T
 
 
+def swings(feet, phases, sole, n):
+    """Per swing phase: (phase, foot index, times (n,), sample, lowest sole point z (n,))."""
+    ol = dense_outline(sole)
+    for ph in phases:
+        if ph.swing_foot is None:
+            continue
+        i = FOOTS.index(ph.swing_foot)
+        t = np.linspace(ph.t_start, ph.t_end, n)
+        s = feet.evaluate(t)
+        lowest = np.array([world_outline(s, m, i, ol)[:, 2].min() for m in range(n)])
+        yield ph, i, t, s, lowest
+
+
 @pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
 def test_support_foot_rolls_on_its_zmp(sole):
     steps, phases, tk, knots, vel, feet = make_walk(sole)
@@ -198,14 +211,7 @@ def test_continuity_at_phase_boundaries(sole):
 @pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
 def test_swing_foot_clears_the_ground_and_lands_heel_first(sole, order):
     steps, phases, tk, knots, vel, feet = make_walk(sole, order=order)
-    ol = dense_outline(sole)
-    for ph in phases:
-        if ph.swing_foot is None:
-            continue
-        i = FOOTS.index(ph.swing_foot)
-        t = np.linspace(ph.t_start, ph.t_end, 201)
-        s = feet.evaluate(t)
-        lowest = np.array([world_outline(s, n, i, ol)[:, 2].min() for n in range(len(t))])
+    for ph, i, t, s, lowest in swings(feet, phases, sole, 201):
         assert lowest.min() > -1e-9  # never below the ground
         # the lowest sole point is at the footbase height c_v(s) h_lift, eq. (15)
         _, c_v, _, _ = cycloid((t - ph.t_start) / ph.duration)
@@ -441,14 +447,7 @@ def test_the_swing_pivots_blend_leaves_no_velocity_step_where_the_pitch_crosses_
 @pytest.mark.parametrize("sole", [CLOTHOID, CIRCULAR], ids=["clothoid", "circular"])
 def test_the_swing_pivots_blend_keeps_the_sole_off_the_ground_and_near_the_footbase(sole):
     steps, phases, tk, knots, vel, feet = make_walk(sole, pivot=0.06)
-    ol = dense_outline(sole)
-    for ph in phases:
-        if ph.swing_foot is None:
-            continue
-        i = FOOTS.index(ph.swing_foot)
-        t = np.linspace(ph.t_start, ph.t_end, 401)
-        s = feet.evaluate(t)
-        lowest = np.array([world_outline(s, n, i, ol)[:, 2].min() for n in range(len(t))])
+    for ph, i, t, s, lowest in swings(feet, phases, sole, 401):
         assert lowest.min() > -1e-9  # never below the ground
         below = s.footbase[:, i, 2] - lowest
         # within the window (|t - t_c| < 0.03 s) by at most |phi| (l_toe + l_heel) below the
