@@ -485,18 +485,17 @@ class FootTrajectories:
 
     def _pivot_window(self, k: int, i: int) -> None:
         """The crossing t_c and half-width h of the pivot's blend in the swing (k, i): the
-        first sign change of the pitch from > 0 to <= 0 inside the swing (bisected), if any."""
+        first sign change of the pitch from > 0 to <= 0 inside the swing, if any, linearly
+        interpolated between 201 samples (the blend needs the crossing inside its window,
+        not exactly at its middle)."""
         t0, t1 = float(self._t0[k]), float(self._t0[k] + self._tau[k])
         t = np.linspace(t0, t1, 201)
         phi = self._swing_pitch(k, i, t)
         down = np.nonzero((phi[:-1] > 0.0) & (phi[1:] <= 0.0))[0]
         if not len(down):
             return
-        a, b = float(t[down[0]]), float(t[down[0] + 1])
-        for _ in range(40):
-            m = 0.5 * (a + b)
-            a, b = (m, b) if self._swing_pitch(k, i, np.array([m]))[0] > 0.0 else (a, m)
-        tc = 0.5 * (a + b)
+        n = int(down[0])
+        tc = float(t[n] + (t[n + 1] - t[n]) * phi[n] / (phi[n] - phi[n + 1]))
         h = min(0.5 * self.swing_pivot_blend_s, 0.5 * (tc - t0), 0.5 * (t1 - tc))
         if h > 0.0:
             self._pivot_tc[k, i], self._pivot_h[k, i] = tc, h
