@@ -218,7 +218,8 @@ class Stage1Start:
 
 @dataclass(frozen=True)
 class FootstepFreedom:
-    """Which footsteps a replanned stage 1 may move, and how far (module docstring).
+    """Which footsteps a replanned stage 1 may move, and how far (module docstring); the
+    replanner fills it from ``planner.replan.ReplanParams``, which holds the defaults.
 
     Attributes:
         free: global indices of the footsteps whose (x, y) are decision variables (their
@@ -233,12 +234,12 @@ class FootstepFreedom:
     """
 
     free: tuple[int, ...]
-    step_weight: float = 100.0
-    max_step_length: float = 0.8
-    max_back_step: float = 0.3
-    min_width: float = 0.15
-    max_width: float = 0.4
-    reach_scale: float = 1e3
+    step_weight: float
+    max_step_length: float
+    max_back_step: float
+    min_width: float
+    max_width: float
+    reach_scale: float
     landing_box: Mapping[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def reach_box(self, foot: str) -> tuple[np.ndarray, np.ndarray]:

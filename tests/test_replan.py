@@ -157,7 +157,7 @@ def test_adjusted_footsteps_stay_within_their_bounds(seed: int) -> None:
     r = replan(p0, _pushed(p0, t0, (*rng.uniform(-0.6, 0.6, 2), 0.0)), params)
     freedom = FootstepFreedom(
         r.free, params.step_weight, params.max_step_length, params.max_back_step,
-        params.min_width, params.max_width,
+        params.min_width, params.max_width, params.reach_scale,
     )  # fmt: skip
     steps = r.plan.footsteps
     assert reach_violation(steps, r.free, freedom) <= 1e-4
