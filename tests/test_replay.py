@@ -148,11 +148,18 @@ def test_viewer_plays_and_exits_cleanly_under_xvfb(tmp_path):
         pytest.skip("Xvfb is not installed (apt-get install xvfb)")
     path = tmp_path / "s.mcap"
     stand(path, 200)
-    display = f":{90 + os.getpid() % 100}"
-    xvfb = subprocess.Popen(["Xvfb", display, "-screen", "0", "800x600x24"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    # Xvfb picks a free display itself and writes its number to the pipe once it accepts
+    # clients, so the viewer never starts before the server (or on a display in use).
+    read_fd, write_fd = os.pipe()
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "800x600x24"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            pass_fds=(write_fd,))  # fmt: skip
+    os.close(write_fd)
     try:
-        time.sleep(1.0)
+        with os.fdopen(read_fd) as ready:
+            number = ready.readline().strip()
+        assert number.isdigit(), f"Xvfb did not start (exit {xvfb.poll()})"
+        display = f":{number}"
         env = {**os.environ, "DISPLAY": display}
         env.pop("MUJOCO_GL", None)
         cmd = [sys.executable, "-m", "sim.cli", "replay", str(path)]
