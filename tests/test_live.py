@@ -205,6 +205,48 @@ def test_run_live_serves_the_run_and_its_summary_is_unchanged(tmp_path):
     assert client.times and client.times[-1] >= tfs[-2][0]  # the server's clock: sim time
 
 
+def test_live_server_stops_cleanly_on_a_fall(tmp_path):
+    """A live run that falls (talos_short pushed 60 N s sideways, served as fast as possible):
+    exit status 1 with the fall in its summary, the server closes the client's connection,
+    the client has the transforms up to the fallen state, and the log is complete."""
+    log_path = tmp_path / "fall.mcap"
+
+    async def scenario():
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, "-m", "sim.cli", "run", str(SCENARIO_PATH), "--live",
+            "--live-port", "0", "--live-fast", "--push", "1.0,0,600,0,0.1",
+            "--log", str(log_path), "--no-progress",
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+        )  # fmt: skip
+        err: list[str] = []
+        try:
+            port = await _read_address(proc.stderr, err)
+            drain = asyncio.ensure_future(_drain(proc.stderr, err))
+            client = await FoxgloveClient.connect(port)
+            await client.wait_for_channels([TF_TOPIC])
+            await client.subscribe([TF_TOPIC])
+            await client.receive_until_closed(timeout_s=300)
+            out = await proc.stdout.read()
+            code = await proc.wait()
+            await drain
+        finally:
+            if proc.returncode is None:
+                proc.kill()
+                await proc.wait()
+        return client, code, out.decode(), "".join(err)
+
+    client, code, out, err = asyncio.run(scenario())
+    assert code == 1, err
+    assert "(as fast as it simulates)" in err and "the robot fell at t = " in err
+    summary = json.loads(out)
+    assert summary["ended"] == "fell" and summary["fall_time_s"] > 1.0
+    log = read_log(log_path)
+    assert log.complete and log.summary["ended"] == "fell"
+    tfs = client.messages[TF_TOPIC]
+    assert tfs and tfs[-1][0] == round(log.state_t[-1] * 1e9)  # up to the fallen state
+    assert log.state_t[-1] == pytest.approx(summary["fall_time_s"], abs=0.011)
+
+
 def _free_port() -> tuple[socket.socket, int]:
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
