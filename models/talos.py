@@ -67,10 +67,11 @@ PD_GAINS = {
 #: joints the IK holds at the posture: grippers, head and the torso pitch joint (free, it
 #: swung between its stops in the long steps and walks fell more often)
 IK_LOCKED = _GRIPPERS + _HEAD + ("torso_2_joint",)
-#: joint acceleration limits of the IK (rad/s^2): the arms' 50 rad/s^2 is about what the
-#: shoulder motors (22-45 N m) can give them; unlimited, the IK swung them (against the yaw
-#: momentum, and into their velocity limits) with many times that torque, and the saturated
-#: arms shook the trunk
+#: joint acceleration limits of the IK (rad/s^2): unlimited, the IK swung the arms (against
+#: the yaw momentum, and into their velocity limits) with many times their torque, and the
+#: saturated arms shook the trunk. 50 rad/s^2 is within what the shoulder pitch motor gives
+#: at the posture (83) but not the shoulder roll (13, ``benchmarks/arm_swing.py``); 20 makes
+#: the fast walks fall (docs/controller.md)
 ACC_LIMITS = {"arms": 50.0}
 
 SOLE_CIRCULAR = {

@@ -1,0 +1,95 @@
+"""Where the IK's arm swing comes from: the arms at their acceleration limit against the legs at
+their velocity limits, and the arm accelerations the arm motors can give.
+
+For each scenario the loop's IK replays the loop's (filtered) plan kinematically, as ``heeltoe
+torques`` does (:func:`control.dynamics_filter.replay`). From 0.5 s on it counts the ticks in
+which some leg joint moves at its velocity limit (``WholeBodyIk.v_max``) and those in which
+some arm joint changes its velocity by its acceleration limit (``JointSetup.acc_limit``), and
+how many of the latter lie within 20 ms of the former. Per joint of the left arm it prints the
+largest acceleration of the replay (10 ms average) beside the acceleration its motor can give
+at the reference posture, (effort limit - |gravity torque|) / M_jj (Pinocchio's CRBA).
+
+    python -W ignore benchmarks/arm_swing.py [NAME ...]   (default: talos_heeltoe talos_fast_hold)
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pinocchio as pin
+from scipy.ndimage import binary_dilation, uniform_filter1d
+
+import models
+import scenarios
+from control.dynamics_filter import replay
+from planner.plan import plan
+from planner.scenario import load_scenario
+from sim.controller_config import scenario_controller
+from sim.run import dynamics_filter_params, scenario_robot
+from sim.runner import RunOptions, Simulation
+
+SKIP_S = 0.5
+NEAR_S = 0.02
+SMOOTH_S = 0.01
+
+
+def report(name: str) -> str:
+    sc = load_scenario(scenarios.path(name))
+    robot = scenario_robot(sc)
+    options = RunOptions(
+        controller=scenario_controller(sc), dynamics_filter=dynamics_filter_params(None)
+    )
+    sim = Simulation(plan(sc), robot, sc.sole, options)
+    ik = sim.controller.ik
+    res = replay(ik.fresh(), sim.plan, sim.dt)
+    pm = sim.pin_model
+    names = tuple(pm.names[2:])
+    iv = np.array([pm.joints[j].idx_v for j in range(2, pm.njoints)])
+    groups = np.array([robot.joint_group(n) for n in names])
+    legs, arms = iv[groups == "legs"], iv[groups == "arms"]
+    acc = sim.controller.joints.acc_limit  # (n,) in names' order
+    k0 = int(round(SKIP_S / sim.dt))
+    v = res.v[k0:]
+    dv = np.abs(np.diff(res.v, axis=0))[k0 - 1 :]
+    leg_at_v = (np.abs(v[:, legs]) >= ik.v_max[legs] - 1e-6).any(axis=1)
+    arm_acc = acc[groups == "arms"]
+    arm_at_a = (dv[:, arms] >= arm_acc * sim.dt - 1e-6).any(axis=1)
+    near = binary_dilation(leg_at_v, iterations=int(round(NEAR_S / sim.dt)))
+    lines = [
+        f"{name}: {v.shape[0]} ticks from {SKIP_S} s",
+        f"  a leg joint at its velocity limit: {100 * leg_at_v.mean():.1f} % of the ticks",
+        f"  an arm joint at its acceleration limit: {100 * arm_at_a.mean():.1f} % of the ticks, "
+        f"{100 * (arm_at_a & near).sum() / max(arm_at_a.sum(), 1):.0f} % of them within "
+        f"{1000 * NEAR_S:.0f} ms of a leg at its velocity limit",
+        "  left arm: largest replay acceleration / what its motor gives at the posture (rad/s^2)",
+    ]
+    data = pm.createData()
+    q_ref = models.reference_configuration(robot, pm)
+    M = pin.crba(pm, data, q_ref)
+    g = pin.computeGeneralizedGravity(pm, data, q_ref)
+    qdd = uniform_filter1d(
+        np.gradient(res.v, sim.dt, axis=0), int(round(SMOOTH_S / sim.dt)), axis=0
+    )
+    for j, n in enumerate(names):
+        if groups[j] != "arms" or "left" not in n or "gripper" in n:
+            continue
+        i = iv[j]
+        feasible = (pm.effortLimit[i] - abs(g[i])) / M[i, i]
+        peak = np.abs(qdd[k0:, i]).max()
+        lines.append(
+            f"    {n:18s} {peak:6.1f} / {feasible:6.1f}  (limit {pm.effortLimit[i]:5.1f} N m, "
+            f"IK limit {acc[j]:.0f})"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", default=["talos_heeltoe", "talos_fast_hold"])
+    for name in ap.parse_args().names:
+        print(report(name))
+
+
+if __name__ == "__main__":
+    main()
