@@ -45,6 +45,8 @@ class TorqueDemand:
         legs: per foot frame, (6,) joint indices (into ``tau`` columns) of the leg carrying it,
             from the hip to the ankle.
         sole_origin: (N, 3) world position of the stance sole frame's origin (m).
+        speed: (N, n_joints) |joint velocity| of the replay (rad/s).
+        speed_limits: (n_joints,) the joints' velocity limits (rad/s), which the IK keeps to.
     """
 
     t: np.ndarray
@@ -55,17 +57,26 @@ class TorqueDemand:
     limits: np.ndarray
     legs: tuple[np.ndarray, np.ndarray]
     sole_origin: np.ndarray
+    speed: np.ndarray
+    speed_limits: np.ndarray
 
     @property
     def ratio(self) -> np.ndarray:
         """(N, n_joints) |tau| / effort limit."""
         return np.abs(self.tau) / self.limits
 
-    def leg_ratio(self, role: str) -> np.ndarray:
-        """(N, 6) |tau| / limit of the stance or the swing leg's joints, hip to ankle."""
+    @property
+    def speed_ratio(self) -> np.ndarray:
+        """(N, n_joints) |joint velocity| / velocity limit (1 where the IK is at the limit)."""
+        lim = self.speed_limits
+        return np.divide(self.speed, lim, out=np.zeros_like(self.speed), where=lim > 0.0)
+
+    def leg_ratio(self, role: str, ratio: np.ndarray | None = None) -> np.ndarray:
+        """(N, 6) of the stance or the swing leg's joints, hip to ankle: |tau| / limit, or the
+        columns of ``ratio`` (N, n_joints), e.g. :attr:`speed_ratio`."""
         if role not in ("stance", "swing"):
             raise ValueError(f"role {role!r}; allowed: 'stance', 'swing'")
-        r = self.ratio
+        r = self.ratio if ratio is None else ratio
         side = self.stance if role == "stance" else 1 - self.stance
         legs = np.stack(self.legs)  # (2, 6)
         return r[np.arange(len(side))[:, None], legs[side]]
@@ -98,7 +109,7 @@ def single_support_torques(
         np.array([model.joints[j].idx_v - 6 for j in frame_chain(model, f)], dtype=int)
         for f in fids
     ]
-    ts, st, taus, ws, origins = [], [], [], [], []
+    ts, st, taus, ws, origins, speeds = [], [], [], [], [], []
     for k in range(0, len(replay.t), stride):
         c = contacts(float(replay.t[k]))
         if bool(c[0]) == bool(c[1]):
@@ -115,6 +126,7 @@ def single_support_torques(
         taus.append((rhs - J.T @ w)[6:])
         ws.append(w)
         origins.append(data.oMf[fids[s]].translation.copy())
+        speeds.append(np.abs(v[6:]))
     n_j = model.nv - 6
     return TorqueDemand(
         t=np.array(ts),
@@ -125,4 +137,6 @@ def single_support_torques(
         limits=np.asarray(model.effortLimit, dtype=float)[6:].copy(),
         legs=(legs[0], legs[1]),
         sole_origin=np.array(origins).reshape(-1, 3),
+        speed=np.array(speeds).reshape(-1, n_j),
+        speed_limits=np.asarray(model.velocityLimit, dtype=float)[6:].copy(),
     )

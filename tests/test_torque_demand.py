@@ -111,6 +111,26 @@ def test_leg_ratio_rejects_unknown_role(talos):
         d.leg_ratio("support")
 
 
+def test_speed_ratio_by_role_picks_each_legs_joints(talos):
+    """The joint speeds over their limits, by role: tick 0 stands on the right foot with the
+    left knee at its velocity limit, tick 1 on the left with the right hip pitch at half its."""
+    robot, model, feet = talos
+    q0 = models.reference_configuration(robot, model)
+    v = np.zeros((2, model.nv))
+    knee_l = model.joints[model.getJointId("leg_left_4_joint")].idx_v
+    hip_r = model.joints[model.getJointId("leg_right_3_joint")].idx_v
+    v[0, knee_l] = -model.velocityLimit[knee_l]
+    v[1, hip_r] = 0.5 * model.velocityLimit[hip_r]
+    rep = ReplayResult(np.arange(2) * 1e-3, np.zeros((2, 3)), np.zeros((2, 3)),
+                       np.zeros((2, 2)), np.tile(q0, (2, 1)), v)  # fmt: skip
+    d = single_support_torques(model, rep, lambda t: (t < 5e-4, t > 5e-4), feet)
+    assert d.stance.tolist() == [0, 1]
+    swing, stance = d.leg_ratio("swing", d.speed_ratio), d.leg_ratio("stance", d.speed_ratio)
+    np.testing.assert_allclose(swing[0], [0, 0, 0, 1, 0, 0], atol=1e-12)  # left knee swings
+    np.testing.assert_allclose(swing[1], [0, 0, 0.5, 0, 0, 0], atol=1e-12)  # right hip
+    assert not stance.any()
+
+
 def test_cli_torques_reports_the_plan(tmp_path):
     """``heeltoe torques`` as a user runs it: the table, a JSON whose single-support tick count
     is the plan's and whose peak speed is the plan's own CoM peak over one step period."""
@@ -131,6 +151,9 @@ def test_cli_torques_reports_the_plan(tmp_path):
     roles = {j["role"] for j in rep["joints"]}
     assert roles == {"stance", "swing", "upper body"}
     assert all(j["p95"] <= j["p99"] <= j["max"] for j in rep["joints"])
+    # the IK keeps every joint within its velocity limit; the short walk never reaches one
+    assert all(0.0 < j["speed_max"] < 1.0 for j in rep["joints"] if j["role"] != "upper body")
+    assert all(j["at_speed_limit_pct"] == 0.0 for j in rep["joints"])
 
 
 def test_cli_torques_bad_filter_passes_is_one_line(tmp_path):

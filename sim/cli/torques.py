@@ -5,8 +5,10 @@ plan through the loop's IK (kinematics only) and computes with RNEA the joint to
 walking it exactly would take in single support (:mod:`control.torque_demand`). Prints, per
 leg joint and role (stance / swing), the 95th and 99th percentile and the maximum of
 |tau| / limit over single support, the upper-body joints that need the most, and the plan's
-own peak CoM speed over one step period. No MuJoCo step is taken: the numbers belong to the
-plan and the IK, not to the controller. Exit status 0, 2 on bad input.
+own peak CoM speed over one step period; per joint also the largest |velocity| / limit of the
+replay and the share of single support in which the IK holds it at its velocity limit. No
+MuJoCo step is taken: the numbers belong to the plan and the IK, not to the controller. Exit
+status 0, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ from sim.cli.run import add_scenario_arguments, filter_passes
 
 #: percentiles of |tau| / limit reported per joint
 PERCENTILES = (95.0, 99.0)
+#: a joint whose |velocity| is within this share of its limit moves at the limit (the IK's
+#: bound holds it there exactly)
+SPEED_TOL = 1e-6
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -70,24 +75,27 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
     mid = 0.5 * (ref["foot_r_pos"][:, :2] + ref["foot_l_pos"][:, :2])
     joints: list[dict[str, Any]] = []
 
-    def add(name: str, role: str, limit: float, r: np.ndarray) -> None:
+    def add(name: str, role: str, limit: float, r: np.ndarray, speed: np.ndarray) -> None:
         stats = {f"p{p:g}": float(np.percentile(r, p)) for p in PERCENTILES}
         joints.append(
-            {"joint": name, "role": role, "limit_nm": float(limit), **stats, "max": float(r.max())}
-        )
+            {"joint": name, "role": role, "limit_nm": float(limit), **stats, "max": float(r.max()),
+             "speed_max": float(speed.max()),
+             "at_speed_limit_pct": 100.0 * float(np.mean(speed >= 1.0 - SPEED_TOL))}
+        )  # fmt: skip
 
     names, limits = demand.joint_names, demand.limits
     if demand.t.size:
+        speed = demand.speed_ratio
         for role in ("stance", "swing"):
-            r = demand.leg_ratio(role)
+            r, v = demand.leg_ratio(role), demand.leg_ratio(role, speed)
             for i in range(r.shape[1]):
                 pair = f"{names[demand.legs[0][i]]} / {names[demand.legs[1][i]]}"
-                add(pair, role, limits[demand.legs[0][i]], r[:, i])
+                add(pair, role, limits[demand.legs[0][i]], r[:, i], v[:, i])
         in_legs = set(np.concatenate(demand.legs).tolist())
         ratio = demand.ratio
         for j in range(len(names)):
             if j not in in_legs:
-                add(names[j], "upper body", limits[j], ratio[:, j])
+                add(names[j], "upper body", limits[j], ratio[:, j], speed[:, j])
     return {
         "scenario": sc.path,
         "robot": robot.name,
@@ -104,13 +112,14 @@ def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
     support."""
     pk = [f"p{p:g}" for p in PERCENTILES]
     head = f"{'joint':44s} {'role':10s} {'limit N m':>9s} " + " ".join(f"{k:>6s}" for k in pk)
+    head += f" {'max':>6s}   {'speed max':>9s} {'% at speed limit':>16s}"
     lines = [
         f"scenario {rep['scenario']} ({rep['robot']}): plan peak CoM speed "
         f"{rep['plan_peak_speed_kmh']:.2f} km/h over one step period; dynamics filter residual "
         f"(mm) {rep['dynamics_filter_mm']}",
         f"|tau| / limit over {rep['single_support_ticks']} single-support ticks (RNEA on the "
-        "IK's replay of the plan):",
-        head + f" {'max':>6s}",
+        "IK's replay of the plan), and |velocity| / limit (the IK keeps to the limit):",
+        head,
     ]
     legs = [j for j in rep["joints"] if j["role"] != "upper body"]
     upper = sorted(
@@ -118,7 +127,10 @@ def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
     )[:upper_body_rows]
     for j in legs + upper:
         vals = " ".join(f"{j[k]:6.2f}" for k in (*pk, "max"))
-        lines.append(f"{j['joint']:44s} {j['role']:10s} {j['limit_nm']:9.1f} {vals}")
+        lines.append(
+            f"{j['joint']:44s} {j['role']:10s} {j['limit_nm']:9.1f} {vals}   "
+            f"{j['speed_max']:9.2f} {j['at_speed_limit_pct']:16.1f}"
+        )
     over = [f"{j['joint']} ({j['role']}, {j[pk[0]]:.2f})" for j in rep["joints"] if j[pk[0]] > 1]
     lines.append(
         "over the limit for more than 5 % of single support: " + (", ".join(over) or "none")
