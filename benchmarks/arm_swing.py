@@ -2,7 +2,7 @@
 their velocity limits, and the arm accelerations the arm motors can give.
 
 For each scenario the loop's IK replays the loop's (filtered) plan kinematically, as ``heeltoe
-torques`` does (:func:`control.dynamics_filter.replay`). From 0.5 s on it counts the ticks in
+torques`` does (:func:`sim.cli.torques.scenario_replay`). From 0.5 s on it counts the ticks in
 which some leg joint moves at its velocity limit (``WholeBodyIk.v_max``) and those in which
 some arm joint changes its velocity by its acceleration limit (``JointSetup.acc_limit``), and
 how many of the latter lie within 20 ms of the former. Per joint of the left arm it prints the
@@ -22,12 +22,7 @@ from scipy.ndimage import binary_dilation, uniform_filter1d
 
 import models
 import scenarios
-from control.dynamics_filter import replay
-from planner.plan import plan
-from planner.scenario import load_scenario
-from sim.controller_config import scenario_controller
-from sim.run import dynamics_filter_params, scenario_robot
-from sim.runner import RunOptions, Simulation
+from sim.cli.torques import scenario_replay
 
 SKIP_S = 0.5
 NEAR_S = 0.02
@@ -35,14 +30,8 @@ SMOOTH_S = 0.01
 
 
 def report(name: str) -> str:
-    sc = load_scenario(scenarios.path(name))
-    robot = scenario_robot(sc)
-    options = RunOptions(
-        controller=scenario_controller(sc), dynamics_filter=dynamics_filter_params(None)
-    )
-    sim = Simulation(plan(sc), robot, sc.sole, options)
+    _sc, robot, sim, res = scenario_replay(str(scenarios.path(name)))
     ik = sim.controller.ik
-    res = replay(ik.fresh(), sim.plan, sim.dt)
     pm = sim.pin_model
     names = tuple(pm.names[2:])
     iv = np.array([pm.joints[j].idx_v for j in range(2, pm.njoints)])

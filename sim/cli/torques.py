@@ -16,12 +16,18 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import scenarios
 from sim.cli.run import add_scenario_arguments, filter_passes
+
+if TYPE_CHECKING:
+    from control.dynamics_filter import ReplayResult
+    from models.description import RobotDescription
+    from planner.scenario import Scenario
+    from sim.runner import Simulation
 
 #: percentiles of |tau| / limit reported per joint
 PERCENTILES = (95.0, 99.0)
@@ -43,25 +49,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]:
-    """Figures of ``heeltoe torques`` for scenario ``path`` (see the module docstring)."""
+def scenario_replay(
+    path: str, filter_passes: int | None = None
+) -> tuple[Scenario, RobotDescription, Simulation, ReplayResult]:
+    """The IK's kinematic replay of scenario ``path``'s plan, with the loop's IK and the
+    dynamics-filtered plan built exactly as for ``heeltoe run``: (scenario, robot
+    description, ``sim.runner.Simulation``, ``control.dynamics_filter.ReplayResult``)."""
     from control.dynamics_filter import replay
-    from control.torque_demand import single_support_torques
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
     from sim.controller_config import scenario_controller
     from sim.run import dynamics_filter_params, scenario_robot
     from sim.runner import RunOptions, Simulation
-    from sim.summary import KMH_PER_MPS, peak_window_speed
 
     dyn = dynamics_filter_params(filter_passes)
     sc = load_scenario(path)
     robot = scenario_robot(sc)
-    pl = make_plan(sc)
-    # the loop's IK and the filtered plan, built exactly as for heeltoe run
     options = RunOptions(controller=scenario_controller(sc), dynamics_filter=dyn)
-    sim = Simulation(pl, robot, sc.sole, options)
-    res = replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
+    sim = Simulation(make_plan(sc), robot, sc.sole, options)
+    return sc, robot, sim, replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
+
+
+def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]:
+    """Figures of ``heeltoe torques`` for scenario ``path`` (see the module docstring)."""
+    from control.torque_demand import single_support_torques
+    from sim.summary import KMH_PER_MPS, peak_window_speed
+
+    sc, robot, sim, res = scenario_replay(path, filter_passes)
     right, left = robot.feet
     feet = (right.sole_frame, left.sole_frame)
 
