@@ -138,37 +138,43 @@ async def _drain(stream, lines: list[str]) -> None:
         lines.append(line.decode())
 
 
+async def _serve_run(args: list[str], channels: list[str], subscribe: list[str]):
+    """``heeltoe run ARGS --live --live-port 0 --no-progress`` in a process of its own: a
+    client connects while it plans, waits for ``channels`` to be advertised, subscribes to
+    ``subscribe`` and receives until the server closes. Returns (client, port, exit status,
+    stdout, stderr)."""
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "sim.cli", "run", *args, "--live", "--live-port", "0",
+        "--no-progress", stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+    )  # fmt: skip
+    err: list[str] = []
+    try:
+        port = await _read_address(proc.stderr, err)
+        drain = asyncio.ensure_future(_drain(proc.stderr, err))
+        client = await FoxgloveClient.connect(port)
+        await client.wait_for_channels(channels)
+        await client.subscribe(subscribe)
+        await client.receive_until_closed(timeout_s=300)
+        out = await proc.stdout.read()
+        code = await proc.wait()
+        await drain
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+    return client, port, code, out.decode(), "".join(err)
+
+
 def test_run_live_serves_the_run_and_its_summary_is_unchanged(tmp_path):
     """``heeltoe run talos_short --live --live-port 0 --log``: the client connects while the
     run plans, is advertised /tf and /scene, subscribes, and decodes FrameTransforms whose
     base pose is the simulated one (the log's exact /sim/state) and which are the log's own
     messages; the server closes at the end; the summary equals the run without --live."""
     log_path = tmp_path / "live.mcap"
-
-    async def scenario():
-        proc = await asyncio.create_subprocess_exec(
-            sys.executable, "-m", "sim.cli", "run", str(SCENARIO_PATH), "--live",
-            "--live-port", "0", "--log", str(log_path), "--no-progress",
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
-        )  # fmt: skip
-        err: list[str] = []
-        try:
-            port = await _read_address(proc.stderr, err)
-            drain = asyncio.ensure_future(_drain(proc.stderr, err))
-            client = await FoxgloveClient.connect(port)
-            await client.wait_for_channels([TF_TOPIC, SCENE_TOPIC, MARKERS_TOPIC, TS_TOPIC])
-            await client.subscribe([TF_TOPIC, SCENE_TOPIC])
-            await client.receive_until_closed(timeout_s=300)
-            out = await proc.stdout.read()
-            code = await proc.wait()
-            await drain
-        finally:
-            if proc.returncode is None:
-                proc.kill()
-                await proc.wait()
-        return client, port, code, out.decode(), "".join(err)
-
-    client, port, code, out, err = asyncio.run(scenario())
+    client, port, code, out, err = asyncio.run(_serve_run(
+        [str(SCENARIO_PATH), "--log", str(log_path)],
+        [TF_TOPIC, SCENE_TOPIC, MARKERS_TOPIC, TS_TOPIC], [TF_TOPIC, SCENE_TOPIC],
+    ))  # fmt: skip
     assert code == 0, err
     assert f"live view on ws://127.0.0.1:{port} (at real time)" in err
     assert client.server_info["name"] == "heeltoe"
@@ -210,32 +216,10 @@ def test_live_server_stops_cleanly_on_a_fall(tmp_path):
     exit status 1 with the fall in its summary, the server closes the client's connection,
     the client has the transforms up to the fallen state, and the log is complete."""
     log_path = tmp_path / "fall.mcap"
-
-    async def scenario():
-        proc = await asyncio.create_subprocess_exec(
-            sys.executable, "-m", "sim.cli", "run", str(SCENARIO_PATH), "--live",
-            "--live-port", "0", "--live-fast", "--push", "1.0,0,600,0,0.1",
-            "--log", str(log_path), "--no-progress",
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
-        )  # fmt: skip
-        err: list[str] = []
-        try:
-            port = await _read_address(proc.stderr, err)
-            drain = asyncio.ensure_future(_drain(proc.stderr, err))
-            client = await FoxgloveClient.connect(port)
-            await client.wait_for_channels([TF_TOPIC])
-            await client.subscribe([TF_TOPIC])
-            await client.receive_until_closed(timeout_s=300)
-            out = await proc.stdout.read()
-            code = await proc.wait()
-            await drain
-        finally:
-            if proc.returncode is None:
-                proc.kill()
-                await proc.wait()
-        return client, code, out.decode(), "".join(err)
-
-    client, code, out, err = asyncio.run(scenario())
+    client, _port, code, out, err = asyncio.run(_serve_run(
+        [str(SCENARIO_PATH), "--live-fast", "--push", "1.0,0,600,0,0.1", "--log", str(log_path)],
+        [TF_TOPIC], [TF_TOPIC],
+    ))  # fmt: skip
     assert code == 1, err
     assert "(as fast as it simulates)" in err and "the robot fell at t = " in err
     summary = json.loads(out)
