@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from models.description import RobotDescription
     from planner.replan import ReplanParams
     from planner.scenario import Disturbance, Scenario
+    from sim.runner import Simulation
     from sim.viewer.live import LiveView
 
 
@@ -106,6 +107,25 @@ def dynamics_filter_params(passes: int | None) -> DynamicsFilterParams:
         raise HeeltoeError(f"--dynamics-filter: {passes} not allowed; allowed: >= 0")
     dyn = DynamicsFilterParams()
     return dyn if passes is None else replace(dyn, iterations=passes)
+
+
+def scenario_simulation(
+    sc: Scenario, filter_passes: int | None = None, replan: bool = False
+) -> Simulation:
+    """The simulation of scenario ``sc`` as ``heeltoe run`` builds it: its plan, its robot,
+    its ``[controller]`` overrides, the dynamics filter with ``filter_passes`` (None: the
+    default) and, with ``replan``, replanning with its ``[replan]`` settings; no
+    disturbances, log or live view."""
+    from planner.plan import plan as make_plan
+    from sim.controller_config import scenario_controller
+    from sim.runner import RunOptions, Simulation
+
+    options = RunOptions(
+        controller=scenario_controller(sc),
+        dynamics_filter=dynamics_filter_params(filter_passes),
+        replan=scenario_replan(sc) if replan else None,
+    )
+    return Simulation(make_plan(sc), scenario_robot(sc), sc.sole, options)
 
 
 def run_scenario(

@@ -56,18 +56,12 @@ def scenario_replay(
     dynamics-filtered plan built exactly as for ``heeltoe run``: (scenario, robot
     description, ``sim.runner.Simulation``, ``control.dynamics_filter.ReplayResult``)."""
     from control.dynamics_filter import replay
-    from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
-    from sim.controller_config import scenario_controller
-    from sim.run import dynamics_filter_params, scenario_robot
-    from sim.runner import RunOptions, Simulation
+    from sim.run import scenario_simulation
 
-    dyn = dynamics_filter_params(filter_passes)
     sc = load_scenario(path)
-    robot = scenario_robot(sc)
-    options = RunOptions(controller=scenario_controller(sc), dynamics_filter=dyn)
-    sim = Simulation(make_plan(sc), robot, sc.sole, options)
-    return sc, robot, sim, replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
+    sim = scenario_simulation(sc, filter_passes)
+    return sc, sim.robot, sim, replay(sim.controller.ik.fresh(), sim.plan, sim.dt)
 
 
 def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]:

@@ -86,19 +86,10 @@ def compile_kernels(ticks: int = 5) -> None:
     first compilation takes seconds, and one stopped by a time limit breaks the kernel for
     the rest of the process."""
     import scenarios
-    from planner.plan import plan
     from planner.scenario import load_scenario
-    from sim.controller_config import scenario_controller
-    from sim.run import dynamics_filter_params, scenario_replan, scenario_robot
-    from sim.runner import RunOptions, Simulation
+    from sim.run import scenario_simulation
 
-    sc = load_scenario(scenarios.resolve(WARM_UP_SCENARIO))
-    options = RunOptions(
-        controller=scenario_controller(sc),
-        dynamics_filter=dynamics_filter_params(None),
-        replan=scenario_replan(sc),
-    )
-    sim = Simulation(plan(sc), scenario_robot(sc), sc.sole, options)
+    sim = scenario_simulation(load_scenario(scenarios.resolve(WARM_UP_SCENARIO)), replan=True)
     for _ in range(ticks):
         sim.step()
 
