@@ -17,11 +17,15 @@ that single support, 0.1 s long: all of it).
     python -W ignore benchmarks/push_recovery.py [--jobs 2] [--walks flat heeltoe]
         [--impulses 10 20 40 60] [--replan off on] [--period S] [--no-dcm]
         [--set NAME=VALUE ...] [--out push_recovery.json]
+    python -W ignore benchmarks/push_recovery.py --trace WALK,DIRECTION,TIMING,IMPULSE
+        [--replan on|off] [--set NAME=VALUE ...]
 
 ``--set`` overrides a replanning setting (a field of ``planner.replan.ReplanParams`` or of
 ``sim.replan.ReplanSchedule``) in every case, to compare settings. Prints one row per walk,
 direction and timing: survived (``ok``) or the time of the fall, per
 impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
+``--trace`` walks one case in this process and prints, tick by tick, what its replans did and
+where the feet met or left the ground against the plan (:func:`trace_case`).
 Each run is one process of the pool (``--jobs``, niced by 10).
 """
 
@@ -39,6 +43,8 @@ DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0)
               "right": (0.0, -1.0)}  # fmt: skip
 TIMINGS = ("early SSP", "mid SSP", "DSP")
 DURATION_S = 0.1
+#: ``--trace`` reports a swing foot on the ground at least this long before its touchdown (s)
+EARLY_S = 0.02
 
 
 def push_time(phases, ssp_index: int, timing: str) -> float:
@@ -51,13 +57,16 @@ def push_time(phases, ssp_index: int, timing: str) -> float:
     return ssp.t_end  # the double support that follows
 
 
-def run_case(case: dict) -> dict:
-    """One walk with one push (in a worker process)."""
-    os.nice(10)
+def case_simulation(case: dict, records: bool = False):
+    """(simulation, push start s, step period s) of one case, built as ``heeltoe run`` builds a
+    pushed walk; ``records``: keep every tick's record (for ``--trace``)."""
+    from dataclasses import fields, replace
+
     import scenarios
     from planner.plan import plan as make_plan
     from planner.scenario import Disturbance, load_scenario
     from sim.controller_config import scenario_controller
+    from sim.replan import ReplanSchedule
     from sim.run import scenario_replan, scenario_robot
     from sim.runner import RunOptions, Simulation
 
@@ -67,10 +76,6 @@ def run_case(case: dict) -> dict:
     f = case["impulse"] / DURATION_S
     dx, dy = DIRECTIONS[case["direction"]]
     push = Disturbance("push", None, t, DURATION_S, (f * dx, f * dy, 0.0))
-    from dataclasses import fields, replace
-
-    from sim.replan import ReplanSchedule
-
     schedule = ReplanSchedule(
         period_s=case.get("period_s", 0.0),
         dcm_error_m=ReplanSchedule.dcm_error_m if case.get("dcm", True) else 0.0,
@@ -87,10 +92,17 @@ def run_case(case: dict) -> dict:
         replan_schedule=schedule,
         disturbances=(push,),
         scenario_path=sc.path,
+        records=records,
     )
+    return Simulation(pl, scenario_robot(sc), sc.sole, opt), t, sc.timing.ssp + sc.timing.dsp
+
+
+def run_case(case: dict) -> dict:
+    """One walk with one push (in a worker process)."""
+    os.nice(10)
     wall = time.perf_counter()
-    sim = Simulation(pl, scenario_robot(sc), sc.sole, opt)
-    summary = sim.run(step_period_s=sc.timing.ssp + sc.timing.dsp)
+    sim, t, period = case_simulation(case)
+    summary = sim.run(step_period_s=period)
     return {
         **case,
         "push_t": t,
@@ -100,6 +112,106 @@ def run_case(case: dict) -> dict:
         "wall_s": time.perf_counter() - wall,
         "summary": summary,
     }
+
+
+def _mm(v) -> str:
+    return "(" + ", ".join(f"{1e3 * x:+.0f}" for x in v) + ") mm"
+
+
+def trace_case(case: dict) -> None:
+    """Walk one case tick by tick and print what its replans and its feet did: each replan
+    (reason, the filtered DCM and CoM errors it was given before the deadbands, the
+    re-anchoring shift, each footstep it moved), each swing foot measured on the ground in the
+    second half of its swing, ``EARLY_S`` or more before its planned touchdown (how early, how
+    far from its footstep), each support foot off the ground for 10 ms or more while the plan
+    gives it weight (how long, how high its sole frame rose), and each contact of a foot in
+    which it slid by more than 5 mm: the horizontal velocity of the foot at its contacts' mean
+    point (MuJoCo's contacts, ``mj_objectVelocity``) integrated over the contact (a rolling
+    sole's contact point is at rest)."""
+    import mujoco
+    import numpy as np
+
+    sim, t_push, _ = case_simulation(case, records=True)
+    rp, m, d = sim.replanner, sim.mj_model, sim.mj_data
+    dt = sim.dt
+    names = [f.sole_frame for f in sim.robot.feet]
+    bodies = [int(m.site_bodyid[m.site(n).id]) for n in names]
+    slide = [None, None]  # (start s, integrated horizontal slide (2,)) of a contact
+    off = [None, None]  # (start s, sole height at the start, highest) of a support foot lifted
+    early_seen = [-1.0, -1.0]  # the planned touchdown already reported, per foot
+    vel6 = np.zeros(6)
+    what = f"{case['direction']} push of {case['impulse']:g} N s at {t_push:.3f} s"
+    print(f"{case['walk']} ({case['scenario']}), {what} for {DURATION_S} s, "
+          f"replanning {'on' if rp else 'off'}")  # fmt: skip
+    while sim.k < sim.n_ticks and not sim.fell:
+        k = sim.k
+        why = rp.due(k) if rp is not None else None
+        if why is not None:
+            dcm, com = rp.dcm_error.copy(), rp.com_error.copy()
+            steps0 = [(f.x, f.y) for f in sim.plan.footsteps]
+            shift0, fails = rp.total_shift.copy(), rp.stats.failures
+        rec = sim.step()
+        t = k * dt
+        if why is not None:
+            if rp.stats.failures > fails:
+                print(f"{t:7.3f} replan ({why}) failed: {rp.stats.last_error}")
+            else:
+                sh = rp.total_shift - shift0
+                moves = []
+                for j, (x0, y0) in enumerate(steps0):
+                    f = sim.plan.footsteps[j]
+                    dxy = (f.x - x0 - sh[0], f.y - y0 - sh[1])
+                    if np.hypot(*dxy) > 1e-3:
+                        moves.append(f"{j}: {_mm(dxy)}")
+                print(
+                    f"{t:7.3f} replan ({why}): DCM error {_mm(dcm)}, CoM error {_mm(com)}, "
+                    f"shift {_mm(sh[:2])}; footsteps moved: {', '.join(moves) or 'none'}"
+                )
+        ref = rec.ref
+        for i, side in enumerate(("r", "l")):
+            touching = getattr(rec, f"contact_{side}_meas")
+            if touching and not getattr(ref, f"contact_{side}"):
+                ph = next((p for p in sim.plan.phases if p.t_start <= t < p.t_end), None)
+                lowering = getattr(ref, f"foot_{side}_vel")[2] <= 0.0
+                late = ph is not None and 2.0 * t > ph.t_start + ph.t_end
+                if late and ph.swing_to is not None and lowering and early_seen[i] != ph.t_end:
+                    early_seen[i] = ph.t_end
+                    f = sim.plan.footsteps[ph.swing_to]
+                    gap = np.array([f.x, f.y]) - d.site(names[i]).xpos[:2]
+                    if ph.t_end - t >= EARLY_S:
+                        print(
+                            f"{t:7.3f} {names[i]} on the ground {ph.t_end - t:.3f} s before its "
+                            f"planned touchdown, {_mm(gap)} from its footstep"
+                        )
+            z = float(d.site(names[i]).xpos[2])
+            loaded = getattr(ref, f"contact_{side}") and getattr(ref, f"w_{side}") > 0.2
+            if loaded and not touching:
+                off[i] = (t, z, z) if off[i] is None else (off[i][0], off[i][1], max(off[i][2], z))
+            elif off[i] is not None:
+                t0, z0, z1 = off[i]
+                off[i] = None
+                if t - t0 >= 0.01 - 1e-9:
+                    print(
+                        f"{t:7.3f} {names[i]} back on the ground after {t - t0:.3f} s off it "
+                        f"(from {t0:.3f} s) while the plan gave it weight, its sole frame up to "
+                        f"{1e3 * (z1 - z0):.0f} mm higher"
+                    )
+            pts = [d.contact[c].pos for c in range(d.ncon)
+                   if bodies[i] in (m.geom_bodyid[d.contact[c].geom1],
+                                    m.geom_bodyid[d.contact[c].geom2])]  # fmt: skip
+            if pts:
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, bodies[i], vel6, 0)
+                r = np.mean(pts, axis=0) - d.xpos[bodies[i]]
+                v = vel6[3:] + np.cross(vel6[:3], r)
+                if slide[i] is None:
+                    slide[i] = (t, np.zeros(2))
+                slide[i][1][:] += v[:2] * dt
+            elif slide[i] is not None:
+                t0, total = slide[i]
+                slide[i] = None
+                if np.hypot(*total) > 5e-3:
+                    print(f"{t:7.3f} {names[i]} slid {_mm(total)} in its contact from {t0:.3f} s")
+    print(f"fell at {sim.k * dt:.3f} s" if sim.fell else "walked to the end")
 
 
 def parse_setting(text: str) -> tuple[str, object]:
@@ -119,6 +231,26 @@ def parse_setting(text: str) -> tuple[str, object]:
         return name, value.lower() == "true"
     number = float(value)
     return name, int(number) if number.is_integer() and known[name].type == "int" else number
+
+
+def parse_trace(text: str, replan: bool, period_s: float, dcm: bool, overrides: dict) -> dict:
+    """The case of ``--trace WALK,DIRECTION,TIMING,IMPULSE``."""
+    parts = [p.strip() for p in text.split(",")]
+    ok = len(parts) == 4 and parts[0] in WALKS and parts[1] in DIRECTIONS and parts[2] in TIMINGS
+    try:
+        impulse = float(parts[3]) if ok else 0.0
+    except ValueError:
+        ok = False
+    if not ok:
+        raise SystemExit(
+            f"--trace: {text!r}; allowed: WALK,DIRECTION,TIMING,IMPULSE with WALK one of "
+            f"{', '.join(WALKS)}, DIRECTION one of {', '.join(DIRECTIONS)}, TIMING one of "
+            f"{', '.join(TIMINGS)}, IMPULSE in N s"
+        )
+    walk = parts[0]
+    return {"walk": walk, "scenario": WALKS[walk][0], "ssp_index": WALKS[walk][1],
+            "direction": parts[1], "timing": parts[2], "impulse": impulse, "replan": replan,
+            "period_s": period_s, "dcm": dcm, "set": overrides}  # fmt: skip
 
 
 def cell(r: dict) -> str:
@@ -148,6 +280,12 @@ def main() -> None:
         metavar="NAME=VALUE",
         help="override a ReplanParams or ReplanSchedule field (a number or true/false)",
     )
+    ap.add_argument(
+        "--trace",
+        metavar="WALK,DIRECTION,TIMING,IMPULSE",
+        help="walk one case (replanning on, unless --replan off) and print its replans, "
+        "early touchdowns and sliding feet, e.g. flat,forward,mid SSP,25",
+    )
     a = ap.parse_args()
     overrides = dict(parse_setting(text) for text in a.set)
     cases = [
@@ -157,6 +295,9 @@ def main() -> None:
         for w in a.walks for d in a.directions for tm in a.timings for imp in a.impulses
         for rp in a.replan
     ]  # fmt: skip
+    if a.trace:
+        trace_case(parse_trace(a.trace, a.replan != ["off"], a.period, not a.no_dcm, overrides))
+        return
     print(f"command: python benchmarks/push_recovery.py {' '.join(sys.argv[1:])}")
     print(f"{len(cases)} runs, {a.jobs} at a time")
     sys.stdout.flush()
