@@ -31,6 +31,7 @@ DEFAULT = (
     "talos_heeltoe_075",
     "talos_fast",
     "talos_fast_hold",
+    "talos_fast_5kmh",
 )
 #: the joint groups of the torque columns (``sim.torque_stats``)
 GROUPS = ("legs", "torso", "arms")
