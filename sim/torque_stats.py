@@ -97,6 +97,27 @@ def hf_share(tau: np.ndarray, dt: float, cols: np.ndarray, cut_hz: float = HF_CU
     return float(np.sum((weight[:, None] * power)[f > cut_hz]) / total)
 
 
+def highpass(x: np.ndarray, dt: float, cut_hz: float = HF_CUT_HZ) -> np.ndarray:
+    """(n, m) the part of each column of ``x`` (n, m; period ``dt`` s), mean removed, above
+    ``cut_hz``: numpy's FFT of the whole record with the bins at or below the cut zeroed.
+    Its energy over that of the mean-removed ``x`` is :func:`hf_share` (Parseval)."""
+    x = x - x.mean(axis=0)
+    spectrum = np.fft.rfft(x, axis=0)
+    spectrum[np.fft.rfftfreq(x.shape[0], dt) <= cut_hz] = 0.0
+    return np.fft.irfft(spectrum, n=x.shape[0], axis=0)
+
+
+def hf_energy_share(
+    tau: np.ndarray, dt: float, cols: np.ndarray, ticks: np.ndarray, cut_hz: float = HF_CUT_HZ
+) -> float:
+    """Share (0..1) of the energy of the torques ``tau[:, cols]`` above ``cut_hz``
+    (:func:`highpass`, summed over the joints) that falls in the rows where ``ticks`` (n,)
+    is True: where in time the high-frequency torque is; 0 when there is none."""
+    energy = np.sum(highpass(tau[:, cols], dt, cut_hz) ** 2, axis=1)
+    total = float(energy.sum())
+    return float(energy[ticks].sum() / total) if total > 0.0 else 0.0
+
+
 @dataclass
 class TorqueTrace:
     """Per-tick joint torques of a run (preallocated, filled by the run loop): ``tau_des``

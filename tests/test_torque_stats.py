@@ -10,7 +10,9 @@ from sim.torque_stats import (
     clip_pct,
     demand_peak,
     group_columns,
+    hf_energy_share,
     hf_share,
+    highpass,
     saturation_pct,
 )
 
@@ -109,3 +111,30 @@ def test_group_columns_and_trace_summary_skip_the_standing_start():
     # a 250 Hz pulse train: its fundamental and harmonics are all above 20 Hz
     assert s["torque_hf_share"]["torso"] == pytest.approx(1.0)
     assert s["torque_hf_share"]["legs"] == 0.0
+
+
+def test_highpass_keeps_the_fast_sine_and_its_energy_is_the_hf_share():
+    """5 Hz (amplitude 3) plus 50 Hz (amplitude 1) on a mean: the high-passed record is the
+    50 Hz sine, and its energy over the mean-removed record's is hf_share (Parseval)."""
+    t = np.arange(2000) * DT
+    slow, fast = 3.0 * np.sin(2 * np.pi * 5 * t), np.sin(2 * np.pi * 50 * t + 0.3)
+    tau = np.column_stack([7.0 + slow + fast, -2.0 + slow])
+    h = highpass(tau, DT)
+    np.testing.assert_allclose(h[:, 0], fast, atol=1e-9)
+    np.testing.assert_allclose(h[:, 1], 0.0, atol=1e-9)
+    x = tau - tau.mean(axis=0)
+    assert np.sum(h**2) / np.sum(x**2) == pytest.approx(hf_share(tau, DT, np.array([0, 1])))
+
+
+def test_hf_energy_share_finds_a_burst_of_chatter():
+    """A slow torque with 100 Hz chatter in ticks 500-599 only: nearly all of the energy
+    above 20 Hz is in those ticks (the rest is the burst's edges, spread by the filter)."""
+    t = np.arange(2000) * DT
+    tau = np.column_stack([5.0 * np.sin(2 * np.pi * 2 * t)])
+    burst = np.zeros(2000, dtype=bool)
+    burst[500:600] = True
+    tau[burst, 0] += 0.5 * np.sign(np.sin(2 * np.pi * 100 * t[burst]))
+    share = hf_energy_share(tau, DT, np.array([0]), burst)
+    assert 0.95 < share <= 1.0
+    assert hf_energy_share(tau, DT, np.array([0]), ~burst) == pytest.approx(1.0 - share)
+    assert hf_energy_share(np.full((100, 1), 2.0), DT, np.array([0]), burst[:100]) == 0.0
