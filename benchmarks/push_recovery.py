@@ -121,13 +121,13 @@ def _mm(v) -> str:
 def trace_case(case: dict) -> None:
     """Walk one case tick by tick and print what its replans and its feet did: each replan
     (reason, the filtered DCM and CoM errors it was given before the deadbands, the
-    re-anchoring shift, each footstep it moved), each swing foot measured on the ground in the
+    re-anchoring shift, each footstep it moved); each swing foot measured on the ground in the
     second half of its swing, ``EARLY_S`` or more before its planned touchdown (how early, how
-    far from its footstep), each support foot off the ground for 10 ms or more while the plan
-    gives it weight (how long, how high its sole frame rose), and each contact of a foot in
-    which it slid by more than 5 mm: the horizontal velocity of the foot at its contacts' mean
-    point (MuJoCo's contacts, ``mj_objectVelocity``) integrated over the contact (a rolling
-    sole's contact point is at rest)."""
+    far from its footstep, how high its reference still is); each support foot off the ground
+    for 10 ms or more while the plan gives it weight (how long, how high its sole frame rose);
+    and each contact of a foot in which it slid by more than 5 mm: the horizontal velocity of
+    the foot at its contacts' mean point (MuJoCo's contacts, ``mj_objectVelocity``) integrated
+    over the contact (a rolling sole's contact point is at rest)."""
     import mujoco
     import numpy as np
 
@@ -178,10 +178,12 @@ def trace_case(case: dict) -> None:
                     early_seen[i] = ph.t_end
                     f = sim.plan.footsteps[ph.swing_to]
                     gap = np.array([f.x, f.y]) - d.site(names[i]).xpos[:2]
+                    above = getattr(ref, f"foot_{side}_pos")[2] - d.site(names[i]).xpos[2]
                     if ph.t_end - t >= EARLY_S:
                         print(
                             f"{t:7.3f} {names[i]} on the ground {ph.t_end - t:.3f} s before its "
-                            f"planned touchdown, {_mm(gap)} from its footstep"
+                            f"planned touchdown, {_mm(gap)} from its footstep, its reference "
+                            f"{1e3 * above:.0f} mm above it"
                         )
             z = float(d.site(names[i]).xpos[2])
             loaded = getattr(ref, f"contact_{side}") and getattr(ref, f"w_{side}") > 0.2
