@@ -138,14 +138,16 @@ async def _drain(stream, lines: list[str]) -> None:
         lines.append(line.decode())
 
 
-async def _serve_run(args: list[str], channels: list[str], subscribe: list[str]):
-    """``heeltoe run ARGS --live --live-port 0 --no-progress`` in a process of its own: a
-    client connects while it plans, waits for ``channels`` to be advertised, subscribes to
-    ``subscribe`` and receives until the server closes. Returns (client, port, exit status,
-    stdout, stderr)."""
+async def _serve_live(
+    command: list[str], channels: list[str], subscribe: list[str], timeout_s: float = 300.0
+):
+    """``heeltoe COMMAND --live --live-port 0`` in a process of its own: a client connects as
+    soon as the server says its address (a run is still planning), waits for ``channels`` to
+    be advertised, subscribes to ``subscribe`` and receives until the server closes. Returns
+    (client, port, exit status, stdout, stderr)."""
     proc = await asyncio.create_subprocess_exec(
-        sys.executable, "-m", "sim.cli", "run", *args, "--live", "--live-port", "0",
-        "--no-progress", stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+        sys.executable, "-m", "sim.cli", *command, "--live", "--live-port", "0",
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
     )  # fmt: skip
     err: list[str] = []
     try:
@@ -154,7 +156,7 @@ async def _serve_run(args: list[str], channels: list[str], subscribe: list[str])
         client = await FoxgloveClient.connect(port)
         await client.wait_for_channels(channels)
         await client.subscribe(subscribe)
-        await client.receive_until_closed(timeout_s=300)
+        await client.receive_until_closed(timeout_s=timeout_s)
         out = await proc.stdout.read()
         code = await proc.wait()
         await drain
@@ -171,8 +173,8 @@ def test_run_live_serves_the_run_and_its_summary_is_unchanged(tmp_path):
     base pose is the simulated one (the log's exact /sim/state) and which are the log's own
     messages; the server closes at the end; the summary equals the run without --live."""
     log_path = tmp_path / "live.mcap"
-    client, port, code, out, err = asyncio.run(_serve_run(
-        [str(SCENARIO_PATH), "--log", str(log_path)],
+    client, port, code, out, err = asyncio.run(_serve_live(
+        ["run", str(SCENARIO_PATH), "--no-progress", "--log", str(log_path)],
         [TF_TOPIC, SCENE_TOPIC, MARKERS_TOPIC, TS_TOPIC], [TF_TOPIC, SCENE_TOPIC],
     ))  # fmt: skip
     assert code == 0, err
@@ -216,8 +218,9 @@ def test_live_server_stops_cleanly_on_a_fall(tmp_path):
     exit status 1 with the fall in its summary, the server closes the client's connection,
     the client has the transforms up to the fallen state, and the log is complete."""
     log_path = tmp_path / "fall.mcap"
-    client, _port, code, out, err = asyncio.run(_serve_run(
-        [str(SCENARIO_PATH), "--live-fast", "--push", "1.0,0,600,0,0.1", "--log", str(log_path)],
+    client, _port, code, out, err = asyncio.run(_serve_live(
+        ["run", str(SCENARIO_PATH), "--no-progress", "--live-fast", "--push", "1.0,0,600,0,0.1",
+         "--log", str(log_path)],
         [TF_TOPIC], [TF_TOPIC],
     ))  # fmt: skip
     assert code == 1, err
@@ -326,28 +329,10 @@ def test_replay_live_serves_a_recorded_log(tmp_path, layout):
         stand_old_format(path, 300)
         speed = []
 
-    async def scenario():
-        proc = await asyncio.create_subprocess_exec(
-            sys.executable, "-m", "sim.cli", "replay", str(path), "--live", "--live-port", "0",
-            *speed, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
-        )  # fmt: skip
-        err: list[str] = []
-        try:
-            port = await _read_address(proc.stderr, err)
-            drain = asyncio.ensure_future(_drain(proc.stderr, err))
-            client = await FoxgloveClient.connect(port)
-            await client.wait_for_channels([TF_TOPIC, STATE_TOPIC])
-            await client.subscribe([TF_TOPIC, STATE_TOPIC])
-            await client.receive_until_closed(timeout_s=120)
-            code = await proc.wait()
-            await drain
-        finally:
-            if proc.returncode is None:
-                proc.kill()
-                await proc.wait()
-        return client, code, "".join(err)
-
-    client, code, err = asyncio.run(scenario())
+    topics = [TF_TOPIC, STATE_TOPIC]
+    client, _port, code, _out, err = asyncio.run(
+        _serve_live(["replay", str(path), *speed], topics, topics, timeout_s=120)
+    )
     assert code == 0, err
     for topic in (TF_TOPIC, STATE_TOPIC):
         logged = _log_messages(path, topic)
