@@ -131,6 +131,8 @@ def trace_case(case: dict) -> None:
     import mujoco
     import numpy as np
 
+    from planner.phases import phase_index
+
     sim, t_push, _ = case_simulation(case, records=True)
     rp, m, d = sim.replanner, sim.mj_model, sim.mj_data
     dt = sim.dt
@@ -157,7 +159,7 @@ def trace_case(case: dict) -> None:
                 print(f"{t:7.3f} replan ({why}) failed: {rp.stats.last_error}")
             else:
                 sh = rp.total_shift - shift0
-                moves = []
+                moves = []  # every footstep (an early touchdown's landed one too), less the shift
                 for j, (x0, y0) in enumerate(steps0):
                     f = sim.plan.footsteps[j]
                     dxy = (f.x - x0 - sh[0], f.y - y0 - sh[1])
@@ -171,9 +173,9 @@ def trace_case(case: dict) -> None:
         for i, side in enumerate(("r", "l")):
             touching = getattr(rec, f"contact_{side}_meas")
             if touching and not getattr(ref, f"contact_{side}"):
-                ph = next((p for p in sim.plan.phases if p.t_start <= t < p.t_end), None)
+                ph = sim.plan.phases[int(phase_index(sim.plan.phases, t))]
                 lowering = getattr(ref, f"foot_{side}_vel")[2] <= 0.0
-                late = ph is not None and 2.0 * t > ph.t_start + ph.t_end
+                late = 2.0 * t > ph.t_start + ph.t_end
                 if late and ph.swing_to is not None and lowering and early_seen[i] != ph.t_end:
                     early_seen[i] = ph.t_end
                     f = sim.plan.footsteps[ph.swing_to]
