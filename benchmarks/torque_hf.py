@@ -25,7 +25,15 @@ import numpy as np
 import models
 import scenarios
 from sim.log.mcap_log import read_log
-from sim.torque_stats import HF_CUT_HZ, SKIP_S, group_columns, hf_energy_share, hf_share
+from sim.torque_stats import (
+    HF_CUT_HZ,
+    SKIP_S,
+    at_limit,
+    band_share,
+    group_columns,
+    hf_energy_share,
+    hf_share,
+)
 
 AFTER_TOUCHDOWN_S = 0.04
 BANDS_HZ = ((20.0, 40.0), (40.0, 80.0), (80.0, 160.0), (160.0, np.inf))
@@ -51,15 +59,13 @@ def report(name: str, log) -> None:
     keep = ts["t"] >= SKIP_S
     tau = ts["tau_applied"][keep]
     columns = group_columns(models.get_robot(run["robot"]).joint_groups, names)
-    arms = columns["arms"]
-    arm_at_limit = np.any(np.abs(tau[:, arms]) >= limit[arms] * (1.0 - 1e-9), axis=1)
+    arm_at_limit = at_limit(tau, limit, columns["arms"])
     after = np.zeros(tau.shape[0], dtype=bool)
     span = int(round(AFTER_TOUCHDOWN_S / dt))
     for side in ("r", "l"):
         contact = ts[f"contact_{side}_meas"][keep].astype(bool)
         for k in np.flatnonzero(contact[1:] & ~contact[:-1]) + 1:
             after[k : k + span] = True
-    f = np.fft.rfftfreq(tau.shape[0], dt)
     window = f"{1e3 * AFTER_TOUCHDOWN_S:.0f} ms after a touchdown"
     print(f"{name}: {tau.shape[0]} ticks; an arm joint at its limit in {arm_at_limit.mean():.0%}"
           f" of them, {window} in {after.mean():.0%}")  # fmt: skip
@@ -70,12 +76,10 @@ def report(name: str, log) -> None:
           f"after a touchdown | {bands} |")  # fmt: skip
     print("| --- | --- | --- | --- |" + " --- |" * len(BANDS_HZ))
     for group, cols in columns.items():
-        x = tau[:, cols] - tau[:, cols].mean(axis=0)
-        power = np.sum(np.abs(np.fft.rfft(x, axis=0)) ** 2, axis=1)
-        hf = power[f > HF_CUT_HZ].sum()
-        shares = [power[(f > lo) & (f <= hi)].sum() / hf if hf > 0 else 0.0 for lo, hi in BANDS_HZ]
+        hf = hf_share(tau, dt, cols)
+        shares = [band_share(tau, dt, cols, lo, hi) / hf if hf > 0 else 0.0 for lo, hi in BANDS_HZ]
         print(
-            f"| {group} | {100 * hf_share(tau, dt, cols):.1f} % "
+            f"| {group} | {100 * hf:.1f} % "
             f"| {100 * hf_energy_share(tau, dt, cols, arm_at_limit):.0f} % "
             f"| {100 * hf_energy_share(tau, dt, cols, after):.0f} % | "
             + " | ".join(f"{100 * s:.0f} %" for s in shares)

@@ -49,13 +49,18 @@ def group_columns(
     return out
 
 
+def at_limit(tau: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """(n,) the rows of ``tau`` (n, n_joints) in which some joint of ``cols`` is at its
+    ``limit`` (n_joints,) (within 1e-9 relative)."""
+    return np.any(np.abs(tau[:, cols]) >= limit[cols] * (1.0 - 1e-9), axis=1)
+
+
 def saturation_pct(tau: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
     """% of the rows of ``tau`` (n, n_joints) in which some joint of ``cols`` is at its
-    ``limit`` (n_joints,) (within 1e-9 relative)."""
+    ``limit`` (n_joints,) (:func:`at_limit`)."""
     if tau.shape[0] == 0:
         return 0.0
-    at = np.abs(tau[:, cols]) >= limit[cols] * (1.0 - 1e-9)
-    return float(100.0 * np.mean(np.any(at, axis=1)))
+    return float(100.0 * np.mean(at_limit(tau, limit, cols)))
 
 
 def clip_pct(tau_des: np.ndarray, tau_pd: np.ndarray, limit: np.ndarray, cols: np.ndarray) -> float:
@@ -80,6 +85,14 @@ def hf_share(tau: np.ndarray, dt: float, cols: np.ndarray, cut_hz: float = HF_CU
     """Share (0..1) of the variance of the torques ``tau[:, cols]`` (n, n_joints; period
     ``dt`` s) at frequencies above ``cut_hz``, pooled over the joints; 0 for constant
     torques."""
+    return band_share(tau, dt, cols, cut_hz, np.inf)
+
+
+def band_share(tau: np.ndarray, dt: float, cols: np.ndarray, lo_hz: float, hi_hz: float) -> float:
+    """Share (0..1) of the variance of the torques ``tau[:, cols]`` (n, n_joints; period
+    ``dt`` s) at frequencies above ``lo_hz`` up to ``hi_hz``, pooled over the joints (numpy
+    FFT of the whole record; Parseval: the total is the variance times the record length);
+    0 for constant torques."""
     x = tau[:, cols]
     if x.shape[0] < 2:
         return 0.0
@@ -94,7 +107,7 @@ def hf_share(tau: np.ndarray, dt: float, cols: np.ndarray, cut_hz: float = HF_CU
     total = float(np.sum(weight[:, None] * power))
     if total <= 0.0:
         return 0.0
-    return float(np.sum((weight[:, None] * power)[f > cut_hz]) / total)
+    return float(np.sum((weight[:, None] * power)[(f > lo_hz) & (f <= hi_hz)]) / total)
 
 
 def highpass(x: np.ndarray, dt: float, cut_hz: float = HF_CUT_HZ) -> np.ndarray:
