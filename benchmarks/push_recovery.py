@@ -151,23 +151,24 @@ def trace_case(case: dict) -> None:
         if why is not None:
             dcm, com = rp.dcm_error.copy(), rp.com_error.copy()
             steps0 = [(f.x, f.y) for f in sim.plan.footsteps]
-            shift0, fails = rp.total_shift.copy(), rp.stats.failures
+            fails = rp.stats.failures
         rec = sim.step()
         t = k * dt
         if why is not None:
             if rp.stats.failures > fails:
                 print(f"{t:7.3f} replan ({why}) failed: {rp.stats.last_error}")
             else:
-                sh = rp.total_shift - shift0
-                moves = []  # every footstep (an early touchdown's landed one too), less the shift
-                for j, (x0, y0) in enumerate(steps0):
+                motion = rp.last.motion
+                moves = []  # every footstep (an early touchdown's landed one too), less the
+                for j, xy0 in enumerate(steps0):  # re-anchoring
                     f = sim.plan.footsteps[j]
-                    dxy = (f.x - x0 - sh[0], f.y - y0 - sh[1])
+                    dxy = np.array([f.x, f.y]) - motion.point(np.array(xy0))
                     if np.hypot(*dxy) > 1e-3:
                         moves.append(f"{j}: {_mm(dxy)}")
                 print(
                     f"{t:7.3f} replan ({why}): DCM error {_mm(dcm)}, CoM error {_mm(com)}, "
-                    f"shift {_mm(sh[:2])}; footsteps moved: {', '.join(moves) or 'none'}"
+                    f"shift {_mm(motion.shift[:2])}, turn {np.degrees(motion.yaw):+.1f} deg; "
+                    f"footsteps moved: {', '.join(moves) or 'none'}"
                 )
         ref = rec.ref
         for i, side in enumerate(("r", "l")):

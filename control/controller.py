@@ -37,6 +37,7 @@ from control.wrench import (
     plan_force,
 )
 from models.description import RobotDescription
+from planner.footsteps import GroundMotion
 from planner.plan import PlanSample
 
 _G = -float(GRAVITY[2])  # m/s^2
@@ -399,11 +400,15 @@ class WholeBodyController:
         self._has_prev_ref = False
         return self.ik.q.copy()
 
-    def translate_world(self, delta: np.ndarray) -> None:
-        """The reference was translated by ``delta`` (3,) (m, world; a replan re-anchored on
-        the measured feet): the IK's configuration moves with it, so that its joint targets
-        and velocities stay continuous."""
-        self.ik.translate(delta)
+    def move_world(self, motion: GroundMotion) -> None:
+        """The reference was moved rigidly by ``motion`` (a replan re-anchored on the
+        measured feet): the IK's configuration moves with it, so that its joint targets and
+        velocities stay continuous, and so do the feet's last reference velocities (world
+        axes, for their finite-difference accelerations)."""
+        self.ik.move(motion)
+        for prev in self._prev_ref_vel:
+            prev[:3] = motion.vector(prev[:3])
+            prev[3:] = motion.vector(prev[3:])
 
     def _geometry(self, cop_sole: np.ndarray, pitch: float, R: np.ndarray) -> ContactGeometry:
         """Contact region of a loaded foot: the flat rectangle, or, when the plan rolls it

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from control.kernels import ik_velocity
 from control.qp.daqp import solve_box_qp
+from planner.footsteps import GroundMotion, rot_z
 from planner.plan import PlanSample
 
 
@@ -165,11 +166,17 @@ class WholeBodyIk:
         self.v_prev[:] = 0.0
         self.a_ff[:] = 0.0
 
-    def translate(self, delta: np.ndarray) -> None:
-        """Move the internal configuration by ``delta`` (3,) (m, world) without moving any
-        joint: the IK's world follows a reference that was translated (a replanned plan
-        re-anchored on the measured feet); velocities are unchanged."""
-        self.q[:3] += np.asarray(delta, dtype=float)
+    def move(self, motion: GroundMotion) -> None:
+        """Move the internal configuration rigidly by ``motion`` without moving any joint:
+        the IK's world follows a reference that was moved (a replanned plan re-anchored on
+        the measured feet). The base's velocities are in its own frame (Pinocchio's
+        free-flyer tangent): unchanged."""
+        q = self.q
+        q[:3] = motion.point(q[:3])
+        if motion.yaw:
+            rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+            quat = pin.Quaternion(rot_z(motion.yaw) @ rot)
+            q[3:7] = quat.coeffs()
 
     # ------------------------------------------------------------------ tasks
     def _foot_error(self, fid: int, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:

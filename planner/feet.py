@@ -62,7 +62,7 @@ from numpy.typing import ArrayLike
 
 from planner.blend import fade, rise
 from planner.errors import PlannerError
-from planner.footsteps import FOOTS, Footstep, rot_z
+from planner.footsteps import FOOTS, Footstep, GroundMotion, rot_z, wrap_angle
 from planner.phases import Phase, phase_index
 from planner.sole import SoleProfile, rot_xz
 
@@ -186,10 +186,6 @@ def rot_y(phi: ArrayLike) -> np.ndarray:
     )
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 @dataclass(frozen=True)
 class SwingCorrection:
     """A change of a swing's touchdown made by a replan at ``t_start`` (s).
@@ -262,9 +258,16 @@ class SwingContinuation:
         base, _, _, _, pitch, rate = self.evaluate(np.array([self.t_land]))
         return base[0], float(pitch[0]), float(rate[0])
 
-    def shifted(self, delta: ArrayLike) -> SwingContinuation:
-        """The same swing translated by ``delta`` (3,) (m)."""
-        return replace(self, base0=self.base0 + np.asarray(delta, dtype=float))
+    def moved(self, motion: GroundMotion) -> SwingContinuation:
+        """The same swing moved rigidly by ``motion``: its footbases as points, its
+        displacements turned, its yaw turned by ``motion.yaw``."""
+        return replace(
+            self,
+            base0=motion.point(self.base0),
+            dbase=motion.vector(self.dbase),
+            yaw0=self.yaw0 + motion.yaw,
+            corrections=tuple(replace(c, dbase=motion.vector(c.dbase)) for c in self.corrections),
+        )
 
     def corrected(self, correction: SwingCorrection) -> SwingContinuation:
         """The swing with one more correction."""
@@ -395,7 +398,7 @@ class FootTrajectories:
         self._base0 = base0
         self._dbase = base1 - base0
         self._yaw0 = fyaw[hold]
-        self._dyaw = np.vectorize(_wrap)(fyaw[dest] - fyaw[hold]) if N else np.zeros((0, 2))
+        self._dyaw = np.vectorize(wrap_angle)(fyaw[dest] - fyaw[hold]) if N else np.zeros((0, 2))
 
         self._dlim = None
         if d_limits is not None:

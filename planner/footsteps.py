@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -34,6 +34,58 @@ def rot_z(yaw: float | np.ndarray) -> np.ndarray:
     return np.stack(
         [np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2
     )
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` (rad) wrapped into [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class GroundMotion:
+    """A rigid motion of the ground plane: a rotation by ``yaw`` about the vertical through
+    ``pivot``, then a translation by ``shift``; heights are unchanged.
+
+    Points move as p -> pivot + shift + R_z(yaw) (p - pivot), vectors (velocities,
+    displacements) as v -> R_z(yaw) v. A replan that re-anchors the reference on a measured
+    foot moves the old reference by one (``planner.replan``).
+
+    Attributes:
+        shift: (3,) translation (m, z = 0).
+        yaw: rotation about z (rad).
+        pivot: (3,) a point on the rotation's axis (m, z = 0).
+    """
+
+    shift: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yaw: float = 0.0
+    pivot: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def vector(self, v: np.ndarray) -> np.ndarray:
+        """``v`` (..., 2) or (..., 3) rotated about z (a new array)."""
+        v = np.array(v, dtype=float)
+        if self.yaw:
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            x, y = v[..., 0].copy(), v[..., 1].copy()
+            v[..., 0], v[..., 1] = c * x - s * y, s * x + c * y
+        return v
+
+    def point(self, p: np.ndarray) -> np.ndarray:
+        """``p`` (..., 2) or (..., 3) moved (a new array)."""
+        p = np.asarray(p, dtype=float)
+        n = p.shape[-1]
+        return self.pivot[:n] + self.shift[:n] + self.vector(p - self.pivot[:n])
+
+    def footstep(self, f: Footstep) -> Footstep:
+        """The footstep moved: its position as a point, its yaw turned."""
+        x, y = self.point(np.array([f.x, f.y]))
+        return replace(f, x=float(x), y=float(y), yaw=f.yaw + self.yaw)
+
+    def then(self, other: GroundMotion) -> GroundMotion:
+        """This motion followed by ``other``, as one motion (pivot at the origin)."""
+        origin = np.zeros(3)
+        moved = other.point(self.point(origin))
+        moved[2] = 0.0
+        return GroundMotion(moved, self.yaw + other.yaw, origin)
 
 
 @dataclass(frozen=True)

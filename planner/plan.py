@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from planner.blend import fade
 from planner.com_zmp import ComZmpParams, ComZmpTrajectory, solve_com_zmp
 from planner.feet import FootTrajectories, yaw_pitch_quat
-from planner.footsteps import FOOTS, Footstep, step_lengths
+from planner.footsteps import FOOTS, Footstep, GroundMotion, step_lengths
 from planner.phases import Phase, make_phases
 from planner.scenario import Scenario, com_zmp_params
 from planner.sole import SoleProfile
@@ -116,6 +116,8 @@ class ComOffset:
             acceleration (m/s^2).
         lead_s: the offsets are read ``lead_s`` later than asked (s): a replanned walk whose
             touchdown came that much early follows the motion the offsets were made for.
+        yaw_rad: the offsets are turned by this about z: a replanned walk re-anchored on a
+            turned foot (``planner.replan``) turned its reference by as much.
     """
 
     dt: float
@@ -123,6 +125,7 @@ class ComOffset:
     vel: np.ndarray
     acc: np.ndarray
     lead_s: float = 0.0
+    yaw_rad: float = 0.0
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pos, vel, acc), each of shape t.shape + (3,), at times ``t`` (s)."""
@@ -132,7 +135,11 @@ class ComOffset:
         i0 = np.minimum(np.floor(x).astype(int), max(n - 2, 0))
         i1 = np.minimum(i0 + 1, n - 1)
         a = (x - i0)[..., None]
-        return tuple((1.0 - a) * v[i0] + a * v[i1] for v in (self.pos, self.vel, self.acc))
+        pos, vel, acc = ((1.0 - a) * v[i0] + a * v[i1] for v in (self.pos, self.vel, self.acc))
+        if not self.yaw_rad:
+            return pos, vel, acc
+        turn = GroundMotion(yaw=self.yaw_rad)
+        return turn.vector(pos), turn.vector(vel), turn.vector(acc)
 
 
 @dataclass(frozen=True)

@@ -6,21 +6,24 @@ to the end of the walk:
 
 - **Frame.** One support foot, the *anchor* (the one in contact, measured and planned, with
   the larger planned weight: the stance foot in single support, the trailing foot at a
-  touchdown), is taken where it is measured. The old reference is translated by the anchor's
-  horizontal placement error ``shift`` (the plan's world moves onto the measured one); the
-  caller translates the controller's kinematic world by the same amount (the IK's
-  configuration), so that joint targets stay continuous. The other foot stays where the
-  reference has it, translated with the anchor: moving it would ask a loaded foot to slide.
+  touchdown), is taken where it is measured. The old reference is moved rigidly onto it
+  (``Replanned.motion``, a :class:`planner.footsteps.GroundMotion`): translated by the
+  anchor's horizontal placement error, and turned about the anchor's footstep by its yaw
+  error when that is large and the foot flat (``turn_min_deg``); the plan's world moves onto
+  the measured one. The caller moves the controller's kinematic world by the same motion
+  (the IK's configuration), so that joint targets stay continuous. The other foot stays
+  where the reference has it, moved with the anchor: moving it would ask a loaded foot to
+  slide.
 - **Stage 1** (``planner.com_zmp.solve_com_zmp_from``) over the remaining phases (the current
   one cut at t0, its weights linear as before, later phases unchanged: no timing change)
   from the measured CoM position and DCM (given as errors relative to the old reference,
   taken relative to the measured feet: :class:`MeasuredState`), and each foot's ZMP as the
-  old reference had it at t0 (translated): the start is smooth and each support foot's
+  old reference had it at t0 (moved): the start is smooth and each support foot's
   contact coordinate d, hence its pitch, continuous. The next ``adjust_steps`` footsteps
   whose touchdown is at least ``freeze_s`` away are decision variables, penalised for
   leaving their NOMINAL positions, with hard reach bounds and, for the swing in progress, a
   box it can still reach (``swing_speed`` times the swing time left before ``freeze_s``).
-  The nominal footsteps are the old plan's, translated with the anchor: the walk goes on
+  The nominal footsteps are the old plan's, moved with the anchor: the walk goes on
   from where the robot stands and from where earlier replans put its steps (with the
   scenario's absolute positions instead, each re-anchoring by a centimetre moves the next
   touchdown by as much, which in a 0.02 s double support changes the landing foot's ZMP
@@ -33,9 +36,9 @@ to the end of the walk:
   in progress continues from the old reference's pose and velocity towards its new
   touchdown (:class:`planner.feet.SwingContinuation`).
 - **The join.** The ZMPs and the feet are continuous in position and velocity by
-  construction (in the translated frame). The CoM starts at the measured state, so the new
+  construction (in the moved frame). The CoM starts at the measured state, so the new
   plan's CoM gets a :class:`planner.plan.ComBlend` from the old reference's position and
-  velocity (translated) that fades over ``blend_s``.
+  velocity (moved) that fades over ``blend_s``.
 
 The new plan keeps the old one's ``com_offset`` (time-indexed) and numbers its phases as the
 walk does (``phase_offset``).
@@ -53,7 +56,7 @@ from numpy.typing import ArrayLike
 from planner.com_zmp import FootstepFreedom, Stage1Start, solve_com_zmp_from
 from planner.errors import PlannerError
 from planner.feet import FootTrajectories
-from planner.footsteps import FOOTS
+from planner.footsteps import FOOTS, GroundMotion, wrap_angle
 from planner.lipm import G
 from planner.phases import Phase, phase_index
 from planner.plan import ComBlend, Plan, PlanSample, support_limits
@@ -103,6 +106,12 @@ class ReplanParams:
             more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
             ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
             the plan's frame (no re-anchoring).
+        turn_min_deg: the re-anchoring also turns the old reference about the anchor foot
+            by that foot's measured yaw less its footstep's (the walk goes on in the direction
+            the robot now faces) when that difference is at least this (deg) and the old plan
+            has the foot flat (a foot on its toe or heel spins about its contact: its yaw is
+            no foothold's). Unpushed walks turn by up to 1.8 deg, which is left to the
+            controller; inf: the reference is only translated.
     """
 
     adjust_steps: int = 2
@@ -123,6 +132,7 @@ class ReplanParams:
     max_shift: float = 0.15
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
+    turn_min_deg: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -158,11 +168,12 @@ class Replanned:
     Attributes:
         plan: the new reference from ``t`` (world frame, measured).
         t: the replan time (s).
-        shift: (3,) translation of the old reference onto the measured anchor (m, z = 0);
-            the controller's kinematic world must move by the same.
-        anchor: ``"right"``, ``"left"`` or None (no foot in contact: no translation).
+        motion: the rigid motion of the old reference onto the measured anchor (a
+            translation, and a turn about the anchor's footstep, see ``turn_min_deg``); the
+            controller's kinematic world must move by the same.
+        anchor: ``"right"``, ``"left"`` or None (no foot in contact: no motion).
         moved: (footstep index, dx, dy) of each footstep that the replan moved from the
-            old plan's position (translated) by more than 0.1 mm (m).
+            old plan's position (moved with the anchor) by more than 0.1 mm (m).
         free: the footsteps that were decision variables.
         time_s: wall time of the replan (s).
         converged: whether stage 1 converged.
@@ -172,13 +183,18 @@ class Replanned:
 
     plan: Plan
     t: float
-    shift: np.ndarray
+    motion: GroundMotion
     anchor: str | None
     moved: tuple[tuple[int, float, float], ...]
     free: tuple[int, ...]
     time_s: float
     converged: bool
     time_shift: float = 0.0
+
+    @property
+    def shift(self) -> np.ndarray:
+        """(3,) the re-anchoring's translation (m, z = 0)."""
+        return self.motion.shift
 
 
 def footbase(sole: SoleProfile, pos: ArrayLike, rot: ArrayLike) -> np.ndarray:
@@ -311,26 +327,34 @@ def replan(
     if landed is not None and p.anchor_landing:
         just_landed = FOOTS.index(current.footsteps[landed].foot)
     a = _anchor(old, state, first, just_landed)
-    shift = np.zeros(3)
+    motion = GroundMotion()
     if a is not None:
         j = first.foothold(FOOTS[a])
         R = np.asarray(state.sole_rot[a], dtype=float)
         meas = footbase(sole, state.sole_pos[a], R)
-        shift[:2] = meas[:2] - np.array([current.footsteps[j].x, current.footsteps[j].y])
+        f = current.footsteps[j]
+        shift = np.array([meas[0] - f.x, meas[1] - f.y, 0.0])
         roll = math.degrees(math.asin(min(1.0, abs(float(R[2, 1])))))  # sole y axis vs ground
         pitch = math.degrees(math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0])))
+        yaw = wrap_angle(float(meas[2]) - f.yaw)
+        planned_pitch = old.pitch_r if a == 0 else old.pitch_l
+        if abs(math.degrees(yaw)) < p.turn_min_deg or abs(planned_pitch) > 1e-3:  # rad
+            yaw = 0.0
         if (
             math.hypot(shift[0], shift[1]) > p.max_shift
             or roll > p.max_roll_deg
             or abs(pitch) > p.max_pitch_deg
         ):
-            a, shift = None, np.zeros(3)
+            a = None
+        else:
+            motion = GroundMotion(shift, yaw, np.array([f.x, f.y, 0.0]))
+    shift = motion.shift
 
-    # footsteps (and the free ones' nominal positions): the old plan's, translated
+    # footsteps (and the free ones' nominal positions): the old plan's, moved
     land_t = {q.swing_to: q.t_end for q in phases if q.swing_to is not None}
     upcoming = sorted(land_t)
     free = tuple(j for j in upcoming if land_t[j] >= t0 + p.freeze_s)[: max(p.adjust_steps, 0)]
-    steps = tuple(replace(f, x=f.x + shift[0], y=f.y + shift[1]) for f in current.footsteps)
+    steps = tuple(motion.footstep(f) for f in current.footsteps)
     nominal = steps
     if landed is not None:  # the early touchdown: the footstep is where the foot is
         i = FOOTS.index(steps[landed].foot)
@@ -342,7 +366,7 @@ def replan(
         j = first.swing_to
         f = current.footsteps[j]
         half = p.swing_speed * max(first.t_end - t0 - p.freeze_s, 0.0)
-        boxes[j] = (np.array([f.x + shift[0], f.y + shift[1]]), np.array([half, half]))
+        boxes[j] = (motion.point(np.array([f.x, f.y])), np.array([half, half]))
     freedom = FootstepFreedom(
         free,
         p.step_weight,
@@ -354,29 +378,32 @@ def replan(
         boxes,
     )
 
-    # the pendulum: the old reference's (translated, without the whole-body offset) moved
-    # by the measured errors
+    # the pendulum: the measured CoM and DCM (the errors are taken relative to the
+    # reference translated with the support feet, as the controller compares them), without
+    # the whole-body offset (turned with the reference)
     com0, vel0 = old.com[:2] + shift[:2], old.com_vel[:2].copy()
     if current.com_offset is not None:
         dp, dv, _ = current.com_offset.at(np.array([t0]))
-        com0, vel0 = com0 - dp[0, :2], vel0 - dv[0, :2]
+        com0, vel0 = com0 - motion.vector(dp[0, :2]), vel0 - motion.vector(dv[0, :2])
     omega = math.sqrt(G / current.com_height)
     e_c = np.asarray(state.com_error, dtype=float)[:2]
     e_x = np.asarray(state.dcm_error, dtype=float)[:2]
-    zmp0 = np.stack([old.zmp_r[:2], old.zmp_l[:2]]) + shift[:2]
+    zmp0 = motion.point(np.stack([old.zmp_r[:2], old.zmp_l[:2]]))
     if landed is not None:  # the landing foot's ZMP: where the old plan had it on landing
         i = FOOTS.index(steps[landed].foot)
         old_rel = current.com_zmp.x[k0, 6 + 3 * i : 8 + 3 * i] - np.array(
             [current.footsteps[landed].x, current.footsteps[landed].y]
         )
-        zmp0[i] = np.array([steps[landed].x, steps[landed].y]) + old_rel
+        zmp0[i] = np.array([steps[landed].x, steps[landed].y]) + motion.vector(old_rel)
     start = Stage1Start(
         com0 + e_c,
         vel0 + omega * (e_x - e_c),
         zmp0,
-        _unloaded_prior(current, phases, k0) if p.prior_weight > 0.0 else None,
+        motion.vector(_unloaded_prior(current, phases, k0)) if p.prior_weight > 0.0 else None,
         p.prior_weight,
-        current.com_zmp.u[k0:].reshape(-1, 2, 3)[:, :, :2] if p.vel_prior_weight > 0 else None,
+        motion.vector(current.com_zmp.u[k0:].reshape(-1, 2, 3)[:, :, :2])
+        if p.vel_prior_weight > 0
+        else None,
         p.vel_prior_weight,
     )
     # warm start: the old plan's active eq. (11) bounds at the same knots
@@ -427,23 +454,25 @@ def replan(
         planner_settings.swing_pitch_order,
         planner_settings.support_blend_s,
         planner_settings.swing_ramp_fraction,
-        first_swing=None if old_swing is None else old_swing.shifted(shift),
+        first_swing=None if old_swing is None else old_swing.moved(motion),
         support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
         d_limits=support_limits(sole, traj.footsteps, com_zmp_params(planner_settings)),
         swing_pivot_blend_s=planner_settings.swing_pivot_blend_s,
     )
     t2 = time.perf_counter()
-    # the CoM join: old reference (translated) minus the new one, both with com_offset
+    # the CoM join: old reference (moved) minus the new one, both with com_offset
     new = traj.evaluate(np.array([t0]))
     off_p = off_v = np.zeros(3)
     offset = current.com_offset
     if offset is not None:
-        if lead:
-            offset = replace(offset, lead_s=offset.lead_s + lead)
+        if lead or motion.yaw:
+            offset = replace(
+                offset, lead_s=offset.lead_s + lead, yaw_rad=offset.yaw_rad + motion.yaw
+            )
         dp, dv, _ = offset.at(np.array([t0]))
         off_p, off_v = dp[0], dv[0]
-    dpos = old.com + shift - (new.com[0] + off_p)
-    dvel = old.com_vel - (new.com_vel[0] + off_v)
+    dpos = motion.point(old.com) - (new.com[0] + off_p)
+    dvel = motion.vector(old.com_vel) - (new.com_vel[0] + off_v)
     dpos[2] = dvel[2] = 0.0
     blend = ComBlend(t0, p.blend_s, dpos, dvel) if p.blend_s > 0.0 else None
     plan = Plan(
@@ -465,7 +494,7 @@ def replan(
     return Replanned(
         plan,
         t0,
-        shift,
+        motion,
         None if a is None else FOOTS[a],
         tuple(moved),
         free,

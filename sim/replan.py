@@ -5,7 +5,7 @@ when it does, builds the planner's :class:`planner.replan.MeasuredState` from th
 robot as a robot would measure it: the DCM error from the whole-body CoM and its velocity
 that the controller measures every tick (joint encoders, IMU, base state), the sole frames
 from MuJoCo's sole sites, the feet's measured contact. The new plan replaces the
-simulation's, and the controller's IK moves by the replan's re-anchoring ``shift``.
+simulation's, and the controller's IK moves by the replan's re-anchoring (``motion``).
 
 What the planner is given of the CoM: the measured CoM and DCM errors (the controller's
 measured CoM minus the reference's taken relative to the measured support feet, as the
@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 
 from planner.errors import PlannerError
+from planner.footsteps import GroundMotion
 from planner.lipm import G
 from planner.replan import MeasuredState, Replanned, ReplanParams, replan
 
@@ -104,7 +105,7 @@ class ReplanStats:
     failures: int = 0
     last_error: str = ""
     shifts_m: list[float] = field(default_factory=list)
-    #: footstep -> (dx, dy) from the scenario's position translated by the re-anchorings
+    #: footstep -> (dx, dy) from the scenario's position moved by the re-anchorings
     moved: dict[int, tuple[float, float]] = field(default_factory=dict)
 
     def summary(self, enabled: bool) -> dict[str, Any]:
@@ -155,7 +156,10 @@ class LoopReplanner:
         self._alpha = min(1.0, dt / sc.dcm_filter_s) if sc.dcm_filter_s > 0.0 else 1.0
         self.dcm_error = np.zeros(2)  # filtered measured minus reference DCM (m)
         self.com_error = np.zeros(2)  # ... and CoM position (m)
-        self.total_shift = np.zeros(3)  # sum of the re-anchorings (m)
+        #: the re-anchorings so far, as one motion (from the scenario's world to the plan's)
+        self.world = GroundMotion()
+        #: the last replan's result (None before the first)
+        self.last: Replanned | None = None
 
     def _timing(self, plan: Plan) -> None:
         """Touchdown and lift-off ticks, and the single supports, of ``plan``'s phases; a
@@ -265,15 +269,20 @@ class LoopReplanner:
             self._last = k
             return None
         sim.plan = r.plan
-        sim.controller.translate_world(r.shift)
+        sim.controller.move_world(r.motion)
+        self.last = r
         st = self.stats
         st.times_s.append(time.perf_counter() - wall)
         st.reasons[reason] = st.reasons.get(reason, 0) + 1
         st.shifts_m.append(float(np.hypot(r.shift[0], r.shift[1])))
-        self.total_shift += r.shift
-        for j in r.free:  # from the scenario's footstep, translated by the re-anchorings
+        self.world = self.world.then(r.motion)
+        # the filtered errors turn with the reference
+        self.dcm_error[:] = r.motion.vector(self.dcm_error)
+        self.com_error[:] = r.motion.vector(self.com_error)
+        for j in r.free:  # from the scenario's footstep, moved by the re-anchorings
             f, f0 = r.plan.footsteps[j], r.plan.scenario.footsteps[j]
-            st.moved[j] = (f.x - f0.x - self.total_shift[0], f.y - f0.y - self.total_shift[1])
+            x0, y0 = self.world.point(np.array([f0.x, f0.y]))
+            st.moved[j] = (f.x - x0, f.y - y0)
         self._last = k
         self._dcm_flag = False
         if reason == "dcm":

@@ -122,6 +122,13 @@ def test_com_offset_is_added_to_the_plan_only():
         arr_b["com"][:, 0] - arr_a["com"][:, 0], 0.01 * np.sin(arr_a["t"]), atol=1e-6
     )
     np.testing.assert_array_equal(arr_a["zmp"], arr_b["zmp"])
+    # turned (a replan re-anchored on a turned foot): each offset turned about z
+    turned = ComOffset(dt, pos, vel, acc, yaw_rad=0.3)
+    c, s = np.cos(0.3), np.sin(0.3)
+    for got, v in zip(turned.at(tt[:50]), (pos, vel, acc), strict=True):
+        np.testing.assert_allclose(got[:, 0], c * v[:50, 0] - s * v[:50, 1], atol=1e-15)
+        np.testing.assert_allclose(got[:, 1], s * v[:50, 0] + c * v[:50, 1], atol=1e-15)
+        np.testing.assert_array_equal(got[:, 2], v[:50, 2])
 
 
 def test_filter_brings_the_whole_body_zmp_to_the_plan(talos):

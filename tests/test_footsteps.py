@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from planner.errors import PlannerError
-from planner.footsteps import Footstep, step_lengths, straight_walk, validate_footsteps
+from planner.footsteps import (
+    Footstep,
+    GroundMotion,
+    rot_z,
+    step_lengths,
+    straight_walk,
+    validate_footsteps,
+    wrap_angle,
+)
 
 PAPER_STEPS = [0.3, 0.4, 0.5, 0.6, 0.7, 0.6, 0.5, 0.4, 0.3, 0.0]
 
@@ -85,3 +93,32 @@ def test_bad_footsteps(steps: list[Footstep], needle: str) -> None:
 def test_bad_first_foot() -> None:
     with pytest.raises(PlannerError, match="first_foot"):
         straight_walk([0.3], 0.2, "both")
+
+
+def test_ground_motion_is_a_rigid_motion_about_its_pivot() -> None:
+    """Points turn about the pivot's vertical and shift, vectors only turn, heights stay;
+    distances between points are kept; ``then`` is the two motions one after the other."""
+    rng = np.random.default_rng(3)
+    a = GroundMotion(np.array([0.2, -0.1, 0.0]), 0.4, np.array([1.0, 0.5, 0.0]))
+    b = GroundMotion(np.array([-0.05, 0.3, 0.0]), -1.1, np.array([-0.2, 0.7, 0.0]))
+    p = rng.normal(size=(5, 3))
+    np.testing.assert_allclose(a.point(a.pivot), a.pivot + a.shift, atol=1e-15)
+    R = rot_z(0.4)
+    np.testing.assert_allclose(a.point(p), a.pivot + a.shift + (p - a.pivot) @ R.T, atol=1e-12)
+    np.testing.assert_allclose(a.vector(p), p @ R.T, atol=1e-12)
+    np.testing.assert_allclose(a.point(p)[:, 2], p[:, 2])
+    np.testing.assert_allclose(a.point(p[:, :2]), a.point(p)[:, :2], atol=1e-12)
+    d0 = np.linalg.norm(p[1:] - p[:-1], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(a.point(p), axis=0), axis=1), d0)
+    ab = a.then(b)
+    np.testing.assert_allclose(ab.point(p), b.point(a.point(p)), atol=1e-12)
+    np.testing.assert_allclose(ab.vector(p), b.vector(a.vector(p)), atol=1e-12)
+    f = a.footstep(Footstep("left", 0.3, 0.1, 0.2))
+    np.testing.assert_allclose((f.x, f.y), a.point(np.array([0.3, 0.1])))
+    assert f.yaw == pytest.approx(0.6) and f.foot == "left"
+    np.testing.assert_array_equal(GroundMotion().point(p), p)
+
+
+def test_wrap_angle() -> None:
+    for angle, wrapped in ((0.1, 0.1), (math.pi + 0.1, -math.pi + 0.1), (-7.0, -7.0 + 2 * math.pi)):
+        assert wrap_angle(angle) == pytest.approx(wrapped)

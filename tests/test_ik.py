@@ -125,10 +125,13 @@ def test_ik_acceleration_limit_bounds_the_arms(talos):
     assert err < 1e-3, f"tracking error {err * 1e3:.2f} mm"
 
 
-def test_translate_moves_the_configuration_with_a_translated_reference(talos):
-    """A reference translated by delta, and the IK translated by the same: the joint targets
-    and the velocity are those of the untranslated IK on the untranslated reference."""
+def test_move_takes_the_configuration_with_a_moved_reference(talos):
+    """A reference moved rigidly (turned by 0.12 rad about a point and translated), and the
+    IK moved by the same: the joint targets and the velocity (the base's in its own frame)
+    are those of the unmoved IK on the unmoved reference."""
     from dataclasses import replace
+
+    from planner.footsteps import GroundMotion, rot_z
 
     robot, model, q0 = talos
     pl = make_plan(load_scenario(ROOT / "scenarios" / "talos_short.toml"))
@@ -141,13 +144,24 @@ def test_translate_moves_the_configuration_with_a_translated_reference(talos):
     b = a.fresh()
     b.reset(a.q)
     b.v[:], b.v_prev[:] = a.v, a.v_prev
-    delta = np.array([0.031, -0.017, 0.0])
-    b.translate(delta)
-    np.testing.assert_allclose(b.q[:3], a.q[:3] + delta)
+    motion = GroundMotion(np.array([0.031, -0.017, 0.0]), 0.12, np.array([0.4, 0.1, 0.0]))
+    b.move(motion)
+    np.testing.assert_allclose(b.q[:3], motion.point(a.q[:3]))
+    turn = rot_z(0.12)
     for k in range(1200, 1300):
         s = pl.sample(k * 1e-3)
         moved = replace(
-            s, com=s.com + delta, foot_r_pos=s.foot_r_pos + delta, foot_l_pos=s.foot_l_pos + delta
+            s,
+            com=motion.point(s.com),
+            com_vel=motion.vector(s.com_vel),
+            foot_r_pos=motion.point(s.foot_r_pos),
+            foot_l_pos=motion.point(s.foot_l_pos),
+            foot_r_rot=turn @ s.foot_r_rot,
+            foot_l_rot=turn @ s.foot_l_rot,
+            foot_r_vel=motion.vector(s.foot_r_vel),
+            foot_l_vel=motion.vector(s.foot_l_vel),
+            foot_r_angvel=motion.vector(s.foot_r_angvel),
+            foot_l_angvel=motion.vector(s.foot_l_angvel),
         )
         qa, va, _ = a.step(s)
         qb, vb, _ = b.step(moved)

@@ -126,6 +126,68 @@ def test_references_are_continuous_across_a_replan(t0: float) -> None:
     assert np.max(np.abs(later["com"][0] - p0.evaluate(np.array([t0 + 0.2]))["com"][0])) > 1e-3
 
 
+def _turned(p0, t0: float, yaw: float):
+    """The plan's state with both soles measured turned by ``yaw`` (rad) and 12 mm away."""
+    from planner.footsteps import rot_z
+
+    st = _pushed(p0, t0, (0.0, 0.0, 0.0), (0.012, -0.008, 0.0))
+    return replace(st, sole_rot=np.einsum("ij,fjk->fik", rot_z(yaw), st.sole_rot))
+
+
+@pytest.mark.parametrize("t0", [1.0, 1.55])  # single support, double support (feet flat)
+def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> None:
+    """Both feet measured turned by 0.1 rad (and the anchor 12 mm away): the replan moves
+    the old reference by the anchor's footstep turned and shifted onto the measured foot,
+    its footsteps with it; at the switch every position is the old one moved as a point,
+    every rate the old one turned (finite differences over the switch as above)."""
+    from planner.footsteps import rot_z
+
+    p0 = _plan("talos_heeltoe")
+    st = _turned(p0, t0, 0.1)
+    r = replan(p0, st)
+    m = r.motion
+    assert r.anchor is not None and abs(m.yaw - 0.1) < 1e-9
+    j = r.plan.phases[0].foothold(r.anchor)
+    pivot = np.array([p0.footsteps[j].x, p0.footsteps[j].y])
+    np.testing.assert_allclose(m.pivot[:2], pivot)
+    np.testing.assert_allclose(m.point(pivot), pivot + m.shift[:2])
+    # the footsteps are the old ones moved (no push: the free ones within a millimetre)
+    for k, (f, f0) in enumerate(zip(r.plan.footsteps, p0.footsteps, strict=True)):
+        moved = m.footstep(f0)
+        tol = 1e-3 if k in r.free else 1e-9
+        assert math.hypot(f.x - moved.x, f.y - moved.y) < tol, k
+        assert f.yaw == pytest.approx(f0.yaw + 0.1, abs=1e-12)
+    old = p0.evaluate(np.array([t0 - 1e-6, t0]))
+    new = r.plan.evaluate(np.array([t0, t0 + 1e-6]))
+    for key in FIELDS:
+        at = (lambda x: m.point(x)) if old[key].ndim == 2 else (lambda x: x)
+        jump = np.max(np.abs(new[key][0] - at(old[key][1])))
+        assert jump < 1e-9, (key, jump)
+        rate = RATES.get(key)
+        if rate is None:
+            continue
+        turned = m.vector(old[rate][1]) if old[rate].ndim == 2 else old[rate][1]
+        assert np.max(np.abs(new[rate][0] - turned)) < 1e-6, key
+        fd = (new[key][1] - at(old[key][0])) / 2e-6
+        assert np.max(np.abs(fd - turned)) < 1e-3, (key, fd, turned)
+    for side in "rl":
+        rot = rot_z(0.1) @ old[f"foot_{side}_rot"][1]
+        assert np.max(np.abs(new[f"foot_{side}_rot"][0] - rot)) < 1e-9
+    # a smaller turn than turn_min_deg is not made: the same state only translates
+    r = replan(p0, st, ReplanParams(turn_min_deg=math.inf))
+    assert r.motion.yaw == 0.0 and r.plan.footsteps[j].yaw == p0.footsteps[j].yaw
+
+
+def test_an_anchor_on_its_toe_does_not_turn_the_reference() -> None:
+    """The stance foot of talos_heeltoe at 2.9 s is planned on its toe (pitch 0.22 rad):
+    its measured yaw is not a foothold's, and the reference is only translated."""
+    p0 = _plan("talos_heeltoe")
+    assert abs(p0.sample(2.9).pitch_l) > 0.1
+    r = replan(p0, _turned(p0, 2.9, 0.1))
+    assert r.anchor == "left" and r.motion.yaw == 0.0
+    assert np.linalg.norm(r.shift) > 0.01
+
+
 def test_pushing_the_com_forward_moves_the_next_footstep_forward() -> None:
     p0 = _plan("talos_flat")
     t0 = 2.55  # mid single support (left support, right foot swinging to footstep 4)
