@@ -8,8 +8,8 @@ to the end of the walk:
   the larger planned weight: the stance foot in single support, the trailing foot at a
   touchdown), is taken where it is measured. The old reference is moved rigidly onto it
   (``Replanned.motion``, a :class:`planner.footsteps.GroundMotion`): translated by the
-  anchor's horizontal placement error, and turned about the anchor's footstep by its yaw
-  error when that is large and the foot flat (``turn_min_deg``); the plan's world moves onto
+  anchor's horizontal placement error, and with ``anchor_turn`` turned about the anchor's
+  footstep by its yaw error when that is large and the foot flat; the plan's world moves onto
   the measured one. The caller moves the controller's kinematic world by the same motion
   (the IK's configuration), so that joint targets stay continuous. The other foot stays
   where the reference has it, moved with the anchor: moving it would ask a loaded foot to
@@ -106,12 +106,14 @@ class ReplanParams:
             more than ``max_roll_deg`` (deg) about its x axis, or pitched by more than
             ``max_pitch_deg`` (deg) is not standing as a foothold should: that replan keeps
             the plan's frame (no re-anchoring).
-        turn_min_deg: the re-anchoring also turns the old reference about the anchor foot
-            by that foot's measured yaw less its footstep's (the walk goes on in the direction
-            the robot now faces) when that difference is at least this (deg) and the old plan
-            has the foot flat (a foot on its toe or heel spins about its contact: its yaw is
-            no foothold's). Unpushed walks turn by up to 1.8 deg, which is left to the
-            controller; inf: the reference is only translated.
+        anchor_turn: the re-anchoring also turns the old reference about the anchor foot by
+            that foot's measured yaw less its footstep's (the walk goes on in the direction
+            the robot now faces), when that difference is at least ``turn_min_deg`` (deg) and
+            the old plan has the foot flat (a foot on its toe or heel spins about its
+            contact: its yaw is no foothold's). Unpushed walks turn by up to 1.8 deg, which
+            is left to the controller. Off by default: on ``benchmarks/push_recovery.py``'s
+            96 pushes it survives 41 against 40, on ``scenarios/sweeps/pushes.toml``'s 40
+            replanned pushes 29 against 31 (docs/planner.md).
     """
 
     adjust_steps: int = 2
@@ -132,6 +134,7 @@ class ReplanParams:
     max_shift: float = 0.15
     max_roll_deg: float = 5.0
     max_pitch_deg: float = 90.0
+    anchor_turn: bool = False
     turn_min_deg: float = 2.0
 
 
@@ -169,7 +172,7 @@ class Replanned:
         plan: the new reference from ``t`` (world frame, measured).
         t: the replan time (s).
         motion: the rigid motion of the old reference onto the measured anchor (a
-            translation, and a turn about the anchor's footstep, see ``turn_min_deg``); the
+            translation, and with ``anchor_turn`` a turn about the anchor's footstep); the
             controller's kinematic world must move by the same.
         anchor: ``"right"``, ``"left"`` or None (no foot in contact: no motion).
         moved: (footstep index, dx, dy) of each footstep that the replan moved from the
@@ -338,7 +341,8 @@ def replan(
         pitch = math.degrees(math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0])))
         yaw = wrap_angle(float(meas[2]) - f.yaw)
         planned_pitch = old.pitch_r if a == 0 else old.pitch_l
-        if abs(math.degrees(yaw)) < p.turn_min_deg or abs(planned_pitch) > 1e-3:  # rad
+        flat = abs(planned_pitch) <= 1e-3  # rad
+        if not (p.anchor_turn and flat and abs(math.degrees(yaw)) >= p.turn_min_deg):
             yaw = 0.0
         if (
             math.hypot(shift[0], shift[1]) > p.max_shift

@@ -57,9 +57,9 @@ class ReplanSchedule:
             (``planner.replan.replan(touchdown=True)``: later steps come earlier; 0: off).
             Undisturbed, an early heel contact is the controller's business (its early
             touchdown handling): in heel-to-toe walking the heel often lands a little early.
-            Off by default: on ``benchmarks/push_recovery.py``'s 96 pushes 41 walks survive
-            without it and 38 with 0.03 s (it saves a 40 N s push and loses four of 10 and
-            20 N s), and on the 0.5 m heel-to-toe walk of ``scenarios/sweeps/pushes.toml`` a
+            Off by default: on ``benchmarks/push_recovery.py``'s 96 pushes 40 walks survive
+            without it and 38 with 0.03 s (it loses a 10 N s and a 20 N s push and saves
+            none), and on the 0.5 m heel-to-toe walk of ``scenarios/sweeps/pushes.toml`` a
             10 N s forward push in mid single support is survived only without it.
         dcm_in_dsp: the DCM error also replans in double support (the final one included).
         dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM

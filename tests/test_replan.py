@@ -126,6 +126,9 @@ def test_references_are_continuous_across_a_replan(t0: float) -> None:
     assert np.max(np.abs(later["com"][0] - p0.evaluate(np.array([t0 + 0.2]))["com"][0])) > 1e-3
 
 
+TURN = ReplanParams(anchor_turn=True)
+
+
 def _turned(p0, t0: float, yaw: float):
     """The plan's state with both soles measured turned by ``yaw`` (rad) and 12 mm away."""
     from planner.footsteps import rot_z
@@ -144,7 +147,7 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
 
     p0 = _plan("talos_heeltoe")
     st = _turned(p0, t0, 0.1)
-    r = replan(p0, st)
+    r = replan(p0, st, TURN)
     m = r.motion
     assert r.anchor is not None and abs(m.yaw - 0.1) < 1e-9
     j = r.plan.phases[0].foothold(r.anchor)
@@ -173,9 +176,11 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
     for side in "rl":
         rot = rot_z(0.1) @ old[f"foot_{side}_rot"][1]
         assert np.max(np.abs(new[f"foot_{side}_rot"][0] - rot)) < 1e-9
-    # a smaller turn than turn_min_deg is not made: the same state only translates
-    r = replan(p0, st, ReplanParams(turn_min_deg=math.inf))
-    assert r.motion.yaw == 0.0 and r.plan.footsteps[j].yaw == p0.footsteps[j].yaw
+    # off (the default), or a smaller turn than turn_min_deg: the same state only translates
+    for params in (ReplanParams(), replace(TURN, turn_min_deg=6.0)):
+        r = replan(p0, st, params)
+        assert r.motion.yaw == 0.0 and r.plan.footsteps[j].yaw == p0.footsteps[j].yaw
+        assert np.linalg.norm(r.shift) > 0.01
 
 
 def test_an_anchor_on_its_toe_does_not_turn_the_reference() -> None:
@@ -183,7 +188,7 @@ def test_an_anchor_on_its_toe_does_not_turn_the_reference() -> None:
     its measured yaw is not a foothold's, and the reference is only translated."""
     p0 = _plan("talos_heeltoe")
     assert abs(p0.sample(2.9).pitch_l) > 0.1
-    r = replan(p0, _turned(p0, 2.9, 0.1))
+    r = replan(p0, _turned(p0, 2.9, 0.1), TURN)
     assert r.anchor == "left" and r.motion.yaw == 0.0
     assert np.linalg.norm(r.shift) > 0.01
 
