@@ -193,6 +193,40 @@ def test_an_anchor_on_its_toe_does_not_turn_the_reference() -> None:
     assert np.linalg.norm(r.shift) > 0.01
 
 
+@pytest.mark.parametrize(("name", "index"), [("talos_flat", 2), ("talos_heeltoe", 3)])
+def test_an_early_touchdown_starts_the_double_support_now(name: str, index: int) -> None:
+    """``replan(touchdown=True)`` 45 ms before a planned touchdown: the double support that
+    followed starts now and ends as much earlier, the later phases and the walk's end come
+    0.045 s earlier, the landed footstep is the measured foot's footbase, the landing foot
+    starts unloaded, and the CoM, the ZMP and the stance foot are continuous across the
+    switch; the landing foot's reference drops by the height it still had (about 2 mm)."""
+    p0 = _plan(name)
+    ssp = [q for q in p0.phases if q.kind != "D"][index]
+    k = p0.phases.index(ssp)
+    t0, lead = ssp.t_end - 0.045, 0.045
+    st = plan_state(p0, t0)
+    r = replan(p0, st, touchdown=True)
+    assert r.time_shift == pytest.approx(lead, abs=1e-9)
+    first = r.plan.phases[0]
+    assert first.kind == "D" and first.t_start == pytest.approx(t0, abs=1e-9)
+    assert first.t_end == pytest.approx(p0.phases[k + 1].t_end - lead, abs=1e-9)
+    for q, q0 in zip(r.plan.phases[1:], p0.phases[k + 2 :], strict=True):
+        assert q.t_start == pytest.approx(q0.t_start - lead, abs=1e-9)
+    assert r.plan.duration == pytest.approx(p0.duration - lead, abs=1e-9)
+    i = 0 if ssp.swing_foot == "right" else 1
+    swing, stance = "rl"[i], "rl"[1 - i]
+    fb = footbase(p0.sole, st.sole_pos[i], st.sole_rot[i])
+    f = r.plan.footsteps[ssp.swing_to]
+    np.testing.assert_allclose((f.x, f.y), fb[:2], atol=1e-9)
+    old = p0.evaluate(np.array([t0 - 1e-6, t0]))
+    new = r.plan.evaluate(np.array([t0, t0 + 1e-6]))
+    for key, tol in (("com", 1e-9), ("com_vel", 1e-6), ("zmp", 1e-9), (f"foot_{stance}_pos", 1e-9)):
+        assert np.max(np.abs(new[key][0] - old[key][1])) < tol, key
+    assert new[f"contact_{swing}"][0] and new[f"w_{swing}"][0] == 0.0
+    drop = np.max(np.abs(new[f"foot_{swing}_pos"][0] - old[f"foot_{swing}_pos"][1]))
+    assert drop < 3e-3, drop
+
+
 def test_pushing_the_com_forward_moves_the_next_footstep_forward() -> None:
     p0 = _plan("talos_flat")
     t0 = 2.55  # mid single support (left support, right foot swinging to footstep 4)
