@@ -64,9 +64,7 @@ class GroundMotion:
         """``v`` (..., 2) or (..., 3) rotated about z (a new array)."""
         v = np.array(v, dtype=float)
         if self.yaw:
-            c, s = math.cos(self.yaw), math.sin(self.yaw)
-            x, y = v[..., 0].copy(), v[..., 1].copy()
-            v[..., 0], v[..., 1] = c * x - s * y, s * x + c * y
+            v[..., :2] = v[..., :2] @ rot_z(self.yaw)[:2, :2].T
         return v
 
     def point(self, p: np.ndarray) -> np.ndarray:
