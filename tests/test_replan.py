@@ -24,6 +24,7 @@ import pytest
 from planner import load_scenario, plan
 from planner.com_zmp import FootstepFreedom, reach_violation
 from planner.errors import PlannerError
+from planner.footsteps import rot_z
 from planner.lipm import G
 from planner.replan import ReplanParams, cut_phases, footbase, plan_state, replan
 
@@ -131,8 +132,6 @@ TURN = ReplanParams(anchor_turn=True)
 
 def _turned(p0, t0: float, yaw: float):
     """The plan's state with both soles measured turned by ``yaw`` (rad) and 12 mm away."""
-    from planner.footsteps import rot_z
-
     st = _pushed(p0, t0, (0.0, 0.0, 0.0), (0.012, -0.008, 0.0))
     return replace(st, sole_rot=np.einsum("ij,fjk->fik", rot_z(yaw), st.sole_rot))
 
@@ -143,8 +142,6 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
     the old reference by the anchor's footstep turned and shifted onto the measured foot,
     its footsteps with it; at the switch every position is the old one moved as a point,
     every rate the old one turned (finite differences over the switch as above)."""
-    from planner.footsteps import rot_z
-
     p0 = _plan("talos_heeltoe")
     st = _turned(p0, t0, 0.1)
     r = replan(p0, st, TURN)
