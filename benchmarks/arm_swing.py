@@ -7,7 +7,10 @@ which some leg joint moves at its velocity limit (``WholeBodyIk.v_max``) and tho
 some arm joint changes its velocity by its acceleration limit (``JointSetup.acc_limit``), and
 how many of the latter lie within 20 ms of the former. Per joint of the left arm it prints the
 largest acceleration of the replay (10 ms average) beside the acceleration its motor can give
-at the reference posture, (effort limit - |gravity torque|) / M_jj (Pinocchio's CRBA).
+at the reference posture, (effort limit - |gravity torque|) / M_jj (Pinocchio's CRBA). Last,
+the share of the ticks in which the replayed motion itself needs more than some arm motor's
+limit: the arm rows of M qdd + h (RNEA on the replay's q, v and 10 ms averaged qdd), exact
+whatever the contact wrenches, since the feet's Jacobians have no arm columns.
 
     python -W ignore benchmarks/arm_swing.py [NAME ...]   (default: talos_heeltoe talos_fast_hold)
 """
@@ -70,6 +73,16 @@ def report(name: str) -> str:
             f"    {n:18s} {peak:6.1f} / {feasible:6.1f}  (limit {pm.effortLimit[i]:5.1f} N m, "
             f"IK limit {acc[j]:.0f})"
         )
+    # the arm torques of the replayed motion itself: the arm rows of M qdd + h (RNEA), which
+    # the feet's contact wrenches do not enter (their Jacobians have no arm columns)
+    over = np.zeros(v.shape[0], dtype=bool)
+    for k in range(k0, res.v.shape[0]):
+        tau = pin.rnea(pm, data, res.q[k], res.v[k], qdd[k])
+        over[k - k0] = bool((np.abs(tau[arms]) > pm.effortLimit[arms]).any())
+    lines.append(
+        f"  the replayed motion needs more than an arm motor's limit in {100 * over.mean():.1f} %"
+        " of the ticks (RNEA, arm rows)"
+    )
     return "\n".join(lines)
 
 
