@@ -26,6 +26,7 @@ from scipy.ndimage import binary_dilation, uniform_filter1d
 import models
 import scenarios
 from sim.cli.torques import scenario_replay
+from sim.torque_stats import at_limit
 
 SKIP_S = 0.5
 NEAR_S = 0.02
@@ -75,10 +76,9 @@ def report(name: str) -> str:
         )
     # the arm torques of the replayed motion itself: the arm rows of M qdd + h (RNEA), which
     # the feet's contact wrenches do not enter (their Jacobians have no arm columns)
-    over = np.zeros(v.shape[0], dtype=bool)
-    for k in range(k0, res.v.shape[0]):
-        tau = pin.rnea(pm, data, res.q[k], res.v[k], qdd[k])
-        over[k - k0] = bool((np.abs(tau[arms]) > pm.effortLimit[arms]).any())
+    rows = zip(res.q[k0:], res.v[k0:], qdd[k0:], strict=True)
+    tau = np.array([pin.rnea(pm, data, q, vk, a) for q, vk, a in rows])
+    over = at_limit(tau, np.asarray(pm.effortLimit), arms)
     lines.append(
         f"  the replayed motion needs more than an arm motor's limit in {100 * over.mean():.1f} %"
         " of the ticks (RNEA, arm rows)"
