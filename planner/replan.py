@@ -149,8 +149,9 @@ class MeasuredState:
             relative to the measured support feet (m): the measured CoM minus the
             reference's moved by the weighted displacement of the support feet from their
             planned positions, as the controller compares them. The new plan's pendulum
-            starts at the old reference's CoM and DCM (translated with the anchor) moved by
-            these; zeros: the reference's own state.
+            starts at the old reference's CoM and DCM moved by these, all moved with the
+            anchor (``Replanned.motion``: a turn turns the errors too); zeros: the
+            reference's own state.
         sole_pos: (2, 3) [right, left] measured sole-frame origins (m).
         sole_rot: (2, 3, 3) measured sole-frame orientations.
         contact: (right, left) whether each foot is measured in contact.
@@ -352,7 +353,6 @@ def replan(
             a = None
         else:
             motion = GroundMotion(shift, yaw, np.array([f.x, f.y, 0.0]))
-    shift = motion.shift
 
     # footsteps (and the free ones' nominal positions): the old plan's, moved
     land_t = {q.swing_to: q.t_end for q in phases if q.swing_to is not None}
@@ -382,16 +382,17 @@ def replan(
         boxes,
     )
 
-    # the pendulum: the measured CoM and DCM (the errors are taken relative to the
-    # reference translated with the support feet, as the controller compares them), without
-    # the whole-body offset (turned with the reference)
-    com0, vel0 = old.com[:2] + shift[:2], old.com_vel[:2].copy()
+    # the pendulum: the old reference's state without the whole-body offset, and the
+    # measured CoM and DCM errors (taken relative to the reference translated with the
+    # support feet, as the controller compares them), all moved with the anchor (a turn
+    # turns them as it turns the footsteps and the CoM's join)
+    com0, vel0 = motion.point(old.com[:2]), motion.vector(old.com_vel[:2])
     if current.com_offset is not None:
         dp, dv, _ = current.com_offset.at(np.array([t0]))
         com0, vel0 = com0 - motion.vector(dp[0, :2]), vel0 - motion.vector(dv[0, :2])
     omega = math.sqrt(G / current.com_height)
-    e_c = np.asarray(state.com_error, dtype=float)[:2]
-    e_x = np.asarray(state.dcm_error, dtype=float)[:2]
+    e_c = motion.vector(np.asarray(state.com_error, dtype=float)[:2])
+    e_x = motion.vector(np.asarray(state.dcm_error, dtype=float)[:2])
     zmp0 = motion.point(np.stack([old.zmp_r[:2], old.zmp_l[:2]]))
     if landed is not None:  # the landing foot's ZMP: where the old plan had it on landing
         i = FOOTS.index(steps[landed].foot)

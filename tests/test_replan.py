@@ -141,7 +141,8 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
     """Both feet measured turned by 0.1 rad (and the anchor 12 mm away): the replan moves
     the old reference by the anchor's footstep turned and shifted onto the measured foot,
     its footsteps with it; at the switch every position is the old one moved as a point,
-    every rate the old one turned (finite differences over the switch as above)."""
+    every rate the old one turned (finite differences over the switch as above), and the new
+    pendulum starts at the old one's CoM and velocity moved so, without a CoM join."""
     p0 = _plan("talos_heeltoe")
     st = _turned(p0, t0, 0.1)
     r = replan(p0, st, TURN)
@@ -173,6 +174,11 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
     for side in "rl":
         rot = rot_z(0.1) @ old[f"foot_{side}_rot"][1]
         assert np.max(np.abs(new[f"foot_{side}_rot"][0] - rot)) < 1e-9
+    # the new pendulum starts at the old one's state moved by the same motion (no CoM error
+    # was measured): the CoM's join has nothing to correct
+    assert r.plan.com_blend is not None
+    assert np.max(np.abs(r.plan.com_blend.dpos)) < 1e-6, r.plan.com_blend.dpos
+    assert np.max(np.abs(r.plan.com_blend.dvel)) < 1e-6, r.plan.com_blend.dvel
     # off (the default), or a smaller turn than turn_min_deg: the same state only translates
     for params in (ReplanParams(), replace(TURN, turn_min_deg=6.0)):
         r = replan(p0, st, params)
