@@ -113,7 +113,7 @@ class ReplanParams:
             contact: its yaw is no foothold's). Unpushed walks turn by up to 1.8 deg, which
             is left to the controller. Off by default: on ``benchmarks/push_recovery.py``'s
             96 pushes it survives 41 against 40, on ``scenarios/sweeps/pushes.toml``'s 40
-            replanned pushes 29 against 31 (docs/planner.md).
+            replanned pushes 30 against 31 (docs/planner.md).
     """
 
     adjust_steps: int = 2
