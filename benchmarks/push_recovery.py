@@ -19,6 +19,7 @@ that single support, 0.1 s long: all of it).
         [--set NAME=VALUE ...] [--out push_recovery.json]
     python -W ignore benchmarks/push_recovery.py --trace WALK,DIRECTION,TIMING,IMPULSE
         [--replan on|off] [--set NAME=VALUE ...]
+    python -W ignore benchmarks/push_recovery.py --capture [--walks ...] [--impulses ...]
 
 ``--set`` overrides a replanning setting (a field of ``planner.replan.ReplanParams`` or of
 ``sim.replan.ReplanSchedule``) in every case, to compare settings. Prints one row per walk,
@@ -26,6 +27,8 @@ direction and timing: survived (``ok``) or the time of the fall, per
 impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
 ``--trace`` walks one case in this process and prints, tick by tick, what its replans did and
 where the feet met or left the ground against the plan (:func:`trace_case`).
+``--capture`` prints, without walking, how far the pendulum's DCM gets beyond the stance
+sole's outer edge after a lateral push towards that foot, at best (:func:`capture_bounds`).
 Each run is one process of the pool (``--jobs``, niced by 10).
 """
 
@@ -219,6 +222,60 @@ def trace_case(case: dict) -> None:
     print(f"fell at {sim.k * dt:.3f} s" if sim.fell else "walked to the end")
 
 
+def capture_bounds(walks, impulses) -> None:
+    """Print, for each walk and timing, the LIPM's bound on the lateral pushes towards the
+    stance foot (of the single support holding the push, or following it): no step can go to
+    that side (``min_width`` > 0: the feet do not cross), so only the stance sole holds the
+    DCM xi = c + c'/omega. Best case: the CoP on the sole's outer edge from the push's start,
+    where xi's distance e beyond that edge grows as e' = omega e + F / (m omega); at the push's
+    end (duration T) e = e0 exp(omega T) + F / (m omega^2) (exp(omega T) - 1). e > 0: the
+    DCM has left the sole, and only a later step of the stance foot, after the other has
+    taken the load, can catch it. e0 is the plan's (offline, unpushed)."""
+    import math
+
+    import numpy as np
+    import pinocchio as pin
+
+    import scenarios
+    from planner.lipm import G
+    from planner.phases import phase_index
+    from planner.plan import plan as make_plan
+    from planner.scenario import load_scenario
+    from sim import model_cache
+    from sim.run import scenario_robot
+
+    imps = " | ".join(f"{i:g} N s" for i in impulses)
+    print("LIPM bound on lateral pushes towards the stance foot: the DCM beyond that sole's outer")
+    print("edge with the CoP on the edge from the push's start (mm; > 0: off the sole)\n")
+    print(f"| walk | timing | stance foot, push | at the push's start | {imps} |")
+    print("| --- | --- | --- | --- |" + " --- |" * len(impulses))
+    for w in walks:
+        sc = load_scenario(scenarios.resolve(WALKS[w][0]))
+        pl = make_plan(sc)
+        pm, _ = model_cache.models(scenario_robot(sc), sc.sole)
+        mass = pin.computeTotalMass(pm)
+        omega = math.sqrt(G / sc.planner.com_height)
+        grow = math.exp(omega * DURATION_S)
+        for tm in TIMINGS:
+            t = push_time(pl.phases, WALKS[w][1], tm)
+            k = int(phase_index(pl.phases, np.array(t + 1e-9)))
+            ssp = next(q for q in pl.phases[k:] if q.kind != "D")
+            stance = "left" if ssp.kind == "L" else "right"
+            side = 1.0 if stance == "left" else -1.0  # the push's direction along y
+            smp = pl.sample(t)
+            foot = smp.foot_l_pos if stance == "left" else smp.foot_r_pos
+            xi = smp.com[1] + smp.com_vel[1] / omega
+            e0 = side * (xi - foot[1]) - 0.5 * sc.sole.width
+            cells = []
+            for imp in impulses:
+                f = imp / DURATION_S
+                e = e0 * grow + f / (mass * omega**2) * (grow - 1.0)
+                cells.append(f"{1e3 * e:+.0f}")
+            direction = "left" if side > 0 else "right"
+            print(f"| {w} | {tm} | {stance}, {direction} | {1e3 * e0:+.0f} | " + " | ".join(cells)
+                  + " |")  # fmt: skip
+
+
 def parse_setting(text: str) -> tuple[str, object]:
     """``NAME=VALUE`` of ``--set``: a ReplanParams or ReplanSchedule field and its value."""
     from dataclasses import fields
@@ -291,7 +348,15 @@ def main() -> None:
         help="walk one case (replanning on, unless --replan off) and print its replans, "
         "early touchdowns and sliding feet, e.g. flat,forward,mid SSP,25",
     )
+    ap.add_argument(
+        "--capture",
+        action="store_true",
+        help="print the LIPM's bound on lateral pushes towards the stance foot; walk nothing",
+    )
     a = ap.parse_args()
+    if a.capture:
+        capture_bounds(a.walks, a.impulses)
+        return
     overrides = dict(parse_setting(text) for text in a.set)
     cases = [
         {"walk": w, "scenario": WALKS[w][0], "ssp_index": WALKS[w][1], "direction": d,
