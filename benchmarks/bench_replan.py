@@ -6,7 +6,8 @@
    minimum per case, then median and worst over the cases), beside the offline ``plan()`` of
    the same scenario in the same process.
 2. The loop (``sim.runner.Simulation.step``, as ``heeltoe run`` calls it, no push): the walk
-   with replanning and without, in turn ``--pairs`` times (fresh simulations), each timed
+   with replanning and without, in turn ``--pairs`` times (fresh simulations; the order
+   alternates from pair to pair: without first, then with first), each timed
    over the whole walk. Per run: the real-time factor (simulated / wall time, and / the
    loop's CPU time, which the other load on a shared host disturbs less), the replans'
    count, median and worst wall time, and their share of the loop's time; then the median
@@ -94,7 +95,9 @@ def in_loop(sc, pairs: int) -> None:
     pl = make_plan(sc)
     runs: dict[bool, list[dict]] = {False: [], True: []}
     for i in range(pairs):
-        for with_replan in (False, True):
+        # ABBA: the order alternates, so that a drift of the machine's speed does not favour
+        # either
+        for with_replan in (False, True) if i % 2 == 0 else (True, False):
             r = loop_run(sc, pl, robot, with_replan)
             runs[with_replan].append(r)
             name = "replan   " if with_replan else "open loop"
