@@ -6,15 +6,16 @@
    minimum per case, then median and worst over the cases), beside the offline ``plan()`` of
    the same scenario in the same process.
 2. The loop (``sim.runner.Simulation.step``, as ``heeltoe run`` calls it, no push): the walk
-   with replanning and without, in turn ``--pairs`` times (fresh simulations; the order
-   alternates from pair to pair: without first, then with first), each timed
-   over the whole walk. Per run: the real-time factor (simulated / wall time, and / the
-   loop's CPU time, which the other load on a shared host disturbs less), the replans'
-   count, median and worst wall time, and their share of the loop's time; then the median
-   over the runs and the ratio RTF(replan) / RTF(open loop).
+   with replanning and without, ``--pairs`` times (fresh simulations). The two walks of a
+   pair run interleaved, ``--block`` ticks of one, then of the other, the first of them
+   alternating, each block timed: a shared host's speed changes by tens of per cent within
+   seconds, and so slows both alike. Per pair: the real-time factor of each (simulated /
+   wall time, and / the loop's CPU time), their ratio RTF(replan) / RTF(open loop), the
+   replans' count, median and worst wall time, and their share of the loop's time; then the
+   medians over the pairs.
 
     python -W ignore benchmarks/bench_replan.py [--scenario talos_heeltoe] [--pairs 2]
-        [--repeats 5] [--push-mps 0.2] [--no-loop]
+        [--repeats 5] [--push-mps 0.2] [--block 50] [--no-loop]
 """
 
 from __future__ import annotations
@@ -67,57 +68,71 @@ def planner_alone(sc, repeats: int, push: float) -> None:
         )
 
 
-def loop_run(sc, pl, robot, with_replan: bool) -> dict:
-    opt = RunOptions(
-        controller=scenario_controller(sc),
-        replan=scenario_replan(sc) if with_replan else None,
-    )
-    sim = Simulation(pl, robot, sc.sole, opt)
-    clock = time.perf_counter
-    t_loop, c_loop = clock(), time.thread_time()
-    while sim.k < sim.n_ticks and not sim.fell:
-        sim.step()
-    wall, cpu = clock() - t_loop, time.thread_time() - c_loop
-    rp = sim.replanner.stats.times_s if sim.replanner is not None else []
-    return {
-        "rtf": sim.k * sim.dt / wall,
-        "rtf_cpu": sim.k * sim.dt / cpu,
-        "fell": sim.fell,
-        "replans": len(rp),
-        "replan_ms_median": 1e3 * statistics.median(rp) if rp else 0.0,
-        "replan_ms_max": 1e3 * max(rp) if rp else 0.0,
-        "share": sum(rp) / wall,
-    }
+def loop_pair(sc, pl, robot, block: int) -> dict[bool, dict]:
+    """The walk without and with replanning, interleaved: ``block`` ticks of one, then
+    ``block`` of the other (which one goes first alternates), each block timed, until both
+    end; a change of the machine's speed then slows both alike."""
+    sims = {}
+    for with_replan in (False, True):
+        opt = RunOptions(
+            controller=scenario_controller(sc),
+            replan=scenario_replan(sc) if with_replan else None,
+        )
+        sims[with_replan] = Simulation(pl, robot, sc.sole, opt)
+    wall = dict.fromkeys(sims, 0.0)
+    cpu = dict.fromkeys(sims, 0.0)
+    order = (False, True)
+    while any(s.k < s.n_ticks and not s.fell for s in sims.values()):
+        for key in order:
+            sim = sims[key]
+            t0, c0 = time.perf_counter(), time.thread_time()
+            for _ in range(block):
+                if sim.k >= sim.n_ticks or sim.fell:
+                    break
+                sim.step()
+            wall[key] += time.perf_counter() - t0
+            cpu[key] += time.thread_time() - c0
+        order = order[::-1]
+    out = {}
+    for key, sim in sims.items():
+        rp = sim.replanner.stats.times_s if sim.replanner is not None else []
+        out[key] = {
+            "rtf": sim.k * sim.dt / wall[key],
+            "rtf_cpu": sim.k * sim.dt / cpu[key],
+            "fell": sim.fell,
+            "replans": len(rp),
+            "replan_ms_median": 1e3 * statistics.median(rp) if rp else 0.0,
+            "replan_ms_max": 1e3 * max(rp) if rp else 0.0,
+            "share": sum(rp) / wall[key],
+        }
+    return out
 
 
-def in_loop(sc, pairs: int) -> None:
+def in_loop(sc, pairs: int, block: int) -> None:
     robot = scenario_robot(sc)
     pl = make_plan(sc)
     runs: dict[bool, list[dict]] = {False: [], True: []}
+    ratios = []
     for i in range(pairs):
-        # ABBA: the order alternates, so that a drift of the machine's speed does not favour
-        # either
-        for with_replan in (False, True) if i % 2 == 0 else (True, False):
-            r = loop_run(sc, pl, robot, with_replan)
-            runs[with_replan].append(r)
-            name = "replan   " if with_replan else "open loop"
-            print(
-                f"pair {i + 1} {name}: RTF {r['rtf']:.2f} (CPU {r['rtf_cpu']:.2f})"
-                + (" FELL" if r["fell"] else "")
-                + (
-                    f", {r['replans']} replans, median {r['replan_ms_median']:.1f} ms, worst "
-                    f"{r['replan_ms_max']:.1f} ms, {100 * r['share']:.1f} % of the loop's time"
-                    if with_replan
-                    else ""
-                )
-            )
-            sys.stdout.flush()
+        pair = loop_pair(sc, pl, robot, block)
+        o, r = pair[False], pair[True]
+        for key in pair:
+            runs[key].append(pair[key])
+        ratios.append(r["rtf"] / o["rtf"])
+        print(
+            f"pair {i + 1}: RTF open loop {o['rtf']:.2f} (CPU {o['rtf_cpu']:.2f}), replanning "
+            f"{r['rtf']:.2f} (CPU {r['rtf_cpu']:.2f}), ratio {ratios[-1]:.3f}"
+            + (" FELL" if o["fell"] or r["fell"] else "")
+            + f"; {r['replans']} replans, median {r['replan_ms_median']:.1f} ms, worst "
+            f"{r['replan_ms_max']:.1f} ms, {100 * r['share']:.1f} % of the loop's time"
+        )
+        sys.stdout.flush()
     med = {k: {f: statistics.median(r[f] for r in v) for f in v[0]} for k, v in runs.items()}
     o, r = med[False], med[True]
     print(
         f"median over {pairs}: RTF open loop {o['rtf']:.2f} (CPU {o['rtf_cpu']:.2f}), "
-        f"replanning {r['rtf']:.2f} (CPU {r['rtf_cpu']:.2f}); ratio {r['rtf'] / o['rtf']:.3f} "
-        f"(CPU {r['rtf_cpu'] / o['rtf_cpu']:.3f}); replans {r['replans']:.0f}, median "
+        f"replanning {r['rtf']:.2f} (CPU {r['rtf_cpu']:.2f}); ratio {statistics.median(ratios):.3f}"
+        f" (pairs {min(ratios):.3f}-{max(ratios):.3f}); replans {r['replans']:.0f}, median "
         f"{r['replan_ms_median']:.1f} ms, worst {r['replan_ms_max']:.1f} ms, "
         f"{100 * r['share']:.1f} % of the loop's time"
     )
@@ -129,6 +144,7 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--push-mps", type=float, default=0.2)
+    ap.add_argument("--block", type=int, default=50, help="ticks per interleaved block")
     ap.add_argument("--no-loop", action="store_true", help="the planner alone only")
     a = ap.parse_args()
     sc = load_scenario(scenarios.resolve(a.scenario))
@@ -136,7 +152,7 @@ def main() -> None:
     print(f"scenario {sc.name}: {len(sc.footsteps)} footsteps")
     planner_alone(sc, a.repeats, a.push_mps)
     if not a.no_loop:
-        in_loop(sc, a.pairs)
+        in_loop(sc, a.pairs, a.block)
 
 
 if __name__ == "__main__":
