@@ -1,6 +1,7 @@
 """What Talos walks: runs shipped scenarios through ``heeltoe run`` and prints a Markdown table.
 
     python -W ignore benchmarks/walks_table.py [NAME ...] [--workers 2] [--update README.md]
+        [--no-replan] [--set NAME=VALUE ...]
 
 Each scenario runs exactly as ``heeltoe run NAME`` runs it (:func:`sim.run.run_scenario`),
 in a process of its own (``--workers`` at a time). The table has, per scenario: how the run
@@ -9,13 +10,17 @@ frame and in the world, the weight RMS error, and per joint group the share of t
 joint at its torque limit and the share of the torque variance above 20 Hz. ``--update FILE``
 replaces the table between the ``<!-- walks-table:start -->`` and ``<!-- walks-table:end -->``
 lines of FILE (the README's "What Talos walks" section), together with the command line that
-made it.
+made it. ``--set NAME=VALUE`` changes every scenario as a sweep's ``[set]`` does (a dotted name
+and a TOML value, e.g. ``--set 'controller.accel.ff_filter_s={ arms = 0.01 }'``; each variant
+is checked before anything runs).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
+import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -39,12 +44,62 @@ TORQUE_AT_LIMIT, TORQUE_HF = "torque_saturation_pct", "torque_hf_share"
 START, END = "<!-- walks-table:start -->", "<!-- walks-table:end -->"
 
 
-def walk(name: str, replan: bool | None = None) -> dict[str, Any]:
+def variant(name: str, overrides: tuple[tuple[str, Any], ...], directory: str) -> Path:
+    """Shipped scenario ``name`` with ``overrides`` (dotted name, value) applied, written into
+    ``directory`` (the shipped file itself when there are none)."""
+    from sim.sweep.spec import apply_override
+    from sim.sweep.toml_write import dumps
+
+    path = scenarios.path(name)
+    if not overrides:
+        return path
+    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key, value in overrides:
+        apply_override(doc, key, value)
+    out = Path(directory) / path.name
+    out.write_text(dumps(doc), encoding="utf-8")
+    return out
+
+
+def walk(
+    name: str, replan: bool | None = None, overrides: tuple[tuple[str, Any], ...] = ()
+) -> dict[str, Any]:
     """The run summary of shipped scenario ``name`` (``replan``: as ``heeltoe run --replan`` /
-    ``--no-replan``; None: its default)."""
+    ``--no-replan``; None: its default), changed by ``overrides``."""
     from sim.run import run_scenario
 
-    return run_scenario(str(scenarios.path(name)), progress=False, replan=replan)
+    with tempfile.TemporaryDirectory() as d:
+        return run_scenario(str(variant(name, overrides, d)), progress=False, replan=replan)
+
+
+def parse_set(text: str) -> tuple[str, Any]:
+    """``NAME=VALUE`` of ``--set``: a dotted scenario name and a TOML value."""
+    name, sep, value = text.partition("=")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"] if sep and name.strip() else None
+    except tomllib.TOMLDecodeError:
+        parsed = None
+    if parsed is None:
+        raise SystemExit(
+            f"--set: {text!r}; allowed: NAME=VALUE with NAME a dotted scenario name and VALUE "
+            "a TOML value, e.g. 'controller.accel.ff_filter_s={ arms = 0.01 }'"
+        )
+    return name.strip(), parsed
+
+
+def check(names: tuple[str, ...], overrides: tuple[tuple[str, Any], ...]) -> None:
+    """Load every variant as ``heeltoe run`` would (its ``[controller]`` table too); the
+    first bad one exits with its one-line error."""
+    from planner.errors import HeeltoeError
+    from planner.scenario import load_scenario
+    from sim.controller_config import scenario_controller
+
+    with tempfile.TemporaryDirectory() as d:
+        for n in names:
+            try:
+                scenario_controller(load_scenario(variant(n, overrides, d)))
+            except (HeeltoeError, ValueError) as e:
+                raise SystemExit(f"--set: {n}: {e}") from None
 
 
 def row(name: str, s: dict[str, Any]) -> str:
@@ -59,9 +114,14 @@ def row(name: str, s: dict[str, Any]) -> str:
     )
 
 
-def table(names: tuple[str, ...], workers: int, replan: bool | None = None) -> list[str]:
+def table(
+    names: tuple[str, ...],
+    workers: int,
+    replan: bool | None = None,
+    overrides: tuple[tuple[str, Any], ...] = (),
+) -> list[str]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        summaries = list(pool.map(walk, names, [replan] * len(names)))
+        summaries = list(pool.map(walk, names, [replan] * len(names), [overrides] * len(names)))
     return [
         "| scenario | result | longest step | peak / mean km/h | ZMP RMS mm, sole (world) "
         "| weight RMS | ticks at a torque limit %, legs / torso / arms "
@@ -81,11 +141,20 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="track the plans open loop (heeltoe run --no-replan)",
     )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change every scenario: a dotted name and a TOML value (repeatable)",
+    )
     args = ap.parse_args(argv)
     names = tuple(args.names)
     for n in names:
         scenarios.path(n)  # an unknown name fails before anything runs
-    lines = table(names, args.workers, False if args.no_replan else None)
+    overrides = tuple(parse_set(text) for text in args.set)
+    check(names, overrides)
+    lines = table(names, args.workers, False if args.no_replan else None, overrides)
     print("\n".join(lines))
     if args.update:
         path = Path(args.update)
