@@ -21,6 +21,7 @@ import pinocchio as pin
 from numba import njit
 
 from control.balance import BalanceParams, balance_gains, balance_law
+from control.ff_filter import FeedForwardFilter
 from control.id_qp import ContactGeometry, IdQp, IdQpInput, IdQpParams
 from control.ik import IkParams, frame_chain
 from control.joints import joint_setup, robot_ik
@@ -53,13 +54,16 @@ class AccelerationParams:
     qdd_des = a_ff + kp_joint (q_des - q) + kd_joint (qd_des - qd) for the joints (1/s^2,
     1/s); the base orientation gets the same law towards the IK's upright base with
     ``kp_base``/``kd_base`` (weighted by ``IdQpParams.w_qdd_base_ang``); ``kd_contact`` (1/s)
-    damps the loaded soles' velocity error in their desired acceleration."""
+    damps the loaded soles' velocity error in their desired acceleration. ``ff_filter_s``:
+    (joint group, time constant tau (s)) of a first-order low-pass on the IK's ``a_ff`` of
+    that group's joints (:mod:`control.ff_filter`; none listed: unfiltered)."""
 
     kp_joint: float = 200.0
     kd_joint: float = 28.0
     kp_base: float = 100.0
     kd_base: float = 20.0
     kd_contact: float = 20.0
+    ff_filter_s: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -357,6 +361,7 @@ class WholeBodyController:
         self.data = model.createData()
         self.joints = joint_setup(model, robot, p)
         self.ik = robot_ik(model, robot, q_posture, dt, p)
+        self._ff_filter = FeedForwardFilter(self.joints.ff_filter_s, dt)
         self.foot_ids = self.ik.foot_ids
         base = model.frames[self.ik.base_id]
         at_root = base.parentJoint == 1 and np.array_equal(base.placement.homogeneous, np.eye(4))
@@ -397,6 +402,7 @@ class WholeBodyController:
         """Initialise the IK on ``q_init`` and converge it on ``sample``; returns q (nq,)."""
         self.ik.reset(q_init)
         self.ik.converge(sample, iterations)
+        self._ff_filter.reset()
         self._has_prev_ref = False
         return self.ik.q.copy()
 
@@ -473,6 +479,8 @@ class WholeBodyController:
         meas = self._measure(q, v)
         t_ik = time.perf_counter()
         q_des, v_des, a_ff = self.ik.step(sample)
+        if self._ff_filter.active:
+            a_ff = self._ff_filter(a_ff)
         t1 = time.perf_counter()
         tg = self._wrench_targets(sample, q, v, gyro, meas, q_des, v_des, a_ff)
         inp = self._foot_targets(sample, v, meas, tg, contact_meas)

@@ -35,6 +35,8 @@ class JointSetup:
         gains: the PD drive's kp, kd (n,) each.
         locked: names of the joints the IK holds at the posture.
         acc_limit: (n,) the IK's joint acceleration limits (rad/s^2, inf: none).
+        ff_filter_s: (n,) time constant of each joint's feed-forward low-pass (s, 0: none;
+            ``AccelerationParams.ff_filter_s``).
     """
 
     names: tuple[str, ...]
@@ -42,6 +44,7 @@ class JointSetup:
     gains: PdGains
     locked: tuple[str, ...]
     acc_limit: np.ndarray
+    ff_filter_s: np.ndarray
 
 
 def override_problems(
@@ -49,10 +52,11 @@ def override_problems(
     pd_gains: tuple[tuple[str, float, float], ...],
     ik: IkParams,
     qp_torque_limits: tuple[tuple[str, float], ...] = (),
+    ff_filter_s: tuple[tuple[str, float], ...] = (),
 ) -> list[tuple[str, str]]:
     """(key, problem) of each override that does not fit ``robot``: a PD gain group, an
-    acceleration-limit or torque-bound joint group it does not have, a locked joint it does
-    not have."""
+    acceleration-limit, torque-bound or feed-forward-filter joint group it does not have, a
+    locked joint it does not have."""
     out = []
     gain_groups = sorted(robot.gain_groups)
     for group, _, _ in pd_gains:
@@ -66,11 +70,12 @@ def override_problems(
             allowed = ", ".join(joint_groups)
             out.append((f"ik.acc_limits.{group}", f"robot {robot.name!r} has no such joint "
                         f"group; allowed: {allowed}"))  # fmt: skip
-    for group, _ in qp_torque_limits:
-        if group not in joint_groups:
-            allowed = ", ".join(joint_groups)
-            out.append((f"qp_torque_limits.{group}", f"robot {robot.name!r} has no such joint "
-                        f"group; allowed: {allowed}"))  # fmt: skip
+    for key, table in (("qp_torque_limits", qp_torque_limits), ("accel.ff_filter_s", ff_filter_s)):
+        for group, _ in table:
+            if group not in joint_groups:
+                allowed = ", ".join(joint_groups)
+                out.append((f"{key}.{group}", f"robot {robot.name!r} has no such joint "
+                            f"group; allowed: {allowed}"))  # fmt: skip
     for name in ik.locked_joints or ():
         if name not in robot.actuated_joints:
             out.append(("ik.locked_joints", f"robot {robot.name!r} has no joint {name!r}"))
@@ -84,7 +89,9 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
         HeeltoeError: an override that does not fit the robot (:func:`override_problems`), a
             gain group without gains, or a joint of the model in no joint group.
     """
-    problems = override_problems(robot, params.pd_gains, params.ik, params.qp_torque_limits)
+    problems = override_problems(
+        robot, params.pd_gains, params.ik, params.qp_torque_limits, params.accel.ff_filter_s
+    )
     if problems:
         key, problem = problems[0]
         raise HeeltoeError(f"controller.{key}: {problem}")
@@ -102,7 +109,9 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
     kd = np.array([gains[g].kd for g in groups], dtype=float)
     acc_limit = np.array([acc.get(robot.joint_group(n), np.inf) for n in names], dtype=float)
     locked = robot.ik_locked if params.ik.locked_joints is None else params.ik.locked_joints
-    return JointSetup(names, groups, PdGains(kp, kd), tuple(locked), acc_limit)
+    ff = dict(params.accel.ff_filter_s)
+    ff_filter_s = np.array([ff.get(robot.joint_group(n), 0.0) for n in names], dtype=float)
+    return JointSetup(names, groups, PdGains(kp, kd), tuple(locked), acc_limit, ff_filter_s)
 
 
 def robot_ik(

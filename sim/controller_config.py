@@ -8,8 +8,9 @@ against the parameter dataclasses and applies it. Keys are the field names of
 
 - numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
   strings for str fields;
-- a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``)
-  and ``qp_torque_limits`` (``qp_torque_limits = { legs = 1.0, arms = 1.0 }``);
+- a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``),
+  ``accel.ff_filter_s`` (``ff_filter_s = { arms = 0.01 }``) and ``qp_torque_limits``
+  (``qp_torque_limits = { legs = 1.0, arms = 1.0 }``);
 - a table of [kp, kd] by PD gain group for ``pd_gains`` (``pd_gains = { arms = [150, 3] }``);
 - a list of joint names for ``ik.locked_joints``.
 
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
     from planner.scenario import Scenario
 
 #: annotation of the group -> number fields (``IkParams.acc_limits``,
-#: ``ControllerParams.qp_torque_limits``)
+#: ``AccelerationParams.ff_filter_s``, ``ControllerParams.qp_torque_limits``)
 _GROUP_MAP = "tuple[tuple[str, float], ...]"
 #: annotation of the group -> (kp, kd) fields (``ControllerParams.pd_gains``)
 _GAIN_MAP = "tuple[tuple[str, float, float], ...]"
@@ -49,7 +50,9 @@ def scenario_controller(sc: Scenario, base: ControllerParams | None = None) -> C
     name = sc.robot.get("name") if isinstance(sc.robot, dict) else None
     if isinstance(name, str) and name in models.list_robots():
         robot = models.get_robot(name)
-        problems = override_problems(robot, params.pd_gains, params.ik, params.qp_torque_limits)
+        problems = override_problems(
+            robot, params.pd_gains, params.ik, params.qp_torque_limits, params.accel.ff_filter_s
+        )
         if problems:
             key, problem = problems[0]
             raise ScenarioError(sc.path, f"controller.{key}", problem)

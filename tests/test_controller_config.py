@@ -26,6 +26,7 @@ def test_overrides_nested_and_top_level_fields():
         with_controller(
             "[controller]\npd_gains = { arms = [100, 3.5] }\n"
             "qp_torque_limits = { legs = 1.0, arms = 2 }\n"
+            "[controller.accel]\nff_filter_s = { arms = 0.01 }\n"
             "[controller.contact]\nearly_touchdown = false\n"
             "[controller.ik]\nw_am = 0.01\nacc_limits = { arms = 50.0, torso = 80 }\n"
             'locked_joints = ["head_1_joint", "head_2_joint"]\n'
@@ -39,8 +40,10 @@ def test_overrides_nested_and_top_level_fields():
     assert cp.ik.w_am == 0.01
     assert cp.ik.acc_limits == (("arms", 50.0), ("torso", 80.0))
     assert cp.qp_torque_limits == (("legs", 1.0), ("arms", 2.0))
+    assert cp.accel.ff_filter_s == (("arms", 0.01),)
+    assert cp.accel.kp_joint == default.accel.kp_joint
     # everything else keeps its default
-    changed = {"pd_gains", "contact", "ik", "qp_torque_limits"}
+    changed = {"pd_gains", "contact", "ik", "qp_torque_limits", "accel"}
     for f in fields(ControllerParams):
         if f.name not in changed:
             assert getattr(cp, f.name) == getattr(default, f.name), f.name
@@ -81,6 +84,12 @@ def test_no_table_gives_the_defaults():
          "controller.qp_torque_limits.ankles", "allowed: arms, grippers, head, legs, torso"),
         ("[controller]\nqp_torque_limits = { legs = -1 }\n", "controller.qp_torque_limits.legs",
          ">= 0"),
+        ("[controller.accel]\nff_filter_s = { ankles = 0.01 }\n",
+         "controller.accel.ff_filter_s.ankles", "allowed: arms, grippers, head, legs, torso"),
+        ("[controller.accel]\nff_filter_s = { arms = -0.01 }\n",
+         "controller.accel.ff_filter_s.arms", ">= 0"),
+        ("[controller.accel]\nff_filter_s = 0.01\n", "controller.accel.ff_filter_s",
+         "by joint group"),
     ],
 )  # fmt: skip
 def test_mistakes_name_the_file_the_key_and_what_is_allowed(table, field_name, allowed):
