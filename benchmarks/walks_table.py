@@ -96,10 +96,11 @@ def check(names: tuple[str, ...], overrides: tuple[tuple[str, Any], ...]) -> Non
 
     with tempfile.TemporaryDirectory() as d:
         for n in names:
+            path = variant(n, overrides, d)
             try:
-                scenario_controller(load_scenario(variant(n, overrides, d)))
+                scenario_controller(load_scenario(path))
             except (HeeltoeError, ValueError) as e:
-                raise SystemExit(f"--set: {n}: {e}") from None
+                raise SystemExit(f"--set: {str(e).replace(str(path), n)}") from None
 
 
 def row(name: str, s: dict[str, Any]) -> str:
