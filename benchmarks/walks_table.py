@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -44,21 +43,20 @@ TORQUE_AT_LIMIT, TORQUE_HF = "torque_saturation_pct", "torque_hf_share"
 START, END = "<!-- walks-table:start -->", "<!-- walks-table:end -->"
 
 
-def variant(name: str, overrides: tuple[tuple[str, Any], ...], directory: str) -> Path:
-    """Shipped scenario ``name`` with ``overrides`` (dotted name, value) applied, written into
-    ``directory`` (the shipped file itself when there are none)."""
+def variant(name: str, overrides: tuple[tuple[str, Any], ...]) -> str:
+    """The TOML of shipped scenario ``name`` with ``overrides`` (dotted name, value) applied
+    as a sweep applies them.
+
+    Raises:
+        ValueError: an override's path runs through a value that is not a table or array.
+    """
     from sim.sweep.spec import apply_override
     from sim.sweep.toml_write import dumps
 
-    path = scenarios.path(name)
-    if not overrides:
-        return path
-    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    doc = tomllib.loads(scenarios.path(name).read_text(encoding="utf-8"))
     for key, value in overrides:
         apply_override(doc, key, value)
-    out = Path(directory) / path.name
-    out.write_text(dumps(doc), encoding="utf-8")
-    return out
+    return dumps(doc)
 
 
 def walk(
@@ -66,10 +64,11 @@ def walk(
 ) -> dict[str, Any]:
     """The run summary of shipped scenario ``name`` (``replan``: as ``heeltoe run --replan`` /
     ``--no-replan``; None: its default), changed by ``overrides``."""
+    from planner.scenario import parse_scenario
     from sim.run import run_scenario
 
-    with tempfile.TemporaryDirectory() as d:
-        return run_scenario(str(variant(name, overrides, d)), progress=False, replan=replan)
+    sc = parse_scenario(variant(name, overrides), name) if overrides else scenarios.path(name)
+    return run_scenario(sc, progress=False, replan=replan)
 
 
 def parse_set(text: str) -> tuple[str, Any]:
@@ -88,19 +87,21 @@ def parse_set(text: str) -> tuple[str, Any]:
 
 
 def check(names: tuple[str, ...], overrides: tuple[tuple[str, Any], ...]) -> None:
-    """Load every variant as ``heeltoe run`` would (its ``[controller]`` table too); the
-    first bad one exits with its one-line error."""
-    from planner.errors import HeeltoeError
-    from planner.scenario import load_scenario
-    from sim.controller_config import scenario_controller
+    """Check every variant as a sweep checks its runs before any starts
+    (:func:`sim.sweep.spec.check_stages`); the first bad one exits with its one-line error."""
+    from planner.errors import ScenarioError
+    from planner.scenario import parse_scenario
+    from sim.sweep.spec import check_stages
 
-    with tempfile.TemporaryDirectory() as d:
-        for n in names:
-            path = variant(n, overrides, d)
-            try:
-                scenario_controller(load_scenario(path))
-            except (HeeltoeError, ValueError) as e:
-                raise SystemExit(f"--set: {str(e).replace(str(path), n)}") from None
+    for n in names:
+        try:
+            text = variant(n, overrides)
+        except ValueError as e:
+            raise SystemExit(f"--set: {n}: {e}") from None
+        try:
+            check_stages(parse_scenario(text, n))
+        except ScenarioError as e:  # names the scenario
+            raise SystemExit(f"--set: {e}") from None
 
 
 def row(name: str, s: dict[str, Any]) -> str:

@@ -353,7 +353,7 @@ def _make_run(
     run = Run(index, overrides, text, label, tuple(options))
     try:
         sc = parse_scenario(text, label)
-        _check_stages(sc)
+        check_stages(sc)
     except ScenarioError as exc:
         raise _variant_error(sp, run, everything, origins, exc) from None
     return run
@@ -395,7 +395,7 @@ def _option(sp: str, field: str, name: str, value: Any, index: int) -> tuple[str
     return key, value
 
 
-def _check_stages(sc: Scenario) -> None:
+def check_stages(sc: Scenario) -> None:
     """What ``heeltoe run`` checks before planning: the robot, the controller overrides and
     the QP back end they name."""
     from control.qp import QpBackendError, make_backend
