@@ -65,12 +65,12 @@ def override_problems(
             out.append((f"pd_gains.{group}", f"robot {robot.name!r} has no such gain group; "
                         f"allowed: {allowed}"))  # fmt: skip
     joint_groups = sorted(g for g, j in robot.joint_groups.items() if j)
-    for group, _ in ik.acc_limits:
-        if group not in joint_groups:
-            allowed = ", ".join(joint_groups)
-            out.append((f"ik.acc_limits.{group}", f"robot {robot.name!r} has no such joint "
-                        f"group; allowed: {allowed}"))  # fmt: skip
-    for key, table in (("qp_torque_limits", qp_torque_limits), ("accel.ff_filter_s", ff_filter_s)):
+    by_group = (
+        ("ik.acc_limits", ik.acc_limits),
+        ("qp_torque_limits", qp_torque_limits),
+        ("accel.ff_filter_s", ff_filter_s),
+    )
+    for key, table in by_group:
         for group, _ in table:
             if group not in joint_groups:
                 allowed = ", ".join(joint_groups)
