@@ -236,12 +236,12 @@ def capture_bounds(walks, impulses) -> None:
     import numpy as np
     import pinocchio as pin
 
+    import models
     import scenarios
     from planner.lipm import G
     from planner.phases import phase_index
     from planner.plan import plan as make_plan
     from planner.scenario import load_scenario
-    from sim import model_cache
     from sim.run import scenario_robot
 
     imps = " | ".join(f"{i:g} N s" for i in impulses)
@@ -252,8 +252,7 @@ def capture_bounds(walks, impulses) -> None:
     for w in walks:
         sc = load_scenario(scenarios.resolve(WALKS[w][0]))
         pl = make_plan(sc)
-        pm, _ = model_cache.models(scenario_robot(sc), sc.sole)
-        mass = pin.computeTotalMass(pm)
+        mass = pin.computeTotalMass(models.build_pinocchio(scenario_robot(sc)))
         omega = math.sqrt(G / sc.planner.com_height)
         grow = math.exp(omega * DURATION_S)
         for tm in TIMINGS:
