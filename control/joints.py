@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from control.ik import IkParams, WholeBodyIk
+from control.ik import WholeBodyIk
 from control.pd import PdGains
 from models.description import JointGains, RobotDescription
 from planner.errors import HeeltoeError
@@ -47,19 +47,14 @@ class JointSetup:
     ff_filter_s: np.ndarray
 
 
-def override_problems(
-    robot: RobotDescription,
-    pd_gains: tuple[tuple[str, float, float], ...],
-    ik: IkParams,
-    qp_torque_limits: tuple[tuple[str, float], ...] = (),
-    ff_filter_s: tuple[tuple[str, float], ...] = (),
-) -> list[tuple[str, str]]:
-    """(key, problem) of each override that does not fit ``robot``: a PD gain group, an
-    acceleration-limit, torque-bound or feed-forward-filter joint group it does not have, a
-    locked joint it does not have."""
+def override_problems(robot: RobotDescription, params: ControllerParams) -> list[tuple[str, str]]:
+    """(key, problem) of each override in ``params`` that does not fit ``robot``: a PD gain
+    group, an acceleration-limit, torque-bound or feed-forward-filter joint group it does not
+    have, a locked joint it does not have."""
     out = []
+    ik = params.ik
     gain_groups = sorted(robot.gain_groups)
-    for group, _, _ in pd_gains:
+    for group, _, _ in params.pd_gains:
         if group not in robot.gain_groups:
             allowed = ", ".join(gain_groups)
             out.append((f"pd_gains.{group}", f"robot {robot.name!r} has no such gain group; "
@@ -67,8 +62,8 @@ def override_problems(
     joint_groups = sorted(g for g, j in robot.joint_groups.items() if j)
     by_group = (
         ("ik.acc_limits", ik.acc_limits),
-        ("qp_torque_limits", qp_torque_limits),
-        ("accel.ff_filter_s", ff_filter_s),
+        ("qp_torque_limits", params.qp_torque_limits),
+        ("accel.ff_filter_s", params.accel.ff_filter_s),
     )
     for key, table in by_group:
         for group, _ in table:
@@ -89,9 +84,7 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
         HeeltoeError: an override that does not fit the robot (:func:`override_problems`), a
             gain group without gains, or a joint of the model in no joint group.
     """
-    problems = override_problems(
-        robot, params.pd_gains, params.ik, params.qp_torque_limits, params.accel.ff_filter_s
-    )
+    problems = override_problems(robot, params)
     if problems:
         key, problem = problems[0]
         raise HeeltoeError(f"controller.{key}: {problem}")

@@ -50,9 +50,7 @@ def scenario_controller(sc: Scenario, base: ControllerParams | None = None) -> C
     name = sc.robot.get("name") if isinstance(sc.robot, dict) else None
     if isinstance(name, str) and name in models.list_robots():
         robot = models.get_robot(name)
-        problems = override_problems(
-            robot, params.pd_gains, params.ik, params.qp_torque_limits, params.accel.ff_filter_s
-        )
+        problems = override_problems(robot, params)
         if problems:
             key, problem = problems[0]
             raise ScenarioError(sc.path, f"controller.{key}", problem)
