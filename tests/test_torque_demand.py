@@ -154,6 +154,14 @@ def test_cli_torques_reports_the_plan(tmp_path):
     # the IK keeps every joint within its velocity limit; the short walk never reaches one
     assert all(0.0 < j["speed_max"] < 1.0 for j in rep["joints"] if j["role"] != "upper body")
     assert all(j["at_speed_limit_pct"] == 0.0 for j in rep["joints"])
+    # the legs' reach (control.leg_reach): the largest excess in swing lies where the plan has
+    # that foot in the air, the one in contact where it stands
+    assert [r["leg"] for r in rep["reach"]] == ["right", "left"] and "leg reach" in r.stdout
+    for side, row in zip("rl", rep["reach"], strict=True):
+        assert 0.6 < row["length_m"] < 0.8
+        k_swing = int(round(row["swing_max_t"] / 1e-3))
+        k_contact = int(round(row["contact_max_t"] / 1e-3))
+        assert not arr[f"contact_{side}"][k_swing] and arr[f"contact_{side}"][k_contact]
 
 
 def test_cli_torques_bad_filter_passes_is_one_line(tmp_path):

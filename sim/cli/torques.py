@@ -6,7 +6,9 @@ walking it exactly would take in single support (:mod:`control.torque_demand`). 
 leg joint and role (stance / swing), the 95th and 99th percentile and the maximum of
 |tau| / limit over single support, the upper-body joints that need the most, and the plan's
 own peak CoM speed over one step period; per joint also the largest |velocity| / limit of the
-replay and the share of single support in which the IK holds it at its velocity limit. No
+replay and the share of single support in which the IK holds it at its velocity limit; per
+leg, how far the plan's ankle lies beyond the stretched leg's reach (:mod:`control.leg_reach`),
+largest in swing and in contact, and for how long. No
 MuJoCo step is taken: the numbers belong to the plan and the IK, not to the controller. Exit
 status 0, 2 on bad input.
 """
@@ -104,6 +106,7 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
         for j in range(len(names)):
             if j not in in_legs:
                 add(names[j], "upper body", limits[j], ratio[:, j], speed[:, j])
+    reach = leg_reach_report(sim, robot, res.t, ref)
     return {
         "scenario": sc.path,
         "robot": robot.name,
@@ -111,7 +114,36 @@ def torque_report(path: str, filter_passes: int | None = None) -> dict[str, Any]
         "plan_peak_speed_kmh": KMH_PER_MPS * peak_window_speed(res.t, res.com[:, :2], mid, period),
         "single_support_ticks": int(demand.t.size),
         "joints": joints,
+        "reach": reach,
     }
+
+
+def leg_reach_report(
+    sim: Simulation, robot: RobotDescription, t: np.ndarray, ref: dict[str, np.ndarray]
+) -> list[dict[str, Any]]:
+    """Per leg (right, left), from the plan sampled at times ``t`` (N,) as ``ref``
+    (``Plan.evaluate``): the
+    stretched length and the largest hip-to-ankle excess over it in swing and in contact, with
+    their times, and the time out of reach (:mod:`control.leg_reach`)."""
+    from control.leg_reach import leg_geometry, reach_excess
+    from models import reference_configuration
+
+    q_ref = reference_configuration(robot, sim.pin_model)
+    out = []
+    for side, foot in zip("rl", robot.feet, strict=True):
+        geo = leg_geometry(sim.pin_model, q_ref, foot.leg_joints, foot.sole_frame)
+        ex = reach_excess(
+            geo, ref["com"], ref[f"foot_{side}_pos"], ref[f"foot_{side}_rot"],
+            ref["foot_r_rot"], ref["foot_l_rot"],
+        )  # fmt: skip
+        row: dict[str, Any] = {"leg": foot.side, "length_m": geo.length}
+        for part, mask in (("swing", ~ref[f"contact_{side}"]), ("contact", ref[f"contact_{side}"])):
+            k = int(np.argmax(np.where(mask, ex, -np.inf)))
+            row[f"{part}_max_mm"] = 1000.0 * float(ex[k]) if mask.any() else None
+            row[f"{part}_max_t"] = float(t[k]) if mask.any() else None
+        row["out_of_reach_s"] = float(np.count_nonzero(ex > 0.0)) * sim.dt
+        out.append(row)
+    return out
 
 
 def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
@@ -143,6 +175,21 @@ def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
     lines.append(
         "over the limit for more than 5 % of single support: " + (", ".join(over) or "none")
     )
+    lines.append(
+        "leg reach: the plan's hip-to-ankle distance beyond the stretched leg (mm, > 0: out of "
+        "reach; hip at its standing offset from the CoM):"
+    )
+    for r in rep["reach"]:
+        parts = [
+            f"{part} {r[f'{part}_max_mm']:+6.1f} at {r[f'{part}_max_t']:5.2f} s"
+            for part in ("swing", "contact")
+            if r[f"{part}_max_mm"] is not None
+        ]
+        lines.append(
+            f"  {r['leg']:5s} leg {1000 * r['length_m']:.0f} mm: largest in "
+            + ", in ".join(parts)
+            + f"; out of reach for {r['out_of_reach_s']:.2f} s"
+        )
     return "\n".join(lines)
 
 
