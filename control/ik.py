@@ -56,6 +56,10 @@ class IkParams:
     acc_limits: tuple[tuple[str, float], ...] = ()
     #: joints held at the posture, replacing the robot's ``ik_locked`` (None: the robot's)
     locked_joints: tuple[str, ...] | None = None
+    #: posture weights by joint group, replacing ``w_posture`` for that group's joints
+    #: (resolved by :func:`control.joints.joint_setup`); a stiffer posture makes a group's
+    #: joints dearer to the least squares, so that the others meet the CoM and foot rows
+    posture_weights: tuple[tuple[str, float], ...] = ()
 
 
 def frame_chain(model: pin.Model, frame_id: int) -> list[int]:
@@ -78,6 +82,8 @@ class WholeBodyIk:
         acc_limit: (nv - 6,) joint acceleration limits (rad/s^2, inf: none): the velocity
             changes by at most this times the period per tick, with a braking bound at the
             position limits (:func:`control.kernels.ik_velocity`).
+        posture_weight: (nv - 6,) each joint's posture weight (None: ``params.w_posture``
+            for every joint).
     """
 
     def __init__(
@@ -90,8 +96,12 @@ class WholeBodyIk:
         params: IkParams | None = None,
         locked: tuple[str, ...] = (),
         acc_limit: np.ndarray | None = None,
+        posture_weight: np.ndarray | None = None,
     ) -> None:
-        self._settings = (model, foot_frames, base_frame, q_posture, dt, params, locked, acc_limit)
+        self._settings = (
+            model, foot_frames, base_frame, q_posture, dt, params, locked, acc_limit,
+            posture_weight,
+        )  # fmt: skip
         self.model = model
         self.data = model.createData()
         self.params = params or IkParams()
@@ -119,8 +129,13 @@ class WholeBodyIk:
         self.q_upper = np.asarray(model.upperPositionLimit, dtype=float)[7:].copy()
         p = self.params
         # constant (diagonal) part of the Hessian: posture (joints) and damping
+        w_post = np.full(nv - 6, p.w_posture)
+        if posture_weight is not None:
+            w_post = np.asarray(posture_weight, dtype=float).copy()
+            if w_post.shape != (nv - 6,) or not (np.isfinite(w_post).all() and (w_post >= 0).all()):
+                raise ValueError(f"IK: posture_weight must be finite, >= 0, of shape ({nv - 6},)")
         self._h_diag = np.full(nv, p.w_damp)
-        self._h_diag[6:] += p.w_posture
+        self._h_diag[6:] += w_post
         self.limit_hits = 0
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
@@ -142,7 +157,7 @@ class WholeBodyIk:
         self._Jw = np.empty((21, nv))
         self._H = np.empty((nv, nv))
         self._g = np.empty(nv)
-        self._w_post_k = p.w_posture * p.k_posture
+        self._w_post_k = w_post * p.k_posture
         self._bounds = np.stack((self.v_max, -self.v_max))  # rows: ub, lb
         self._q_targets = np.stack((self.q_posture[7:], self.q_upper, self.q_lower))
         # rows: posture, upper, lower limit (the limits' fraction per period as a rate)

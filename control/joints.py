@@ -4,7 +4,8 @@ The controller names no robot's joints: the PD gains per gain group, the joints 
 at the posture and the IK's acceleration limits per joint group are the robot's constants
 (``models.RobotDescription``: ``pd_gains``, ``ik_locked``, ``acc_limits``), which a scenario
 may replace group by group (``ControllerParams.pd_gains``, ``IkParams.acc_limits``,
-``IkParams.locked_joints``). :func:`joint_setup` resolves them into per-joint arrays in
+``IkParams.locked_joints``; and the IK's posture weights, ``IkParams.posture_weights``).
+:func:`joint_setup` resolves them into per-joint arrays in
 Pinocchio's joint order (``model.names[2:]``).
 """
 
@@ -37,6 +38,8 @@ class JointSetup:
         acc_limit: (n,) the IK's joint acceleration limits (rad/s^2, inf: none).
         ff_filter_s: (n,) time constant of each joint's feed-forward low-pass (s, 0: none;
             ``AccelerationParams.ff_filter_s``).
+        posture_weight: (n,) the IK's posture weight of each joint (``IkParams.w_posture``,
+            replaced by group by ``IkParams.posture_weights``).
     """
 
     names: tuple[str, ...]
@@ -45,12 +48,13 @@ class JointSetup:
     locked: tuple[str, ...]
     acc_limit: np.ndarray
     ff_filter_s: np.ndarray
+    posture_weight: np.ndarray
 
 
 def override_problems(robot: RobotDescription, params: ControllerParams) -> list[tuple[str, str]]:
     """(key, problem) of each override in ``params`` that does not fit ``robot``: a PD gain
-    group, an acceleration-limit, torque-bound or feed-forward-filter joint group it does not
-    have, a locked joint it does not have."""
+    group, an acceleration-limit, posture-weight, torque-bound or feed-forward-filter joint
+    group it does not have, a locked joint it does not have."""
     out = []
     ik = params.ik
     gain_groups = sorted(robot.gain_groups)
@@ -62,6 +66,7 @@ def override_problems(robot: RobotDescription, params: ControllerParams) -> list
     joint_groups = sorted(g for g, j in robot.joint_groups.items() if j)
     by_group = (
         ("ik.acc_limits", ik.acc_limits),
+        ("ik.posture_weights", ik.posture_weights),
         ("qp_torque_limits", params.qp_torque_limits),
         ("accel.ff_filter_s", params.accel.ff_filter_s),
     )
@@ -104,7 +109,13 @@ def joint_setup(model: pin.Model, robot: RobotDescription, params: ControllerPar
     locked = robot.ik_locked if params.ik.locked_joints is None else params.ik.locked_joints
     ff = dict(params.accel.ff_filter_s)
     ff_filter_s = np.array([ff.get(robot.joint_group(n), 0.0) for n in names], dtype=float)
-    return JointSetup(names, groups, PdGains(kp, kd), tuple(locked), acc_limit, ff_filter_s)
+    post = dict(params.ik.posture_weights)
+    posture_weight = np.array(
+        [post.get(robot.joint_group(n), params.ik.w_posture) for n in names], dtype=float
+    )
+    return JointSetup(
+        names, groups, PdGains(kp, kd), tuple(locked), acc_limit, ff_filter_s, posture_weight
+    )
 
 
 def robot_ik(
@@ -115,9 +126,10 @@ def robot_ik(
     params: ControllerParams,
 ) -> WholeBodyIk:
     """The loop's IK for ``robot``: its sole and base frames, locked joints and acceleration
-    limits (:func:`joint_setup`), ``params.ik``'s weights."""
+    limits and posture weights (:func:`joint_setup`), ``params.ik``'s weights."""
     setup = joint_setup(model, robot, params)
     feet = (robot.feet[0].sole_frame, robot.feet[1].sole_frame)
     return WholeBodyIk(
-        model, feet, robot.base_link, q_posture, dt, params.ik, setup.locked, setup.acc_limit
-    )
+        model, feet, robot.base_link, q_posture, dt, params.ik, setup.locked, setup.acc_limit,
+        setup.posture_weight,
+    )  # fmt: skip

@@ -9,7 +9,8 @@ against the parameter dataclasses and applies it. Keys are the field names of
 - numbers (TOML int or float, finite, >= 0) for float fields, ``true``/``false`` for bool fields,
   strings for str fields;
 - a table of numbers by joint group for ``ik.acc_limits`` (``acc_limits = { arms = 50.0 }``),
-  ``accel.ff_filter_s`` (``ff_filter_s = { arms = 0.01 }``) and ``qp_torque_limits``
+  ``ik.posture_weights`` (``posture_weights = { arms = 1.0 }``), ``accel.ff_filter_s``
+  (``ff_filter_s = { arms = 0.01 }``) and ``qp_torque_limits``
   (``qp_torque_limits = { legs = 1.0, arms = 1.0 }``);
 - a table of [kp, kd] by PD gain group for ``pd_gains`` (``pd_gains = { arms = [150, 3] }``);
 - a list of joint names for ``ik.locked_joints``.
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
     from planner.scenario import Scenario
 
 #: annotation of the group -> number fields (``IkParams.acc_limits``,
+#: ``IkParams.posture_weights``,
 #: ``AccelerationParams.ff_filter_s``, ``ControllerParams.qp_torque_limits``)
 _GROUP_MAP = "tuple[tuple[str, float], ...]"
 #: annotation of the group -> (kp, kd) fields (``ControllerParams.pd_gains``)

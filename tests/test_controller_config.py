@@ -29,6 +29,7 @@ def test_overrides_nested_and_top_level_fields():
             "[controller.accel]\nff_filter_s = { arms = 0.01 }\n"
             "[controller.contact]\nearly_touchdown = false\n"
             "[controller.ik]\nw_am = 0.01\nacc_limits = { arms = 50.0, torso = 80 }\n"
+            "posture_weights = { arms = 1.0 }\n"
             'locked_joints = ["head_1_joint", "head_2_joint"]\n'
         ),
         "inline.toml",
@@ -39,6 +40,7 @@ def test_overrides_nested_and_top_level_fields():
     assert cp.ik.locked_joints == ("head_1_joint", "head_2_joint")
     assert cp.ik.w_am == 0.01
     assert cp.ik.acc_limits == (("arms", 50.0), ("torso", 80.0))
+    assert cp.ik.posture_weights == (("arms", 1.0),)
     assert cp.qp_torque_limits == (("legs", 1.0), ("arms", 2.0))
     assert cp.accel.ff_filter_s == (("arms", 0.01),)
     assert cp.accel.kp_joint == default.accel.kp_joint
@@ -84,6 +86,10 @@ def test_no_table_gives_the_defaults():
          "controller.qp_torque_limits.ankles", "allowed: arms, grippers, head, legs, torso"),
         ("[controller]\nqp_torque_limits = { legs = -1 }\n", "controller.qp_torque_limits.legs",
          ">= 0"),
+        ("[controller.ik]\nposture_weights = { ankles = 1 }\n",
+         "controller.ik.posture_weights.ankles", "allowed: arms, grippers, head, legs, torso"),
+        ("[controller.ik]\nposture_weights = { arms = -1 }\n",
+         "controller.ik.posture_weights.arms", ">= 0"),
         ("[controller.accel]\nff_filter_s = { ankles = 0.01 }\n",
          "controller.accel.ff_filter_s.ankles", "allowed: arms, grippers, head, legs, torso"),
         ("[controller.accel]\nff_filter_s = { arms = -0.01 }\n",

@@ -167,3 +167,49 @@ def test_move_takes_the_configuration_with_a_moved_reference(talos):
         qb, vb, _ = b.step(moved)
         np.testing.assert_allclose(qb[7:], qa[7:], atol=1e-9)
         np.testing.assert_allclose(vb, va, atol=1e-7)
+
+
+def test_a_stiffer_posture_moves_a_group_less_and_the_others_meet_the_com(talos):
+    """The CoM target moved 1 mm sideways: with the arms' posture weight 100 times the
+    default, one solve moves the arms' joints less than a tenth as fast, the CoM velocity
+    (J_com v, Pinocchio) still meets its row's target, and a per-joint weight equal to
+    ``w_posture`` everywhere gives the default's velocity exactly."""
+    from dataclasses import replace
+
+    from control.controller import ControllerParams
+    from control.ik import IkParams
+    from control.joints import joint_setup
+
+    robot, model, q0 = talos
+    pl = make_plan(load_scenario(ROOT / "scenarios" / "talos_short.toml"))
+    feet = tuple(f.sole_frame for f in robot.feet)
+    p = IkParams()
+    setup = joint_setup(
+        model, robot, ControllerParams(ik=replace(p, posture_weights=(("arms", 1.0),)))
+    )
+    arms = np.array([robot.joint_group(n) == "arms" for n in setup.names])
+    np.testing.assert_array_equal(setup.posture_weight, np.where(arms, 1.0, p.w_posture))
+    s0 = pl.sample(0.0)
+    s = replace(s0, com=s0.com + np.array([0.0, 0.001, 0.0]))
+    velocities = {}
+    for key, weight in (
+        ("default", None),
+        ("uniform", np.full(model.nv - 6, p.w_posture)),
+        ("stiff arms", setup.posture_weight),
+    ):
+        ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, posture_weight=weight)
+        ik.reset(q0)
+        ik.converge(s0, 300)
+        v = ik.solve_velocity(s)
+        data = model.createData()
+        com = pin.centerOfMass(model, data, ik.q, False)
+        j_com = pin.jacobianCenterOfMass(model, data, ik.q, False)
+        target = s.com_vel + p.k_com * (s.com - com)
+        np.testing.assert_allclose(j_com @ v, target, atol=0.02 * np.linalg.norm(target))
+        velocities[key] = v
+    np.testing.assert_array_equal(velocities["uniform"], velocities["default"])
+    iv = np.flatnonzero(arms) + 6
+    free, stiff = (np.linalg.norm(velocities[k][iv]) for k in ("default", "stiff arms"))
+    assert free > 0.0 and stiff < 0.1 * free
+    with pytest.raises(ValueError, match="posture_weight"):
+        WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, posture_weight=-np.ones(model.nv - 6))
