@@ -32,9 +32,11 @@ DEFAULT = (
     "talos_flat_06",
     "talos_heeltoe_06",
     "talos_heeltoe",
+    "talos_heeltoe_com080",
     "talos_heeltoe_075",
     "talos_fast",
     "talos_fast_hold",
+    "talos_fast_hold_com080",
     "talos_fast_5kmh",
 )
 #: the joint groups of the torque columns (``sim.torque_stats``)
