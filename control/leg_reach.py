@@ -22,12 +22,17 @@ geometry alone, without IK or simulation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from control.kernels import mean_foot_yaw, yaw_rotation
+
+if TYPE_CHECKING:
+    from models.description import FootDescription
 
 #: knee angles sampled for the stretched length (over the knee's position range)
 KNEE_SAMPLES = 721
@@ -101,3 +106,59 @@ def reach_excess(
     )
     ankles = sole_pos + np.einsum("nij,j->ni", sole_rot, geometry.ankle_in_sole)
     return np.linalg.norm(com + hips - ankles, axis=1) - geometry.length
+
+
+@dataclass(frozen=True)
+class LegReach:
+    """One leg's reach over a sampled plan.
+
+    Attributes:
+        side: "right" or "left".
+        length_m: the stretched leg's hip-to-ankle distance (m).
+        swing_max_m, swing_max_t: the largest excess while the foot is in the air (m) and
+            its time (s); None if the foot never lifts.
+        contact_max_m, contact_max_t: the same while the foot is in contact.
+        out_of_reach_s: how long the excess is > 0 (s).
+    """
+
+    side: str
+    length_m: float
+    swing_max_m: float | None
+    swing_max_t: float | None
+    contact_max_m: float | None
+    contact_max_t: float | None
+    out_of_reach_s: float
+
+
+def plan_reach(
+    model: pin.Model,
+    q_ref: np.ndarray,
+    feet: Sequence[FootDescription],
+    t: np.ndarray,
+    ref: dict[str, np.ndarray],
+) -> list[LegReach]:
+    """Each leg's reach (right, left) over a plan sampled at the evenly spaced times ``t``
+    (N,) as ``ref`` (``Plan.evaluate``'s fields ``com``, ``foot_{r,l}_pos``, ``foot_{r,l}_rot``
+    and ``contact_{r,l}``)."""
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    out = []
+    for side, foot in zip("rl", feet, strict=True):
+        geo = leg_geometry(model, q_ref, foot.leg_joints, foot.sole_frame)
+        ex = reach_excess(
+            geo, ref["com"], ref[f"foot_{side}_pos"], ref[f"foot_{side}_rot"],
+            ref["foot_r_rot"], ref["foot_l_rot"],
+        )  # fmt: skip
+        contact = np.asarray(ref[f"contact_{side}"], dtype=bool)
+        swing, stance = (_peak(ex, t, mask) for mask in (~contact, contact))
+        out.append(
+            LegReach(foot.side, geo.length, *swing, *stance, float(np.count_nonzero(ex > 0.0)) * dt)
+        )
+    return out
+
+
+def _peak(ex: np.ndarray, t: np.ndarray, mask: np.ndarray) -> tuple[float | None, float | None]:
+    """(largest ``ex`` where ``mask``, its time), (None, None) if ``mask`` is nowhere true."""
+    if not mask.any():
+        return None, None
+    k = int(np.argmax(np.where(mask, ex, -np.inf)))
+    return float(ex[k]), float(t[k])

@@ -193,6 +193,7 @@ def run_scenario(
             scenario_path=sc.path,
         )
         sim = Simulation(pl, robot, sc.sole, options, status=bar.stage if bar else None)
+        reach = leg_reach_mm(sim)  # of the plan the run starts with (replans replace it)
         if log or live_view is not None:
             from sim.log.mcap_log import McapLogger
 
@@ -227,6 +228,7 @@ def run_scenario(
             live_view.close()  # the run failed or never started: stop the server
     summary["longest_step_m"] = float(np.max(np.abs(step_lengths(sc.footsteps))))
     summary["dynamics_filter_mm"] = sim.dynamics_filter_mm
+    summary["leg_reach_mm"] = reach
     order = (
         "scenario",
         "robot",
@@ -247,6 +249,7 @@ def run_scenario(
         "weight_peak",
         "qp_failures",
         "dynamics_filter_mm",
+        "leg_reach_mm",
         "real_time_factor",
         "torque_saturation_pct",
         "torque_demand_peak",
@@ -259,6 +262,28 @@ def run_scenario(
     if logger is not None:
         logger.close(summary)  # finishes the file and stops the live view's server
     return summary
+
+
+def leg_reach_mm(sim: Simulation) -> dict[str, float | None]:
+    """The summary's ``leg_reach_mm``: the largest distance (mm) by which the plan of ``sim``
+    puts an ankle beyond its stretched leg, over both legs, while the foot is in the air
+    (``swing``) and in contact (``contact``), sampled every tick (:mod:`control.leg_reach`;
+    > 0: out of reach; None: no such phase)."""
+    from control.leg_reach import plan_reach
+    from models import reference_configuration
+
+    pl = sim.plan
+    t = np.arange(int(np.floor(pl.duration / sim.dt + 1e-9)) + 1) * sim.dt
+    legs = plan_reach(
+        sim.pin_model, reference_configuration(sim.robot, sim.pin_model), sim.robot.feet, t,
+        pl.evaluate(t),
+    )  # fmt: skip
+    out: dict[str, float | None] = {}
+    for part in ("swing", "contact"):
+        vals = [getattr(r, f"{part}_max_m") for r in legs]
+        vals = [v for v in vals if v is not None]
+        out[part] = 1000.0 * max(vals) if vals else None
+    return out
 
 
 def start_live_view(port: int, fast: bool) -> LiveView:

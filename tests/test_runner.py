@@ -46,6 +46,7 @@ SUMMARY_KEYS = (
     "weight_peak",
     "qp_failures",
     "dynamics_filter_mm",
+    "leg_reach_mm",
     "real_time_factor",
     "torque_saturation_pct",
     "torque_demand_peak",
@@ -101,6 +102,9 @@ def test_short_walk_completes_with_tracking_bounds(short_run):
     # the whole-body ZMP error of the IK's motion, one entry per replay, does not grow
     f = s["dynamics_filter_mm"]
     assert len(f) == 4 and f[-1] <= f[0]
+    # 0.2 m steps stay well within the legs' reach (control.leg_reach), in swing and in contact
+    assert set(s["leg_reach_mm"]) == {"swing", "contact"}
+    assert all(-150.0 < v < -10.0 for v in s["leg_reach_mm"].values())
 
 
 def test_bad_dynamics_filter_passes_is_a_one_line_error(tmp_path, capsys):

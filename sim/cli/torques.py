@@ -122,28 +122,20 @@ def leg_reach_report(
     sim: Simulation, robot: RobotDescription, t: np.ndarray, ref: dict[str, np.ndarray]
 ) -> list[dict[str, Any]]:
     """Per leg (right, left), from the plan sampled at times ``t`` (N,) as ``ref``
-    (``Plan.evaluate``): the
-    stretched length and the largest hip-to-ankle excess over it in swing and in contact, with
-    their times, and the time out of reach (:mod:`control.leg_reach`)."""
-    from control.leg_reach import leg_geometry, reach_excess
+    (``Plan.evaluate``): the stretched length and the largest hip-to-ankle excess over it in
+    swing and in contact, with their times, and the time out of reach (:mod:`control.leg_reach`)."""
+    from control.leg_reach import plan_reach
     from models import reference_configuration
 
     q_ref = reference_configuration(robot, sim.pin_model)
-    out = []
-    for side, foot in zip("rl", robot.feet, strict=True):
-        geo = leg_geometry(sim.pin_model, q_ref, foot.leg_joints, foot.sole_frame)
-        ex = reach_excess(
-            geo, ref["com"], ref[f"foot_{side}_pos"], ref[f"foot_{side}_rot"],
-            ref["foot_r_rot"], ref["foot_l_rot"],
-        )  # fmt: skip
-        row: dict[str, Any] = {"leg": foot.side, "length_m": geo.length}
-        for part, mask in (("swing", ~ref[f"contact_{side}"]), ("contact", ref[f"contact_{side}"])):
-            k = int(np.argmax(np.where(mask, ex, -np.inf)))
-            row[f"{part}_max_mm"] = 1000.0 * float(ex[k]) if mask.any() else None
-            row[f"{part}_max_t"] = float(t[k]) if mask.any() else None
-        row["out_of_reach_s"] = float(np.count_nonzero(ex > 0.0)) * sim.dt
-        out.append(row)
-    return out
+    mm = lambda x: None if x is None else 1000.0 * x  # noqa: E731
+    return [
+        {"leg": r.side, "length_m": r.length_m,
+         "swing_max_mm": mm(r.swing_max_m), "swing_max_t": r.swing_max_t,
+         "contact_max_mm": mm(r.contact_max_m), "contact_max_t": r.contact_max_t,
+         "out_of_reach_s": r.out_of_reach_s}
+        for r in plan_reach(sim.pin_model, q_ref, robot.feet, t, ref)
+    ]  # fmt: skip
 
 
 def format_report(rep: dict[str, Any], upper_body_rows: int = 6) -> str:
