@@ -15,10 +15,12 @@ from sim.sweep.table import ResultTable
 SWEEPS = Path(__file__).resolve().parents[1] / "scenarios" / "sweeps"
 
 
-def fake_result(walked: bool, peak: float) -> dict:
+def fake_result(walked: bool, peak: float, reach_mm: float | None = None) -> dict:
     summary = {"robot": "talos", "ended": "completed" if walked else "fell", "fell": not walked,
                "fall_time_s": None if walked else 4.25, "peak_speed_kmh": peak,
                "longest_step_m": 0.0}  # fmt: skip
+    if reach_mm is not None:
+        summary["leg_reach_mm"] = {"swing": reach_mm, "contact": reach_mm - 30.0}
     return {"status": "completed" if walked else "fell", "reason": "" if walked else "tilt",
             "wall_s": 30.0, "setup_s": 2.0, "log": None, "summary": summary}  # fmt: skip
 
@@ -29,17 +31,23 @@ def test_reach_section_from_known_rows(tmp_path):
     shutil.copy(SWEEPS / "reach_talos.toml", sweeps)
     sweep = load_sweep(sweeps / "reach_talos.toml")
     table = ResultTable(tmp_path / "docs" / "results" / "reach_talos.csv", sweep)
-    # flat contact walks up to 0.45 m, heel-to-toe up to 0.70 m; peak = 6 x held step (km/h)
+    # flat contact walks up to 0.45 m, heel-to-toe up to 0.70 m; peak = 6 x held step (km/h);
+    # the plans' reach excess 200 x (held step - 0.6) mm, flat-contact plans 15 mm more
     for run in sweep.runs:
         o = dict(run.overrides)
         held = max(o["walk.step_lengths"])
         flat = o["planner.l_flat"] == 2.0
         walked = held <= (0.45 if flat else 0.70) + 1e-9
-        table.add(run.index, fake_result(walked, 6.0 * held))
+        reach = 200.0 * (held - 0.6) + (15.0 if flat else 0.0)
+        table.add(run.index, fake_result(walked, 6.0 * held, reach))
     doc = write_report(sweeps, tmp_path / "docs", only=("reach_talos",)).read_text()
-    assert "| 0.45 | walks, 2.70 km/h | walks, 2.70 km/h |" in doc
-    assert "| 0.50 | falls at 4.25 s | walks, 3.00 km/h |" in doc
-    assert "| 0.75 | falls at 4.25 s | falls at 4.25 s |" in doc
+    assert "| 0.45 | walks, 2.70 km/h; reach -15 mm | walks, 2.70 km/h; reach -30 mm |" in doc
+    assert "| 0.50 | falls at 4.25 s; reach -5 mm | walks, 3.00 km/h; reach -20 mm |" in doc
+    assert "| 0.75 | falls at 4.25 s; reach +45 mm | falls at 4.25 s; reach +30 mm |" in doc
+    assert (
+        "flat contact plans leave the legs' reach from 0.55 m on; heel-to-toe plans leave the "
+        "legs' reach from 0.65 m on." in doc
+    )
     assert (
         "flat contact walks held steps up to 0.45 m (peak 2.70 km/h), first fails at 0.50 m" in doc
     )

@@ -123,6 +123,10 @@ def held_length(row: dict[str, Any]) -> float:
 
 
 # ------------------------------------------------------------------------------ 1, 5: reach
+#: the sweep row's column of the summary's ``leg_reach_mm.swing`` (absent in older rows)
+REACH_SWING = "leg_reach_mm.swing"
+
+
 def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Section:
     """Longest held step and peak speed per gait; ``paper``: (flat failed at, heel-to-toe
     reached, its top speed km/h) when the paper has numbers for this robot."""
@@ -144,10 +148,14 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
             hit = by_gait[g].get(L)
             if hit is None:
                 cells.append("-")
-            elif hit["status"] == "completed":
-                cells.append(f"walks, {hit['peak_speed_kmh']:.2f} km/h")
+                continue
+            if hit["status"] == "completed":
+                cell = f"walks, {hit['peak_speed_kmh']:.2f} km/h"
             else:
-                cells.append(outcome(hit))
+                cell = outcome(hit)
+            if hit.get(REACH_SWING) is not None:
+                cell += f"; reach {hit[REACH_SWING]:+.0f} mm"
+            cells.append(cell)
         body.append(cells)
     best: dict[str, tuple[float | None, float | None, float | None]] = {}
     for g in gaits:
@@ -194,6 +202,23 @@ def analyse_reach(ctx: Context, paper: tuple[float, float, float] | None) -> Sec
             f" A fall by base height is the base below {fraction:g} of its standing height "
             f"(sim.runner.FallCriteria): {fraction * standing:.2f} m for {robot}, whose base "
             f"stands {standing:.2f} m above its soles in its reference posture."
+        )
+    reach = {
+        g: [L for L, r in sorted(by_gait[g].items()) if (r.get(REACH_SWING) or -1.0) > 0.0]
+        for g in gaits
+    }
+    if any(r.get(REACH_SWING) is not None for r in ctx.rows):
+        diff += (
+            ' "reach": how far the plan puts a swinging foot\'s ankle beyond the stretched '
+            "leg, the largest over the walk (the summary's leg_reach_mm.swing; > 0: out of "
+            "reach): "
+            + "; ".join(
+                f"{g} plans leave the legs' reach from {reach[g][0]:.2f} m on"
+                if reach[g]
+                else f"{g} plans stay within the legs' reach"
+                for g in gaits
+            )
+            + "."
         )
     if len(gaits) == 2 and best["flat contact"][0] is not None and best["heel-to-toe"][0]:
         gain = best["heel-to-toe"][0] - best["flat contact"][0]
