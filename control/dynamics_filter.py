@@ -19,7 +19,12 @@ solution of which is the two-sided convolution
 
     dc(t) = -(omega / 2) * integral exp(-omega |t - s|) e(s) ds.
 
-Iterating (replay with the corrected CoM, re-measure, add) converges in a few passes. Only the
+Iterating (replay with the corrected CoM, re-measure, add) converges in a few passes where the
+plan is within the robot's reach; where it is not (steps of 0.7-0.8 m at TALOS's CoM 0.86 m,
+``control.leg_reach``) the IK's replay is no longer smooth in the plan and the passes can
+diverge. A filter whose last replay errs more than the uncorrected plan's has diverged: it
+returns the pass of the smallest error instead (the uncorrected plan when that is the first).
+Only the
 horizontal CoM changes; the ZMP, the per-foot ZMPs and weights and the feet stay as planned,
 so the ZMP that the controller tracks is still the planner's. This is the dynamics-filter idea
 of Kajita et al. / Takenaka et al., in the offline form the continuous-time plan allows.
@@ -176,7 +181,9 @@ def filter_plan(
     Returns:
         (the plan with a ``planner.plan.ComOffset``, or ``plan`` itself when
         ``params.iterations`` is 0; list of the smoothed multibody ZMP error RMS (m) of each
-        replay: before any correction first, after the last correction last).
+        replay: before any correction first, after the last correction last). When the last
+        error exceeds the first (the passes diverged), the plan returned is the one of the
+        smallest error.
     """
     p = params or DynamicsFilterParams()
     rms: list[float] = []
@@ -188,14 +195,18 @@ def filter_plan(
     dc = np.zeros((n, 3))
     width = max(int(round(p.smooth_s / dt)), 1)
     current = plan
+    passes = []
     for it in range(p.iterations + 1):
         res = replay(make_ik(), current, dt, p.ik_converge_iterations)
         e = uniform_filter1d(res.error, width, axis=0, mode="nearest")
         rms.append(float(np.sqrt(np.mean(np.sum(e**2, axis=1)))))
+        passes.append(current)
         if it == p.iterations:
             break
         dc[:, :2] -= lipm_offset(e, omega, dt)
         dc_vel = np.asarray(np.gradient(dc, dt, axis=0))
         dc_acc = np.asarray(np.gradient(dc_vel, dt, axis=0))
         current = plan.with_com_offset(ComOffset(dt, dc.copy(), dc_vel, dc_acc))
+    if rms[-1] > rms[0]:  # diverged: the pass of the smallest error
+        current = passes[int(np.argmin(rms))]
     return current, rms

@@ -165,3 +165,31 @@ def test_filter_brings_the_whole_body_zmp_to_the_plan(talos):
     np.testing.assert_array_equal(s0.zmp_r, s1.zmp_r)
     np.testing.assert_array_equal(s0.foot_l_pos, s1.foot_l_pos)
     assert s0.w_r == s1.w_r and s0.com[2] == s1.com[2]
+
+
+def test_a_diverging_filter_keeps_its_best_pass(talos):
+    """0.8 m steps at TALOS's CoM 0.86 m (beyond the legs' reach) make the passes diverge:
+    the last replay errs more than the uncorrected plan's. The plan returned is then the pass
+    of the smallest error, which a fresh replay of it confirms."""
+    import re
+
+    from planner.scenario import parse_scenario
+
+    robot, model = talos
+    text = (ROOT / "scenarios" / "talos_paper_timing.toml").read_text()
+    text = re.sub(r"(?m)^step_lengths = .*$", "step_lengths = [0.5, 0.8, 0.8, 0.4, 0.0]", text)
+    pl = make_plan(parse_scenario(text, "long.toml"))
+    q0 = models.reference_configuration(robot, model)
+    cp = ControllerParams()
+
+    def make_ik():
+        return robot_ik(model, robot, q0, 1e-3, cp)
+
+    params = DynamicsFilterParams(iterations=3)
+    filtered, rms = filter_plan(pl, make_ik, params)
+    assert rms[-1] > rms[0]  # the case this test is about
+    res = replay(make_ik(), filtered, 1e-3, params.ik_converge_iterations)
+    width = int(round(params.smooth_s / 1e-3))
+    e = uniform_filter1d(res.error, width, axis=0, mode="nearest")
+    again = float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+    assert again == pytest.approx(min(rms), rel=1e-9)
