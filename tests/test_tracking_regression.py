@@ -36,6 +36,10 @@ foot; in the flat walks the plan's pitch is 0 and the measured pitch stays withi
 The summary's tracking figures are also recomputed here from the per-tick records, per foot and
 pooled, RMS and peak, for the three scenarios that tests/test_runner.py and
 tests/test_mcap_log.py do not already recompute (they cover talos_short).
+
+One longer walk, talos_heeltoe_com080 (0.7 m heel-to-toe steps within the legs' reach, arms
+held near their posture), bounds the torque figures of a walk whose arms stay within their
+motors.
 """
 
 from __future__ import annotations
@@ -305,3 +309,29 @@ def test_heel_to_toe_torques_within_bounds(walks):
     assert np.all(np.abs(applied) <= limit + 1e-9)
     at_limit = np.any(np.abs(applied[:, arms]) >= limit[arms] * (1.0 - 1e-9), axis=1)
     assert 100.0 * at_limit.mean() == pytest.approx(s["torque_saturation_pct"]["arms"], abs=1e-9)
+
+
+#: talos_heeltoe_com080's figures (legs / torso / arms), measured 2.82 / 0.13 / 0.80 % of the
+#: ticks at a limit and ZMP RMS 8.04 mm; bounds x 1.3, or + 0.5 % and + 2 mm where larger
+COM080_SATURATION_PCT = {"legs": 3.67, "torso": 0.63, "arms": 1.30}
+COM080_ZMP_RMS_MM = 10.45
+
+
+def test_a_walk_within_the_legs_reach_keeps_its_arms_within_their_motors():
+    """talos_heeltoe's 0.7 m heel-to-toe steps at CoM 0.80 m (within the legs' reach, the
+    summary's leg_reach_mm) with the arms held near their posture and the ID QP's torques
+    bounded at the motor limits: the arms are at a limit in about 1 % of the ticks (a quarter
+    of them at CoM 0.86 m, the README's walks table), no torque the QP asks for exceeds a
+    limit, the drive's clip never acts, and the walk tracks."""
+    import scenarios
+    from sim.run import run_scenario
+
+    s = run_scenario(str(scenarios.path("talos_heeltoe_com080")), progress=False)
+    print(f"\n{s['torque_saturation_pct']} {s['torque_demand_peak']} {s['zmp_rms_mm']}")
+    assert s["ended"] == "completed" and s["qp_failures"] == 0
+    assert s["leg_reach_mm"]["swing"] < 15.0 and s["leg_reach_mm"]["contact"] < 0.0
+    for g, bound in COM080_SATURATION_PCT.items():
+        assert s["torque_saturation_pct"][g] < bound, g
+        assert s["torque_demand_peak"][g] <= 1.0 + 1e-6, g
+        assert s["torque_clip_pct"][g] == 0.0, g
+    assert s["zmp_rms_mm"]["all"] < COM080_ZMP_RMS_MM
