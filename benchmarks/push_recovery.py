@@ -25,8 +25,9 @@ that single support, 0.1 s long: all of it).
 ``sim.replan.ReplanSchedule``) in every case, to compare settings. Prints one row per walk,
 direction and timing: survived (``ok``) or the time of the fall, per
 impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
-``--trace`` walks one case in this process and prints, tick by tick, what its replans did and
-where the feet met or left the ground against the plan (:func:`trace_case`).
+``--trace`` walks one case in this process and prints, tick by tick, what its replans did
+(with how far each new plan puts an ankle beyond its stretched leg, :mod:`control.leg_reach`)
+and where the feet met or left the ground against the plan (:func:`trace_case`).
 ``--capture`` prints, without walking, how far the pendulum's DCM gets beyond the stance
 sole's outer edge after a lateral push towards that foot, at best (:func:`capture_bounds`).
 Each run is one process of the pool (``--jobs``, niced by 10).
@@ -121,6 +122,30 @@ def _mm(v) -> str:
     return "(" + ", ".join(f"{1e3 * x:+.0f}" for x in v) + ") mm"
 
 
+def plan_reach_text(sim, t: float) -> str:
+    """How far the simulation's plan, from time ``t`` on, puts an ankle beyond its stretched
+    leg (:func:`control.leg_reach.plan_reach`), largest in swing and in contact, in mm."""
+    import numpy as np
+
+    from control.leg_reach import plan_reach
+    from models import reference_configuration
+
+    pl = sim.plan
+    ts = np.arange(t, pl.duration, sim.dt)
+    if ts.size < 2:
+        return "reach: plan ended"
+    legs = plan_reach(
+        sim.pin_model, reference_configuration(sim.robot, sim.pin_model), sim.robot.feet, ts,
+        pl.evaluate(ts),
+    )  # fmt: skip
+    worst = {}
+    for part in ("swing", "contact"):
+        vals = [getattr(r, f"{part}_max_m") for r in legs]
+        vals = [v for v in vals if v is not None]
+        worst[part] = f"{1e3 * max(vals):+.0f}" if vals else "-"
+    return f"reach from now on: swing {worst['swing']} mm, contact {worst['contact']} mm"
+
+
 def trace_case(case: dict) -> None:
     """Walk one case tick by tick and print what its replans and its feet did: each replan
     (reason, the filtered DCM and CoM errors it was given before the deadbands, the
@@ -171,7 +196,7 @@ def trace_case(case: dict) -> None:
                 print(
                     f"{t:7.3f} replan ({why}): DCM error {_mm(dcm)}, CoM error {_mm(com)}, "
                     f"shift {_mm(motion.shift[:2])}, turn {np.degrees(motion.yaw):+.1f} deg; "
-                    f"footsteps moved: {', '.join(moves) or 'none'}"
+                    f"footsteps moved: {', '.join(moves) or 'none'}; {plan_reach_text(sim, t)}"
                 )
         ref = rec.ref
         for i, side in enumerate(("r", "l")):
