@@ -13,11 +13,12 @@ with c the plan's CoM, p_sole and R_sole the plan's sole pose, R_yaw the rotatio
 the feet's mean yaw (the IK's base reference is upright at that yaw), h the hip centre's offset
 from the CoM and a the ankle centre in the sole frame, both at the reference posture, and L
 the largest hip-to-ankle distance over the knee's range. The hip centre is the origin of the
-last hip joint (the joint before the knee), the ankle centre the origin of the first ankle
-joint. The estimate holds the hip at its standing offset from the CoM, so it does not see the
-CoM move within the body as the swing leg swings (a forward swing moves the CoM ahead of the
-hips, which makes the swing leg's true excess larger); it belongs to the plan and the robot's
-geometry alone, without IK or simulation.
+hip's pitch joint (of the three hip joints, the one whose axis is nearest the lateral axis at
+the reference posture: all three meet at one point on TALOS, the G1's are apart), the ankle
+centre the origin of the first ankle joint. The estimate holds the hip at its standing offset
+from the CoM, so it does not see the CoM move within the body as the swing leg swings (a
+forward swing moves the CoM ahead of the hips, which makes the swing leg's true excess
+larger); it belongs to the plan and the robot's geometry alone, without IK or simulation.
 """
 
 from __future__ import annotations
@@ -69,10 +70,11 @@ def leg_geometry(
     for n, j in zip(leg_joints, ids, strict=True):
         if j >= model.njoints:
             raise ValueError(f"leg_reach: joint {n!r} is not in the Pinocchio model")
-    hip, knee, ankle = ids[2], ids[3], ids[4]
+    knee, ankle = ids[3], ids[4]
     q = np.asarray(q_ref, dtype=float).copy()
     com = pin.centerOfMass(model, data, q)
     pin.framesForwardKinematics(model, data, q)
+    hip = max(ids[:3], key=lambda j: abs(_world_axis(model, data, q, j)[1]))
     sole = data.oMf[model.getFrameId(sole_frame)]
     hip_from_com = data.oMi[hip].translation - com
     ankle_in_sole = sole.actInv(data.oMi[ankle].translation)
@@ -162,3 +164,10 @@ def _peak(ex: np.ndarray, t: np.ndarray, mask: np.ndarray) -> tuple[float | None
         return None, None
     k = int(np.argmax(np.where(mask, ex, -np.inf)))
     return float(ex[k]), float(t[k])
+
+
+def _world_axis(model: pin.Model, data: pin.Data, q: np.ndarray, joint: int) -> np.ndarray:
+    """(3,) the rotation axis of revolute ``joint`` in the world at configuration ``q``."""
+    pin.computeJointJacobians(model, data, q)
+    local = pin.getJointJacobian(model, data, joint, pin.LOCAL)[3:, model.joints[joint].idx_v]
+    return data.oMi[joint].rotation @ local

@@ -96,3 +96,32 @@ def test_a_leg_needs_six_joints(talos):
     robot, model, q_ref = talos
     with pytest.raises(ValueError, match="6 joints"):
         leg_geometry(model, q_ref, robot.feet[0].leg_joints[:5], robot.feet[0].sole_frame)
+
+
+def test_the_hip_centre_is_the_hip_pitch_joint():
+    """The G1's three hip joints are apart (pitch, roll, yaw down the thigh): the hip centre is
+    its hip pitch joint's origin, the stretched length is measured from there, and its flat
+    0.2 m walk stays within reach."""
+    robot = models.get_robot("g1")
+    model = models.build_pinocchio(robot)
+    q_ref = models.reference_configuration(robot, model)
+    data = model.createData()
+    com = pin.centerOfMass(model, data, q_ref)
+    for foot in robot.feet:
+        geo = leg_geometry(model, q_ref, foot.leg_joints, foot.sole_frame)
+        pitch = next(n for n in foot.leg_joints if n.endswith("hip_pitch_joint"))
+        (hip,) = _centres(model, q_ref, (pitch,))
+        np.testing.assert_allclose(com + geo.hip_from_com, hip, atol=1e-12)
+        (ankle,) = _centres(model, q_ref, (foot.leg_joints[4],))
+        assert geo.length > np.linalg.norm(ankle - hip)  # the standing knee is bent
+        q = q_ref.copy()
+        q[model.joints[model.getJointId(foot.leg_joints[3])].idx_q] = geo.knee_at_length
+        hip_s, ankle_s = _centres(model, q, (pitch, foot.leg_joints[4]))
+        assert geo.length == pytest.approx(np.linalg.norm(ankle_s - hip_s), abs=1e-12)
+    pl = make_plan(load_scenario(ROOT / "scenarios" / "sweeps" / "bases" / "g1_flat.toml"))
+    arr = pl.evaluate(np.arange(0.0, pl.duration, 5e-3))
+    for side, foot in zip("rl", robot.feet, strict=True):
+        geo = leg_geometry(model, q_ref, foot.leg_joints, foot.sole_frame)
+        ex = reach_excess(geo, arr["com"], arr[f"foot_{side}_pos"], arr[f"foot_{side}_rot"],
+                          arr["foot_r_rot"], arr["foot_l_rot"])  # fmt: skip
+        assert ex.max() < 0.0
