@@ -555,6 +555,8 @@ def test_info_prints_scenario_outcome_tracking_and_channels(capsys):
     assert f"duration   {summary['duration_s']:.3f} s simulated" in out
     assert f"ZMP RMS {summary['zmp_rms_mm']['all']:.1f} mm" in out
     assert f"mean {summary['mean_speed_kmh']:.2f} km/h" in out
+    reach = summary["leg_reach_mm"]
+    assert f"in swing {reach['swing']:.1f} mm, in contact {reach['contact']:.1f} mm" in out
     assert "(recomputed" not in out
     for c in channels(path):
         line = next(ln for ln in out.splitlines() if ln.strip().startswith(c.topic + " "))

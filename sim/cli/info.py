@@ -112,6 +112,13 @@ def describe(path: str | Path) -> list[str]:
             f"weight RMS {_fmt(fig.get('weight_rms'), '', 3)}, "
             f"peak {_fmt(fig.get('weight_peak'), '', 3)}{note}"
         )
+    reach = s.get("leg_reach_mm") or {}
+    if reach:
+        swing, contact = (_fmt(reach.get(k), " mm", 1) for k in ("swing", "contact"))
+        lines.append(
+            f"leg reach  the plan's ankles beyond the stretched legs: in swing {swing}, "
+            f"in contact {contact} (> 0: out of reach)"
+        )
     if n:
         st = ts["qp_solve_time_s"] * 1e6
         lines.append(
