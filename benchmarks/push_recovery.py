@@ -124,25 +124,10 @@ def _mm(v) -> str:
 
 def plan_reach_text(sim, t: float) -> str:
     """How far the simulation's plan, from time ``t`` on, puts an ankle beyond its stretched
-    leg (:func:`control.leg_reach.plan_reach`), largest in swing and in contact, in mm."""
-    import numpy as np
+    leg (:func:`sim.run.leg_reach_mm`), largest in swing and in contact, in mm."""
+    from sim.run import leg_reach_mm
 
-    from control.leg_reach import plan_reach
-    from models import reference_configuration
-
-    pl = sim.plan
-    ts = np.arange(t, pl.duration, sim.dt)
-    if ts.size < 2:
-        return "reach: plan ended"
-    legs = plan_reach(
-        sim.pin_model, reference_configuration(sim.robot, sim.pin_model), sim.robot.feet, ts,
-        pl.evaluate(ts),
-    )  # fmt: skip
-    worst = {}
-    for part in ("swing", "contact"):
-        vals = [getattr(r, f"{part}_max_m") for r in legs]
-        vals = [v for v in vals if v is not None]
-        worst[part] = f"{1e3 * max(vals):+.0f}" if vals else "-"
+    worst = {k: "-" if v is None else f"{v:+.0f}" for k, v in leg_reach_mm(sim, t).items()}
     return f"reach from now on: swing {worst['swing']} mm, contact {worst['contact']} mm"
 
 

@@ -73,8 +73,9 @@ def leg_geometry(
     knee, ankle = ids[3], ids[4]
     q = np.asarray(q_ref, dtype=float).copy()
     com = pin.centerOfMass(model, data, q)
-    pin.framesForwardKinematics(model, data, q)
-    hip = max(ids[:3], key=lambda j: abs(_world_axis(model, data, q, j)[1]))
+    pin.computeJointJacobians(model, data, q)  # and the joints' placements
+    pin.updateFramePlacements(model, data)
+    hip = max(ids[:3], key=lambda j: abs(_world_axis(model, data, j)[1]))
     sole = data.oMf[model.getFrameId(sole_frame)]
     hip_from_com = data.oMi[hip].translation - com
     ankle_in_sole = sole.actInv(data.oMi[ankle].translation)
@@ -166,8 +167,8 @@ def _peak(ex: np.ndarray, t: np.ndarray, mask: np.ndarray) -> tuple[float | None
     return float(ex[k]), float(t[k])
 
 
-def _world_axis(model: pin.Model, data: pin.Data, q: np.ndarray, joint: int) -> np.ndarray:
-    """(3,) the rotation axis of revolute ``joint`` in the world at configuration ``q``."""
-    pin.computeJointJacobians(model, data, q)
+def _world_axis(model: pin.Model, data: pin.Data, joint: int) -> np.ndarray:
+    """(3,) the rotation axis of revolute ``joint`` in the world, from the joint Jacobians in
+    ``data`` (``pinocchio.computeJointJacobians``)."""
     local = pin.getJointJacobian(model, data, joint, pin.LOCAL)[3:, model.joints[joint].idx_v]
     return data.oMi[joint].rotation @ local

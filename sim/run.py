@@ -264,21 +264,24 @@ def run_scenario(
     return summary
 
 
-def leg_reach_mm(sim: Simulation) -> dict[str, float | None]:
+def leg_reach_mm(sim: Simulation, t_from: float = 0.0) -> dict[str, float | None]:
     """The summary's ``leg_reach_mm``: the largest distance (mm) by which the plan of ``sim``
     puts an ankle beyond its stretched leg, over both legs, while the foot is in the air
-    (``swing``) and in contact (``contact``), sampled every tick (:mod:`control.leg_reach`;
-    > 0: out of reach; None: no such phase)."""
+    (``swing``) and in contact (``contact``), sampled every tick from ``t_from`` (s) to the
+    plan's end (:mod:`control.leg_reach`; > 0: out of reach; None: no such phase, or less
+    than two ticks left)."""
     from control.leg_reach import plan_reach
     from models import reference_configuration
 
     pl = sim.plan
-    t = np.arange(int(np.floor(pl.duration / sim.dt + 1e-9)) + 1) * sim.dt
+    t = t_from + np.arange(int(np.floor((pl.duration - t_from) / sim.dt + 1e-9)) + 1) * sim.dt
+    out: dict[str, float | None] = {"swing": None, "contact": None}
+    if t.size < 2:
+        return out
     legs = plan_reach(
         sim.pin_model, reference_configuration(sim.robot, sim.pin_model), sim.robot.feet, t,
         pl.evaluate(t),
     )  # fmt: skip
-    out: dict[str, float | None] = {}
     for part in ("swing", "contact"):
         vals = [getattr(r, f"{part}_max_m") for r in legs]
         vals = [v for v in vals if v is not None]
