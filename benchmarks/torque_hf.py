@@ -8,10 +8,13 @@ and prints per joint group (legs, torso, arms):
 - the share of that high-frequency energy in the ticks in which some arm joint applies its
   motor limit, beside the share of ticks those are;
 - the same for the ticks within 40 ms after a foot's measured touchdown;
+- the same for the ticks in which the IK's joint bounds (velocity, position, acceleration
+  limits) change the velocity it commands (the log's ``ik_bounded``; "n/a" in logs without
+  it);
 - how the energy above 20 Hz divides into the bands 20-40, 40-80, 80-160 and above 160 Hz.
 
     python -W ignore benchmarks/torque_hf.py [NAME_OR_LOG ...]   (default: talos_heeltoe
-        talos_fast_hold; a NAME is run first, as heeltoe run --log does)
+        talos_fast_hold; a NAME or a scenario file is run first, as heeltoe run --log does)
 """
 
 from __future__ import annotations
@@ -40,13 +43,14 @@ BANDS_HZ = ((20.0, 40.0), (40.0, 80.0), (80.0, 160.0), (160.0, np.inf))
 
 
 def load(name: str, tmp: Path):
-    """The log of ``name``: an MCAP file as it is, else the shipped scenario run now."""
+    """The log of ``name``: an MCAP file as it is, else the scenario (a shipped name or a
+    file, as ``heeltoe run`` takes it) run now."""
     if name.endswith(".mcap"):
         return read_log(name)
     from sim.run import run_scenario
 
-    path = tmp / f"{name}.mcap"
-    run_scenario(str(scenarios.path(name)), log=str(path), progress=False)
+    path = tmp / f"{Path(name).stem}.mcap"
+    run_scenario(scenarios.resolve(name), log=str(path), progress=False)
     return read_log(path)
 
 
@@ -66,22 +70,29 @@ def report(name: str, log) -> None:
         contact = ts[f"contact_{side}_meas"][keep].astype(bool)
         for k in np.flatnonzero(contact[1:] & ~contact[:-1]) + 1:
             after[k : k + span] = True
+    bounded = ts["ik_bounded"][keep].astype(bool) if "ik_bounded" in ts else None
     window = f"{1e3 * AFTER_TOUCHDOWN_S:.0f} ms after a touchdown"
+    ik = "" if bounded is None else f", the IK at a bound in {bounded.mean():.0%}"
     print(f"{name}: {tau.shape[0]} ticks; an arm joint at its limit in {arm_at_limit.mean():.0%}"
-          f" of them, {window} in {after.mean():.0%}")  # fmt: skip
+          f" of them, {window} in {after.mean():.0%}{ik}")  # fmt: skip
     bands = " | ".join(
         f"{lo:g}-{hi:g} Hz" if np.isfinite(hi) else f"> {lo:g} Hz" for lo, hi in BANDS_HZ
     )
     print(f"| group | variance above {HF_CUT_HZ:g} Hz | of it with an arm at its limit | "
-          f"after a touchdown | {bands} |")  # fmt: skip
-    print("| --- | --- | --- | --- |" + " --- |" * len(BANDS_HZ))
+          f"after a touchdown | with the IK at a bound | {bands} |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- |" + " --- |" * len(BANDS_HZ))
     for group, cols in columns.items():
         hf = hf_share(tau, dt, cols)
         shares = [band_share(tau, dt, cols, lo, hi) / hf if hf > 0 else 0.0 for lo, hi in BANDS_HZ]
         print(
             f"| {group} | {100 * hf:.1f} % "
             f"| {100 * hf_energy_share(tau, dt, cols, arm_at_limit):.0f} % "
-            f"| {100 * hf_energy_share(tau, dt, cols, after):.0f} % | "
+            f"| {100 * hf_energy_share(tau, dt, cols, after):.0f} % "
+            + (
+                "| n/a | "
+                if bounded is None
+                else f"| {100 * hf_energy_share(tau, dt, cols, bounded):.0f} % | "
+            )
             + " | ".join(f"{100 * s:.0f} %" for s in shares)
             + " |"
         )

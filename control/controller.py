@@ -179,6 +179,7 @@ class ControlOutput:
     qp_status: str
     qp_solve_time_s: float
     stage_times_s: tuple[float, float, float, float]  # ik, dynamics terms, qp, pd
+    ik_bounded: bool = False  # the IK's bounds changed its velocity (WholeBodyIk.bounded)
 
 
 @njit(cache=True)
@@ -505,6 +506,7 @@ class WholeBodyController:
             qp_status=res.status,
             qp_solve_time_s=res.solve_time_s,
             stage_times_s=(t1 - t_ik, t2 - t1 + t_ik - t0, t3 - t2, t4 - t3),
+            ik_bounded=self.ik.bounded,
         )
 
     def _measure(self, q: np.ndarray, v: np.ndarray) -> _Measured:

@@ -137,6 +137,10 @@ class WholeBodyIk:
         self._h_diag = np.full(nv, p.w_damp)
         self._h_diag[6:] += w_post
         self.limit_hits = 0
+        #: whether the last solve's bounds changed its velocity by more than 1e-3 rad/s (it
+        #: was solved again as a box QP: a joint at its velocity, position or acceleration
+        #: bound, the other joints re-optimised around it)
+        self.bounded = False
         self.locked = np.array([model.joints[model.getJointId(n)].idx_v for n in locked], int)
         if self.locked.size:
             self.v_max[self.locked] = 0.0
@@ -273,12 +277,14 @@ class WholeBodyIk:
             v,
         )
         ub, lb = self._bounds
+        self.bounded = False
         if violation == np.inf:  # H not positive definite (cannot happen with w_damp > 0)
             v = np.linalg.lstsq(self._hessian(), self._g, rcond=None)[0]
             violation = max(float((v - ub).max()), float((lb - v).max()))
             np.clip(v, lb, ub, out=v)
         if violation > 1e-3:  # rad/s; smaller excursions are simply clipped (by ik_velocity)
             self.limit_hits += 1
+            self.bounded = True
             vb = solve_box_qp(self._hessian(), -self._g, lb.copy(), ub.copy())
             if vb is not None:
                 return vb

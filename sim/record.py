@@ -54,6 +54,8 @@ class TickRecord:
         push_force: (3,) the push acting during this tick (N, world; the sum of the pushes
             of ``[[disturbances]]`` / ``--push``), zeros when none.
         push_point: (3,) where it acts: the pushed body's origin (m, world), zeros when none.
+        ik_bounded: whether the IK's joint bounds (velocity, position, acceleration limits)
+            changed the velocity it commands at this tick (``control.ik.WholeBodyIk.bounded``).
     """
 
     t: float
@@ -83,3 +85,4 @@ class TickRecord:
     qp_solve_time_s: float
     push_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     push_point: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ik_bounded: bool = False

@@ -387,6 +387,7 @@ class Simulation:
             qp_solve_time_s=out.qp_solve_time_s,
             push_force=self.pushes.force.copy(),
             push_point=self.pushes.point.copy(),
+            ik_bounded=out.ik_bounded,
         )
         if self.options.records:
             self.records.append(rec)

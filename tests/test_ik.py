@@ -125,6 +125,40 @@ def test_ik_acceleration_limit_bounds_the_arms(talos):
     assert err < 1e-3, f"tracking error {err * 1e3:.2f} mm"
 
 
+def test_bounded_marks_the_ticks_whose_bounds_change_the_velocity(talos):
+    """``WholeBodyIk.bounded`` (logged as ``ik_bounded``): with the arms limited to 20 rad/s^2
+    some ticks are bounded, and in each of them an arm joint's velocity changed by exactly its
+    a_max dt (read off the returned velocities); the slow flat walk with no acceleration limit
+    has no bounded tick and no joint at its velocity limit."""
+    robot, model, q0 = talos
+    feet = tuple(f.sole_frame for f in robot.feet)
+    locked = tuple(n for n in model.names[2:] if n.startswith(LOCKED))
+    arms = np.array([n in robot.arms for n in model.names[2:]])
+    a_max = 20.0
+    vmax = model.velocityLimit[6:]
+    for scenario, acc in (
+        (parse_scenario(HEELTOE, "heeltoe-test"), np.where(arms, a_max, np.inf)),
+        (load_scenario(ROOT / "scenarios" / "talos_short.toml"), None),
+    ):
+        pl = make_plan(scenario)
+        ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, locked=locked, acc_limit=acc)
+        ik.reset(q0)
+        ik.converge(pl.sample(0.0), 300)
+        v_prev, flagged, at_velocity_limit = ik.v[6:].copy(), 0, 0
+        for k in range(1, int(pl.duration / 1e-3) + 1):
+            _, v, _ = ik.step(pl.sample(k * 1e-3))
+            change = np.abs(v[6:] - v_prev)[arms]
+            at_velocity_limit += int(np.any(np.abs(v[6:]) >= vmax * (1.0 - 1e-9)))
+            if ik.bounded:
+                flagged += 1
+                assert change.max() >= a_max * 1e-3 * (1.0 - 1e-6), k
+            v_prev = v[6:].copy()
+        if acc is None:
+            assert flagged == 0 and at_velocity_limit == 0
+        else:
+            assert flagged > 0
+
+
 def test_move_takes_the_configuration_with_a_moved_reference(talos):
     """A reference moved rigidly (turned by 0.12 rad about a point and translated), and the
     IK moved by the same: the joint targets and the velocity (the base's in its own frame)

@@ -219,6 +219,7 @@ def test_time_series_equal_the_records(standing):
         same(joints[key], [getattr(r, key) for r in recs])
     same(joints["qp_solve_time_s"], [r.qp_solve_time_s for r in recs])
     assert joints["qp_status"].tolist() == [r.qp_status for r in recs]
+    assert joints["ik_bounded"].tolist() == [r.ik_bounded for r in recs]
     assert log.joint_names == run.joint_names
     # the standing robot really carries its weight on both feet
     assert np.all(contact["contact_r_meas"]) and np.all(contact["contact_l_meas"])

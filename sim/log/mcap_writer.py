@@ -123,6 +123,7 @@ def _joint_fields(n_joints: int) -> list[Field]:
         Field("tau_applied", n_joints, unit="N m"),
         Field("qp_status", kind="e", choices=QP_STATUSES),
         Field("qp_solve_time_s", unit="s"),
+        Field("ik_bounded", kind="b"),
     ]
 
 
@@ -179,7 +180,7 @@ def record_row(rec: TickRecord) -> np.ndarray:
             rec.qd,
             rec.tau_des,
             rec.tau_applied,
-            (_QP_CODE[rec.qp_status], rec.qp_solve_time_s),
+            (_QP_CODE[rec.qp_status], rec.qp_solve_time_s, rec.ik_bounded),
             rec.push_force,
             rec.push_point,
         ),
