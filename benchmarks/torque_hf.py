@@ -70,7 +70,7 @@ def report(name: str, log) -> None:
         contact = ts[f"contact_{side}_meas"][keep].astype(bool)
         for k in np.flatnonzero(contact[1:] & ~contact[:-1]) + 1:
             after[k : k + span] = True
-    bounded = ts["ik_bounded"][keep].astype(bool) if "ik_bounded" in ts else None
+    bounded = None if "ik_bounded" in log.absent else ts["ik_bounded"][keep].astype(bool)
     window = f"{1e3 * AFTER_TOUCHDOWN_S:.0f} ms after a touchdown"
     ik = "" if bounded is None else f", the IK at a bound in {bounded.mean():.0%}"
     print(f"{name}: {tau.shape[0]} ticks; an arm joint at its limit in {arm_at_limit.mean():.0%}"

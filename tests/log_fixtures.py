@@ -237,7 +237,7 @@ def stand_old_format(path: str | Path, n_ticks: int, rate_hz: float = 100.0) -> 
     out = StandingRun(joint_names=list(JointMap(m, pm).joint_names), mj_model=m)
     names = body_names(m)
     old_fields = [f for f in ts_fields(len(out.joint_names))[TS_TOPIC] if f.key not in ADDED_FIELDS]
-    fmt = _TopicFormatter(old_fields, 0)  # the push fields come last in the row
+    fmt = _TopicFormatter(old_fields, 0)  # the added fields come last in the row
     kd = mujoco.MjData(m)
     run = {
         "joint_names": out.joint_names,

@@ -558,6 +558,15 @@ def test_info_prints_scenario_outcome_tracking_and_channels(capsys):
     assert f"mean {summary['mean_speed_kmh']:.2f} km/h" in out
     reach = summary["leg_reach_mm"]
     assert f"in swing {reach['swing']:.1f} mm, in contact {reach['contact']:.1f} mm" in out
+    sat, hf = summary["torque_saturation_pct"], summary["torque_hf_share"]
+    ts = read_log(path).ts
+    bounded = 100 * np.mean(ts["ik_bounded"][ts["t"] >= 0.5])
+    assert (
+        f"legs / torso / arms: at a limit in {sat['legs']:.1f} / {sat['torso']:.1f} / "
+        f"{sat['arms']:.1f} % of the ticks after 0.5 s, variance above 20 Hz "
+        f"{100 * hf['legs']:.1f} / {100 * hf['torso']:.1f} / {100 * hf['arms']:.1f} %; "
+        f"the IK at a bound in {bounded:.1f} % of them"
+    ) in out
     assert "(recomputed" not in out
     for c in channels(path):
         line = next(ln for ln in out.splitlines() if ln.strip().startswith(c.topic + " "))
@@ -750,8 +759,9 @@ def test_a_push_is_logged_in_ts_and_drawn_as_an_arrow(tmp_path):
 
 
 def test_logs_written_before_the_sdk_still_read(tmp_path):
-    """The layout written before the SDK (JSON /tf, /sim/state "t", no push fields): read_log,
-    info and the summary recomputation work on it."""
+    """The layout written before the SDK (JSON /tf, /sim/state "t", no push fields nor
+    ik_bounded): read_log, info and the summary recomputation work on it, and the missing
+    fields are named as absent (info gives no IK share for them)."""
     path = tmp_path / "old.mcap"
     run = stand_old_format(path, 120)
     with open(path, "rb") as f:
@@ -762,6 +772,9 @@ def test_logs_written_before_the_sdk_still_read(tmp_path):
     np.testing.assert_allclose(log.ts["t"], [r.t for r in run.records], atol=1e-12)
     np.testing.assert_allclose(log.ts["q"], [r.q for r in run.records], atol=ATOL)
     np.testing.assert_array_equal(log.ts["push_force"], np.zeros((120, 3)))
+    np.testing.assert_array_equal(log.ts["ik_bounded"], np.zeros(120, dtype=bool))
+    assert log.absent == {"push_force", "push_point", "ik_bounded"}
+    assert read_log(walk_log()[0]).absent == frozenset()
     by_time = {round(s[0] * 1e9): s for s in run.states}
     assert len(log.state_t) == 13  # every 10 ms from t = 0 to the final state at 120 ms
     for i, t in enumerate(log.state_t):
@@ -770,6 +783,7 @@ def test_logs_written_before_the_sdk_still_read(tmp_path):
     np.testing.assert_allclose(log.tf_t, log.state_t)
     text = "\n".join(describe(path))
     assert "ended      completed" in text and "heeltoe.TickSample" in text
+    assert "the IK at a bound" not in text
     werr = np.array([r.w_r_meas - r.ref.w_r for r in run.records])
     assert summary_from_log(log)["weight_rms"] == pytest.approx(np.sqrt(np.mean(werr**2)))
 

@@ -1,8 +1,9 @@
 """``heeltoe info RUN.mcap``: a short summary of a log.
 
 Prints the scenario, robot and QP back end, the versions and git commit of the run, its
-simulated duration, how it ended, the speed and tracking figures of the run summary, the QP
-solve times and the channels (schema, message count, rate). When the summary has no tracking
+simulated duration, how it ended, the speed and tracking figures of the run summary, its
+torque figures per joint group (with the share of ticks in which the IK's bounds acted), the
+QP solve times and the channels (schema, message count, rate). When the summary has no tracking
 figures (a run that was aborted), they are recomputed from the logged time series with the
 run loop's own definitions (:mod:`sim.summary`).
 """
@@ -17,6 +18,7 @@ import numpy as np
 
 from sim.log.mcap_log import RunLog, channels, read_log
 from sim.summary import summary_from_log
+from sim.torque_stats import HF_CUT_HZ, SKIP_S
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -118,6 +120,19 @@ def describe(path: str | Path) -> list[str]:
         lines.append(
             f"leg reach  the plan's ankles beyond the stretched legs: in swing {swing}, "
             f"in contact {contact} (> 0: out of reach)"
+        )
+    sat, hf = s.get("torque_saturation_pct") or {}, s.get("torque_hf_share") or {}
+    if sat or hf:
+        groups = list(sat or hf)
+        at = " / ".join(_fmt(sat.get(g), "", 1) for g in groups)
+        share = " / ".join(_fmt(100 * hf[g] if g in hf else None, "", 1) for g in groups)
+        bounded = ""
+        if n and "ik_bounded" not in log.absent:
+            share_ik = 100 * np.mean(ts["ik_bounded"][ts["t"] >= SKIP_S])
+            bounded = f"; the IK at a bound in {share_ik:.1f} % of them"
+        lines.append(
+            f"torques    {' / '.join(groups)}: at a limit in {at} % of the ticks after "
+            f"{SKIP_S:g} s, variance above {HF_CUT_HZ:g} Hz {share} %{bounded}"
         )
     if n:
         st = ts["qp_solve_time_s"] * 1e6

@@ -507,6 +507,8 @@ class RunLog:
         tf_t: (K,) times of ``/tf``; tf_pos (K, nb, 3), tf_quat (K, nb, 4) w x y z;
             body_names (nb,).
         counts: messages per topic; complete: whether the file has its summary section.
+        absent: the ``/ts`` fields of :data:`ADDED_FIELDS` that the log was written without
+            (their arrays hold the default, not a measurement).
     """
 
     path: Path
@@ -522,6 +524,7 @@ class RunLog:
     body_names: list[str]
     counts: dict[str, int] = field(default_factory=dict)
     complete: bool = True
+    absent: frozenset[str] = frozenset()
 
     @property
     def ts(self) -> dict[str, np.ndarray]:
@@ -728,7 +731,7 @@ def _as_array(values: list[Any], f: Field) -> np.ndarray:
 
 
 #: Fields of ``/ts`` that logs written before them lack, and the value they read back as.
-ADDED_FIELDS = {"push_force": 0.0, "push_point": 0.0}
+ADDED_FIELDS: dict[str, float | bool] = {"push_force": 0.0, "push_point": 0.0, "ik_bounded": False}
 
 
 def _tf_poses(msg: Any) -> tuple[list[str], list[list[float]]]:
@@ -755,7 +758,8 @@ def read_log(path: str | Path) -> RunLog:
     """Read a whole log into a :class:`RunLog` (raises :class:`LogError` on a bad file).
 
     Reads logs written before the SDK too: JSON ``/tf``, ``/sim/state`` time named ``t``,
-    and ``/ts`` without the :data:`ADDED_FIELDS` (read back as zeros).
+    and ``/ts`` without the :data:`ADDED_FIELDS` (read back as their defaults, named in
+    ``RunLog.absent``).
     """
     from mcap.exceptions import McapError
 
@@ -827,4 +831,5 @@ def read_log(path: str | Path) -> RunLog:
         body_names=names,
         counts=counts,
         complete=complete,
+        absent=frozenset(absent.get(TS_TOPIC, ())),
     )

@@ -108,10 +108,13 @@ def _body_fields() -> list[Field]:
     ]
 
 
-def _push_fields() -> list[Field]:
+def _added_fields() -> list[Field]:
+    """The fields added after the first logs (``sim.log.mcap_log.ADDED_FIELDS``): last in
+    the row."""
     return [
         Field("push_force", 3, unit="N, world frame; zeros when no push acts"),
         Field("push_point", 3, unit="m, world frame: the pushed body's origin"),
+        Field("ik_bounded", kind="b"),
     ]
 
 
@@ -123,13 +126,14 @@ def _joint_fields(n_joints: int) -> list[Field]:
         Field("tau_applied", n_joints, unit="N m"),
         Field("qp_status", kind="e", choices=QP_STATUSES),
         Field("qp_solve_time_s", unit="s"),
-        Field("ik_bounded", kind="b"),
     ]
 
 
 def ts_fields(n_joints: int) -> dict[str, list[Field]]:
     """The time-series topics and their fields, in row order."""
-    return {TS_TOPIC: _contact_fields() + _body_fields() + _joint_fields(n_joints) + _push_fields()}
+    return {
+        TS_TOPIC: _contact_fields() + _body_fields() + _joint_fields(n_joints) + _added_fields()
+    }
 
 
 TS_SCHEMA_NAMES = {TS_TOPIC: "heeltoe.TickSample"}
@@ -180,9 +184,10 @@ def record_row(rec: TickRecord) -> np.ndarray:
             rec.qd,
             rec.tau_des,
             rec.tau_applied,
-            (_QP_CODE[rec.qp_status], rec.qp_solve_time_s, rec.ik_bounded),
+            (_QP_CODE[rec.qp_status], rec.qp_solve_time_s),
             rec.push_force,
             rec.push_point,
+            (rec.ik_bounded,),
         ),
         dtype=np.float64,
     )
