@@ -257,6 +257,7 @@ def run_scenario(
         "disturbances",
         "replan",
         "torque_clip_pct",
+        "ik_bounded_pct",
     )
     summary = {k: summary[k] for k in order}
     if logger is not None:

@@ -313,7 +313,7 @@ class Simulation:
         self.last_applied = applied
         meas = self.contact.body_contacts(d)
         self._contact_meas = (meas[0].in_contact, meas[1].in_contact)
-        self.torques.add(self.k, out.tau_des, applied, out.tau_pd)
+        self.torques.add(self.k, out.tau_des, applied, out.tau_pd, out.ik_bounded)
         rec = self._record(t, s, q, v, gyro, out, applied, meas)
         self._check_fall(t, q)
         self.k += 1

@@ -14,11 +14,17 @@ excluded):
   joint the power spectrum of its mean-removed torque (numpy FFT of the whole record), the
   group's power above the cut over its total, pooled over its joints (Parseval: the total is
   the variance times the record length).
+
+and, not per group, ``ik_bounded_pct``: the share of ticks (%) in which the IK's joint bounds
+changed the velocity it commands (``control.ik.WholeBodyIk.bounded``): where a plan asks a
+joint for more than its limits, and where most of the high-frequency torque comes from
+(``benchmarks/torque_hf.py``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -135,31 +141,46 @@ def hf_energy_share(
 class TorqueTrace:
     """Per-tick joint torques of a run (preallocated, filled by the run loop): ``tau_des``
     (the ID QP's), ``tau_applied`` (what the motors applied) and ``tau_pd`` (the PD
-    feedback added to ``tau_des`` before the clip), (n, n_joints) each."""
+    feedback added to ``tau_des`` before the clip), (n, n_joints) each; ``ik_bounded`` (n,)
+    whether the IK's bounds acted."""
 
     tau_des: np.ndarray
     tau_applied: np.ndarray
     tau_pd: np.ndarray
+    ik_bounded: np.ndarray
 
     @classmethod
     def allocate(cls, n: int, n_joints: int) -> TorqueTrace:
-        return cls(np.zeros((n, n_joints)), np.zeros((n, n_joints)), np.zeros((n, n_joints)))
+        return cls(
+            np.zeros((n, n_joints)), np.zeros((n, n_joints)), np.zeros((n, n_joints)),
+            np.zeros(n, dtype=bool),
+        )  # fmt: skip
 
-    def add(self, k: int, tau_des: np.ndarray, tau_applied: np.ndarray, tau_pd: np.ndarray) -> None:
+    def add(
+        self,
+        k: int,
+        tau_des: np.ndarray,
+        tau_applied: np.ndarray,
+        tau_pd: np.ndarray,
+        ik_bounded: bool = False,
+    ) -> None:
         self.tau_des[k] = tau_des
         self.tau_applied[k] = tau_applied
         self.tau_pd[k] = tau_pd
+        self.ik_bounded[k] = ik_bounded
 
     def summary(
         self, n: int, dt: float, limit: np.ndarray, columns: dict[str, np.ndarray]
-    ) -> dict[str, dict[str, float]]:
-        """The three summary fields (module docstring) of the first ``n`` ticks; ``limit``
+    ) -> dict[str, Any]:
+        """The summary fields (module docstring) of the first ``n`` ticks; ``limit``
         (n_joints,) the motor limits (N m), ``columns`` from :func:`group_columns`."""
         k0 = min(int(round(SKIP_S / dt)), n)
         des, app, pd = self.tau_des[k0:n], self.tau_applied[k0:n], self.tau_pd[k0:n]
+        bounded = self.ik_bounded[k0:n]
         return {
             "torque_saturation_pct": {g: saturation_pct(app, limit, c) for g, c in columns.items()},
             "torque_demand_peak": {g: demand_peak(des, limit, c) for g, c in columns.items()},
             "torque_hf_share": {g: hf_share(app, dt, c) for g, c in columns.items()},
             "torque_clip_pct": {g: clip_pct(des, pd, limit, c) for g, c in columns.items()},
+            "ik_bounded_pct": float(100.0 * bounded.mean()) if bounded.size else 0.0,
         }

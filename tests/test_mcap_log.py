@@ -530,6 +530,9 @@ def test_walk_log_recomputes_the_run_summary():
     assert np.sqrt(np.mean(werr**2)) == pytest.approx(summary["weight_rms"], rel=1e-9)
     assert np.abs(werr).max() == pytest.approx(summary["weight_peak"], rel=1e-9)
     assert int(np.sum(ts["qp_status"] != "solved")) >= summary["qp_failures"] >= 0
+    # the share of ticks with the IK at a bound, from the logged flags (standing start excluded)
+    bounded = ts["ik_bounded"][t >= 0.5 - 1e-9]
+    assert 100 * bounded.mean() == pytest.approx(summary["ik_bounded_pct"], abs=1e-9)
     # heeltoe info recomputes the same figures through sim.summary
     again = summary_from_log(log, 0.8)
     for key in ("distance_m", "mean_speed_kmh", "peak_speed_kmh", "weight_rms"):

@@ -54,6 +54,7 @@ SUMMARY_KEYS = (
     "disturbances",
     "replan",
     "torque_clip_pct",
+    "ik_bounded_pct",
 )
 
 

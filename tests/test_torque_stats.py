@@ -103,8 +103,10 @@ def test_group_columns_and_trace_summary_skip_the_standing_start():
         applied[3] = 10.0 if k % 4 == 0 else 0.0  # torso at its limit in 1 tick of 4
         pd = np.zeros(6)
         pd[0] = 12.0 if k % 10 == 0 else 0.0  # arms: the feedback alone clipped, 1 tick in 10
-        tr.add(k, des, applied, pd)
+        # the IK bounded in every tick of the standing start and in 1 tick of 5 after it
+        tr.add(k, des, applied, pd, ik_bounded=k < 500 or k % 5 == 0)
     s = tr.summary(1500, DT, limit, cols)
+    assert s["ik_bounded_pct"] == pytest.approx(20.0)
     assert s["torque_demand_peak"] == {"legs": 0.8, "torso": 0.0, "arms": 0.0}
     assert s["torque_saturation_pct"] == {"legs": 0.0, "torso": 25.0, "arms": 0.0}
     assert s["torque_clip_pct"] == {"legs": 0.0, "torso": 0.0, "arms": pytest.approx(10.0)}

@@ -127,9 +127,8 @@ def describe(path: str | Path) -> list[str]:
         at = " / ".join(_fmt(sat.get(g), "", 1) for g in groups)
         share = " / ".join(_fmt(100 * hf[g] if g in hf else None, "", 1) for g in groups)
         bounded = ""
-        if n and "ik_bounded" not in log.absent:
-            share_ik = 100 * np.mean(ts["ik_bounded"][ts["t"] >= SKIP_S])
-            bounded = f"; the IK at a bound in {share_ik:.1f} % of them"
+        if "ik_bounded_pct" in s:
+            bounded = f"; the IK at a bound in {s['ik_bounded_pct']:.1f} % of them"
         lines.append(
             f"torques    {' / '.join(groups)}: at a limit in {at} % of the ticks after "
             f"{SKIP_S:g} s, variance above {HF_CUT_HZ:g} Hz {share} %{bounded}"
