@@ -6,7 +6,8 @@ configuration (open loop: it is never re-anchored on the measured robot):
 
     min_v   w_com  |J_com v - (c'_ref + K_com (c_ref - c))|^2
           + w_foot |J_foot,i v - ([v_ref; w_ref]_i + K_foot e_i)|^2      (i = right, left)
-          + w_base |J_base,rot v - K_base e_base|^2                      (upright trunk)
+          + w_base |J_base,rot v - K_base e_base|^2                      (upright trunk;
+                                                                          its yaw row: w_base_yaw)
           + w_am   |A_ang v|^2                                           (centroidal ang. mom.)
           + w_post |v_j - K_post (q_j,ref - q_j)|^2                      (posture, joints only)
           + w_damp |v|^2
@@ -39,6 +40,10 @@ class IkParams:
     w_com: float = 1.0e4
     w_foot: float = 1.0e4
     w_base: float = 10.0
+    #: weight of the base's yaw row (world z) in place of ``w_base``: a small one lets the
+    #: pelvis turn about the vertical, which lengthens the reach of a long step
+    #: (docs/controller.md, "Letting the pelvis turn")
+    w_base_yaw: float = 10.0
     w_am: float = 0.05  # yaw (vertical) component of the centroidal angular momentum
     #: roll and pitch components: 0 by default, the plan's CoM carries them instead
     #: (control.dynamics_filter); penalising them leans the torso into its pitch stop
@@ -148,7 +153,8 @@ class WholeBodyIk:
         w = np.empty(21)
         w[0:3] = p.w_com
         w[3:15] = p.w_foot
-        w[15:18] = p.w_base
+        w[15:17] = p.w_base
+        w[17] = p.w_base_yaw
         w[18:20] = p.w_am_xy
         w[20] = p.w_am
         self._sqrt_w = np.sqrt(w)

@@ -247,3 +247,52 @@ def test_a_stiffer_posture_moves_a_group_less_and_the_others_meet_the_com(talos)
     assert free > 0.0 and stiff < 0.1 * free
     with pytest.raises(ValueError, match="posture_weight"):
         WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, posture_weight=-np.ones(model.nv - 6))
+
+
+def test_a_free_base_yaw_turns_the_pelvis_towards_a_long_step(talos):
+    """The right sole's target 0.8 m ahead of the left, the CoM midway at the plan's
+    height: the converged IK meets both (Pinocchio forward kinematics and CoM) by lowering
+    the pelvis and lifting the arms to hold the CoM up. With the base's yaw row weighted 0.01
+    instead of ``w_base``, it turns the pelvis so that the right hip leads (positive yaw,
+    from the base quaternion), and the pelvis stays higher, both knees more bent and the
+    arms nearer their posture than with the default, whose pelvis stays square."""
+    from dataclasses import replace
+
+    from control.ik import IkParams
+
+    robot, model, q0 = talos
+    pl = make_plan(load_scenario(ROOT / "scenarios" / "talos_short.toml"))
+    feet = tuple(f.sole_frame for f in robot.feet)
+    s0 = pl.sample(0.0)
+    target = s0.foot_l_pos + np.array([0.8, s0.foot_r_pos[1] - s0.foot_l_pos[1], 0.0])
+    com = 0.5 * (target + s0.foot_l_pos)
+    com[2] = s0.com[2]
+    s = replace(s0, foot_r_pos=target, com=com)
+    knees = [
+        model.joints[model.getJointId(f"leg_{side}_4_joint")].idx_q for side in ("right", "left")
+    ]
+    arms = [
+        model.joints[j].idx_q for j in range(2, model.njoints) if model.names[j].startswith("arm_")
+    ]
+    out = {}
+    for w_yaw in (IkParams().w_base_yaw, 0.01):
+        ik = WholeBodyIk(model, feet, robot.base_link, q0, 1e-3, IkParams(w_base_yaw=w_yaw))
+        ik.reset(q0)
+        ik.converge(s0, 300)
+        ik.converge(s, 3000)
+        q = ik.q
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        assert np.linalg.norm(data.oMf[model.getFrameId(feet[0])].translation - target) < 1e-3
+        assert np.linalg.norm(pin.centerOfMass(model, data, q) - com) < 1e-3
+        x, y, z, w = q[3:7]
+        out[w_yaw] = (
+            np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))),
+            q[2],
+            q[knees],
+            np.linalg.norm(q[arms] - q0[arms]),
+        )
+    (yaw_sq, z_sq, knees_sq, arms_sq), (yaw, z, knees_free, arms_free) = out[10.0], out[0.01]
+    assert abs(yaw_sq) < 1.0 and yaw > 5.0
+    assert z > z_sq + 0.005 and np.all(knees_free > knees_sq + np.radians(0.5))
+    assert arms_free < 0.95 * arms_sq
