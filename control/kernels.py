@@ -168,10 +168,16 @@ def rotation_yaw(R: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def halfway_yaw(yr, yl):
+    """Yaw (rad) halfway between yaws ``yr`` and ``yl`` (shortest way round): floats, or
+    arrays of one shape for many pairs at once."""
+    return yr + 0.5 * np.arctan2(np.sin(yl - yr), np.cos(yl - yr))
+
+
+@njit(cache=True)
 def mean_foot_yaw(rot_r: np.ndarray, rot_l: np.ndarray) -> float:
     """Yaw (rad) halfway between the yaws of two rotations (3, 3) (shortest way round)."""
-    yr, yl = rotation_yaw(rot_r), rotation_yaw(rot_l)
-    return yr + 0.5 * math.atan2(math.sin(yl - yr), math.cos(yl - yr))
+    return halfway_yaw(rotation_yaw(rot_r), rotation_yaw(rot_l))
 
 
 @njit(cache=True)

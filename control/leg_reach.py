@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from control.kernels import halfway_yaw
+
 if TYPE_CHECKING:
     from models.description import FootDescription
 
@@ -99,10 +101,10 @@ def reach_excess(
     """(N,) hip-to-ankle distance beyond the leg's length (m) over N plan samples: CoM
     ``com`` (N, 3), this leg's sole pose ``sole_pos`` (N, 3) and ``sole_rot`` (N, 3, 3), and
     both feet's rotations ``rot_r``, ``rot_l`` (N, 3, 3) for the base's yaw."""
-    # the feet's mean yaw, as control.kernels.mean_foot_yaw, for all samples at once
-    yr = np.arctan2(rot_r[:, 1, 0], rot_r[:, 0, 0])
-    yl = np.arctan2(rot_l[:, 1, 0], rot_l[:, 0, 0])
-    yaw = yr + 0.5 * np.arctan2(np.sin(yl - yr), np.cos(yl - yr))
+    # the feet's mean yaw (control.kernels.mean_foot_yaw) for all samples at once
+    yaw = halfway_yaw(
+        np.arctan2(rot_r[:, 1, 0], rot_r[:, 0, 0]), np.arctan2(rot_l[:, 1, 0], rot_l[:, 0, 0])
+    )
     c, s = np.cos(yaw), np.sin(yaw)
     hx, hy, hz = geometry.hip_from_com
     hips = np.stack((c * hx - s * hy, s * hx + c * hy, np.full_like(yaw, hz)), axis=1)

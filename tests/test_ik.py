@@ -259,6 +259,7 @@ def test_a_free_base_yaw_turns_the_pelvis_towards_a_long_step(talos):
     from dataclasses import replace
 
     from control.ik import IkParams
+    from control.kernels import rotation_yaw
 
     robot, model, q0 = talos
     pl = make_plan(load_scenario(ROOT / "scenarios" / "talos_short.toml"))
@@ -285,9 +286,8 @@ def test_a_free_base_yaw_turns_the_pelvis_towards_a_long_step(talos):
         pin.framesForwardKinematics(model, data, q)
         assert np.linalg.norm(data.oMf[model.getFrameId(feet[0])].translation - target) < 1e-3
         assert np.linalg.norm(pin.centerOfMass(model, data, q) - com) < 1e-3
-        x, y, z, w = q[3:7]
         out[w_yaw] = (
-            np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))),
+            np.degrees(rotation_yaw(pin.XYZQUATToSE3(q[:7]).rotation)),
             q[2],
             q[knees],
             np.linalg.norm(q[arms] - q0[arms]),
