@@ -190,15 +190,21 @@ def rot_y(phi: ArrayLike) -> np.ndarray:
 class SwingCorrection:
     """A change of a swing's touchdown made by a replan at ``t_start`` (s).
 
-    Over [t_start, t_land] the footbase moves by ``dbase`` (3,) (m) and the pitch by
-    ``dpitch`` (rad) with an extra end rate ``dpitch_rate`` (rad/s), along
-    :func:`planner.blend.rise` (zero change, rate and acceleration at ``t_start``).
+    Over [t_start, t_land] the pitch changes by ``dpitch`` (rad) with an extra end rate
+    ``dpitch_rate`` (rad/s), along :func:`planner.blend.rise` (zero change, rate and
+    acceleration at ``t_start``). The footbase moves by ``dbase`` (3,) (m) along ``rise`` too,
+    over the first 1 - ``lead`` of that window, so that a moved touchdown is reached before the
+    foot comes down; meanwhile the foot is raised by ``lift`` (m) times
+    b(sigma) = 64 sigma^3 (1 - sigma)^3 over the whole window (b = 1 at its middle; zero
+    value, rate and acceleration at both ends), so that it clears the ground while it moves.
     """
 
     t_start: float
     dbase: np.ndarray
     dpitch: float
     dpitch_rate: float
+    lead: float = 0.0
+    lift: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -246,9 +252,15 @@ class SwingContinuation:
         pitch, pitch_rate = _polynomial(self.coef, s, T)
         for c in self.corrections:
             w = self.t_land - c.t_start
+            wm = (1.0 - c.lead) * w
+            Pm, dPm, _, _, _, _ = rise((t - c.t_start) / wm)
+            base = base + Pm[..., None] * c.dbase
+            vel = vel + (dPm / wm)[..., None] * c.dbase
+            if c.lift > 0.0:
+                b, db = _clearance_bump((t - c.t_start) / w)
+                base = base + (c.lift * b)[..., None] * up
+                vel = vel + (c.lift * db / w)[..., None] * up
             P, dP, _, V, dV, _ = rise((t - c.t_start) / w)
-            base = base + P[..., None] * c.dbase
-            vel = vel + (dP / w)[..., None] * c.dbase
             pitch = pitch + c.dpitch * P + c.dpitch_rate * w * V
             pitch_rate = pitch_rate + c.dpitch * dP / w + c.dpitch_rate * dV
         return base, vel, yaw, yaw_rate, pitch, pitch_rate
@@ -272,6 +284,13 @@ class SwingContinuation:
     def corrected(self, correction: SwingCorrection) -> SwingContinuation:
         """The swing with one more correction."""
         return replace(self, corrections=(*self.corrections, correction))
+
+
+def _clearance_bump(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(b, db/dsigma) of b = 64 sigma^3 (1 - sigma)^3 on sigma clipped to [0, 1]."""
+    s = np.clip(sigma, 0.0, 1.0)
+    u = 1.0 - s
+    return 64.0 * (s * u) ** 3, 192.0 * (s * u) ** 2 * (u - s)
 
 
 def _swing_progress_and_height(s: np.ndarray, ramp: float) -> tuple[np.ndarray, ...]:
@@ -337,6 +356,11 @@ class FootTrajectories:
         swing_pivot_blend_s: width (s) of the blend of the swing foot's pivot from the toe
             end to the heel end of the flat section where its pitch crosses zero (module
             docstring); 0 switches at once.
+        move_lead, move_lift_per_m: how ``first_swing`` is corrected towards a moved
+            touchdown (:class:`SwingCorrection`): the move ends this fraction of the swing
+            time left before touchdown, and the foot is raised by ``move_lift_per_m`` (m per m
+            of horizontal move, at most ``h_lift``) while it moves. 0, 0: the move spans the
+            swing time left at the swing's own height.
     """
 
     def __init__(
@@ -355,8 +379,12 @@ class FootTrajectories:
         support_start: tuple[ArrayLike, ArrayLike, float] | None = None,
         d_limits: ArrayLike | None = None,
         swing_pivot_blend_s: float = 0.0,
+        move_lead: float = 0.0,
+        move_lift_per_m: float = 0.0,
     ) -> None:
         swing_progress(0.0, swing_ramp_fraction)  # validates it
+        if not 0.0 <= move_lead < 1.0:
+            raise PlannerError(f"move_lead: {move_lead!r}; must be >= 0 and < 1")
         self.swing_ramp_fraction = float(swing_ramp_fraction)
         self.footsteps = tuple(footsteps)
         self.phases = tuple(phases)
@@ -458,7 +486,11 @@ class FootTrajectories:
                 d1, r1 = self._clip(d1, r1, self._dlim[1, i])
             phi1 = float(sole.phi(d1))
             rate1 = float(sole.dphi_dd(d1)) * r1
-            corr = SwingCorrection(float(t_knots[0]), base1 - end, phi1 - phi_end, rate1 - rate_end)
+            dbase = base1 - end
+            lift = min(move_lift_per_m * float(np.hypot(dbase[0], dbase[1])), self.h_lift)
+            corr = SwingCorrection(
+                float(t_knots[0]), dbase, phi1 - phi_end, rate1 - rate_end, move_lead, lift
+            )
             self.first_swing = first_swing.corrected(corr)
         # where each swing's pitch crosses zero from toe-down to toe-up: the pivot's blend
         if not (math.isfinite(swing_pivot_blend_s) and swing_pivot_blend_s >= 0.0):

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from planner.blend import fade
+from planner.bounds import pitch_limits
 from planner.com_zmp import ComZmpParams, ComZmpTrajectory, solve_com_zmp
 from planner.feet import FootTrajectories, yaw_pitch_quat
 from planner.footsteps import FOOTS, Footstep, GroundMotion, step_lengths
@@ -478,13 +479,30 @@ def plan(scenario: Scenario, solver: str = "banded") -> Plan:
     return Plan(sc, traj, feet, t1 - t0, t2 - t1)
 
 
-def support_limits(sole: SoleProfile, footsteps: tuple, params: ComZmpParams) -> np.ndarray:
+def support_limits(
+    sole: SoleProfile, footsteps: tuple, params: ComZmpParams, slack_deg: float | None = None
+) -> np.ndarray:
     """(n, 2) the range a support foot's contact coordinate stays in
-    (``FootTrajectories(d_limits)``), the same for every footstep: the sole's heel and toe
-    arcs up to their tip pitch minus ``pitch_margin_deg`` (where the eq. (19) limits are
-    clipped too). Stage 1 keeps the ZMP within the (narrower) eq. (20) range; after a push
-    too large for it, a foot may roll further towards its tips, not beyond."""
+    (``FootTrajectories(d_limits)``), per footstep: the eq. (20) range of its eq. (19) pitch
+    limits widened by ``slack_deg`` (deg) each way, within the sole's heel and toe arcs up to
+    their tip pitch minus ``pitch_margin_deg`` (None: those arcs). Stage 1 keeps the ZMP
+    within the eq. (20) range; after a push too large for it, a foot may roll that much
+    further towards its tips, not onto whatever pitch the ZMP asks."""
     m = math.radians(params.pitch_margin_deg)
-    lo = float(sole.phi_inv_heel(-max(0.0, sole.max_pitch_heel - m)))
-    hi = float(sole.phi_inv_toe(max(0.0, sole.max_pitch_toe - m)))
-    return np.tile([lo, hi], (len(footsteps), 1))
+    heel, toe = max(0.0, sole.max_pitch_heel - m), max(0.0, sole.max_pitch_toe - m)
+    if slack_deg is None:
+        lo = float(sole.phi_inv_heel(-heel))
+        hi = float(sole.phi_inv_toe(toe))
+        return np.tile([lo, hi], (len(footsteps), 1))
+    slack = math.radians(slack_deg)
+    low, up = pitch_limits(
+        footsteps,
+        params.l_flat,
+        params.k_heel_deg_per_m,
+        params.k_toe_deg_per_m,
+        sole,
+        params.pitch_margin_deg,
+    )
+    low = np.maximum(low - slack, -heel)
+    up = np.minimum(up + slack, toe)
+    return np.stack([sole.phi_inv_heel(low), sole.phi_inv_toe(up)], -1).astype(float)

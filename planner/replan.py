@@ -87,6 +87,18 @@ class ReplanParams:
         swing_speed: the swing in progress may move its touchdown by this much per second
             of swing left before ``freeze_s`` (m/s, per axis).
         blend_s: window over which the CoM joins the old reference (s).
+        move_lead: a moved touchdown of the swing in progress is reached this fraction of
+            the swing time left before touchdown, not at it (< 1), and ``move_lift_per_m``
+            raises the foot meanwhile by this much per metre of horizontal move (m/m, at most
+            the swing height ``h_lift``; :class:`planner.feet.SwingCorrection`). With 0 and
+            0, a swing whose footstep moves 0.14 m forward 0.2 s before touchdown meets the
+            ground 0.1 s early and 0.1 m short of it.
+        pitch_slack_deg: a support foot's pitch stays within its eq. (19) limits (as the
+            adjusted step lengths give them) widened by this (deg), where stage 1 leaves the
+            ZMP beyond the eq. (20) range after a large push
+            (:func:`planner.plan.support_limits`). Without it the foot follows the ZMP onto
+            its toe up to the sole's tip: 45 deg within 0.1 s after a 40 N s forward push
+            of ``talos_flat``, beyond the legs' joint speeds.
         prior_weight: weight (m^-2) that keeps each foot's ZMP relative to its foothold
             where it carries no weight (lift-off, touchdown) as the old plan had it: nothing
             else pins it there, and the foot's toe-off and heel-strike pitch follow it.
@@ -126,6 +138,9 @@ class ReplanParams:
     freeze_s: float = 0.1
     swing_speed: float = 1.5
     blend_s: float = 0.1
+    move_lead: float = 0.3
+    move_lift_per_m: float = 0.3
+    pitch_slack_deg: float = 10.0
     prior_weight: float = 0.1
     vel_prior_weight: float = 1e-2
     terminal_factor: float = 10.0
@@ -461,8 +476,12 @@ def replan(
         planner_settings.swing_ramp_fraction,
         first_swing=None if old_swing is None else old_swing.moved(motion),
         support_start=(d0, rate0, 0.5 * planner_settings.support_blend_s),
-        d_limits=support_limits(sole, traj.footsteps, com_zmp_params(planner_settings)),
+        d_limits=support_limits(
+            sole, traj.footsteps, com_zmp_params(planner_settings), p.pitch_slack_deg
+        ),
         swing_pivot_blend_s=planner_settings.swing_pivot_blend_s,
+        move_lead=p.move_lead,
+        move_lift_per_m=p.move_lift_per_m,
     )
     t2 = time.perf_counter()
     # the CoM join: old reference (moved) minus the new one, both with com_offset

@@ -277,6 +277,10 @@ def parse_scenario(text: str, path: str = "<string>") -> Scenario:
     )  # fmt: skip
 
 
+#: ``[replan]`` keys that are shares of a time left: >= 0 and < 1
+REPLAN_FRACTIONS = ("move_lead",)
+
+
 def replan_keys() -> dict[str, Any]:
     """``[replan]`` keys: the ``planner.replan.ReplanParams`` fields -> default."""
     from planner.replan import ReplanParams
@@ -533,7 +537,10 @@ class _Validator:
                     self.fail(name, f"must be an integer >= 0, got {_show(v)}")
                 out.append((key, v))
             else:
-                out.append((key, self.number(t[key], name, "see docs/planner.md", ge=0.0)))
+                v = self.number(t[key], name, "see docs/planner.md", ge=0.0)
+                if key in REPLAN_FRACTIONS and v >= 1.0:
+                    self.fail(name, f"must be >= 0 and < 1, got {v:g}")
+                out.append((key, v))
         return tuple(out)
 
     def disturbances(

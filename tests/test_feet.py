@@ -19,6 +19,8 @@ from scipy.spatial.transform import Rotation
 from planner.errors import PlannerError
 from planner.feet import (
     FootTrajectories,
+    SwingContinuation,
+    SwingCorrection,
     cycloid,
     swing_pitch_coefficients,
     swing_progress,
@@ -458,3 +460,37 @@ def test_the_swing_pivots_blend_keeps_the_sole_off_the_ground_and_near_the_footb
         for tc, _, _ in _pitch_zero_crossings(feet, [ph]):
             near |= np.abs(t - tc) < 0.03 + 1e-9
         np.testing.assert_allclose(below[~near], 0.0, atol=2e-6)
+
+
+def test_a_touchdown_correction_moves_early_and_lifts_with_consistent_rates():
+    """A SwingCorrection with a lead and a lift: the footbase reaches the moved touchdown a
+    ``lead`` share of the window early and rises by ``lift`` at the window's middle; its
+    velocity is the finite difference of its position, and the correction starts with zero
+    change of position and velocity."""
+    swing = SwingContinuation(
+        0, 1.0, 1.6, np.zeros(3), np.array([0.3, 0.0, 0.0]), 0.0, 0.0, np.zeros(6), 0.5, 0.04
+    )
+    corr = SwingCorrection(1.2, np.array([0.15, -0.02, 0.0]), 0.0, 0.0, lead=0.3, lift=0.03)
+    moved = swing.corrected(corr)
+    h = 1e-6
+    t = np.linspace(1.0, 1.6, 301)
+    base, vel = moved.evaluate(t)[:2]
+    fd = (moved.evaluate(t + h)[0] - moved.evaluate(t - h)[0]) / (2 * h)
+    inner = (t > 1.0 + 2 * h) & (t < 1.6 - 2 * h)
+    np.testing.assert_allclose(vel[inner], fd[inner], atol=1e-6)
+    b0, v0 = swing.evaluate(t)[:2]
+    before = t <= 1.2
+    np.testing.assert_allclose(base[before], b0[before], atol=1e-12)
+    np.testing.assert_allclose(vel[before], v0[before], atol=1e-12)
+    # the move is complete at 1.2 + 0.7 * 0.4 = 1.48 s: from there on only the lift differs
+    late = t >= 1.48 + 1e-9
+    np.testing.assert_allclose(
+        base[late, :2] - b0[late, :2], [[0.15, -0.02]] * late.sum(), atol=1e-9
+    )
+    assert (
+        np.abs(base[~late & (t > 1.2), :2] - b0[~late & (t > 1.2), :2] - [0.15, -0.02]).max() > 1e-3
+    )
+    mid = np.argmin(np.abs(t - 1.4))
+    assert base[mid, 2] - b0[mid, 2] == pytest.approx(0.03, abs=1e-9)
+    np.testing.assert_allclose(base[-1], b0[-1] + [0.15, -0.02, 0.0], atol=1e-12)
+    np.testing.assert_allclose(vel[-1], v0[-1], atol=1e-9)

@@ -27,6 +27,7 @@ from planner.errors import PlannerError
 from planner.footsteps import rot_z
 from planner.lipm import G
 from planner.replan import ReplanParams, cut_phases, footbase, plan_state, replan
+from planner.scenario import com_zmp_params
 
 SCENARIOS = ("talos_flat", "talos_heeltoe")
 _plans: dict[str, object] = {}
@@ -313,6 +314,56 @@ def test_mid_swing_replan_lands_on_the_new_footstep_at_rest() -> None:
     assert np.max(np.abs(land[f"foot_{s}_vel"][0, :2])) < 1e-6
     # the touchdown pitch is the next support's (heel strike at its ZMP)
     assert abs(land[f"pitch_{s}"][0] - land[f"pitch_{s}"][1]) < 1e-6
+
+
+@pytest.mark.parametrize("lead,lift,clearance", [(0.3, 0.3, 0.02), (0.0, 0.0, None)])
+def test_a_late_footstep_move_is_made_above_the_ground(lead, lift, clearance) -> None:
+    """``talos_flat`` pushed forward by 0.25 m/s 0.2 s before a touchdown: the landing
+    footstep moves more than 0.1 m. With ``move_lead`` and ``move_lift_per_m`` the move is
+    made ``move_lead`` of the swing time left before touchdown (what is then left to the
+    footstep is what the unpushed swing has left), and the footbase is 20 mm or more above
+    the ground wherever it is 20 mm or more away from the footstep; with neither, it skims
+    the ground on its way (under 5 mm)."""
+    p0 = _plan("talos_flat")
+    t0 = 2.7
+    ph = next(q for q in p0.phases if q.t_start <= t0 < q.t_end)
+    params = ReplanParams(move_lead=lead, move_lift_per_m=lift)
+    r = replan(p0, _pushed(p0, t0, (0.25, 0.0, 0.0)), params)
+    f = r.plan.footsteps[ph.swing_to]
+    assert f.x - p0.footsteps[ph.swing_to].x > 0.1
+    tt = np.arange(t0, ph.t_end + 5e-4, 1e-3)
+    base = r.plan.feet.evaluate(tt).footbase[:, "rl".index(ph.swing_foot[0])]
+    dist = np.hypot(base[:, 0] - f.x, base[:, 1] - f.y)
+    # from move_lead before touchdown on, only the swing's own progress is left to make
+    f0 = p0.footsteps[ph.swing_to]
+    base0 = p0.feet.evaluate(tt).footbase[:, "rl".index(ph.swing_foot[0])]
+    left0 = np.hypot(base0[:, 0] - f0.x, base0[:, 1] - f0.y)
+    there = tt >= ph.t_end - lead * (ph.t_end - t0) + 1e-3
+    assert np.all(dist[there] <= left0[there] + 1e-6)
+    assert dist[tt < ph.t_end - 0.1].min() > 0.02
+    if clearance is None:
+        assert base[dist > 0.02, 2].min() < 0.005
+    else:
+        assert base[dist > 0.02, 2].min() > clearance
+
+
+def test_a_support_foot_pitches_at_most_its_slack_beyond_eq19() -> None:
+    """Pushed forward by 0.5 m/s in mid single support, stage 1 of ``talos_flat`` (flat
+    feet: eq. (19) limits 0) puts the ZMP beyond the flat sections. The feet then pitch by at
+    most ``pitch_slack_deg`` (10 deg); with a slack beyond the sole's tips they roll up to
+    the toe's tip pitch minus ``pitch_margin_deg``."""
+    p0 = _plan("talos_flat")
+    t0 = 2.55
+    tt = np.arange(t0, t0 + 1.0, 1e-3)
+    worst = {}
+    for slack in (10.0, 90.0):
+        r = replan(p0, _pushed(p0, t0, (0.5, 0.0, 0.0)), ReplanParams(pitch_slack_deg=slack))
+        e = r.plan.evaluate(tt)
+        worst[slack] = max(float(np.abs(e[f"pitch_{s}"]).max()) for s in "rl")
+    assert worst[10.0] <= math.radians(10.0) + 1e-9
+    assert worst[10.0] > math.radians(9.0)  # the slack is used
+    tip = p0.sole.max_pitch_toe - math.radians(com_zmp_params(p0.scenario.planner).pitch_margin_deg)
+    assert worst[90.0] == pytest.approx(tip, abs=1e-6)
 
 
 def test_footbase_inverts_eq14() -> None:

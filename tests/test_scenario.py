@@ -183,6 +183,7 @@ BAD = {
                            "timing.tsp"),
     "unknown replan key": (FIG8 + "\n[replan]\nstep_weigth = 3\n", "replan.step_weigth"),
     "negative replan value": (FIG8 + "\n[replan]\nblend_s = -0.1\n", "replan.blend_s"),
+    "move_lead of 1": (FIG8 + "\n[replan]\nmove_lead = 1.0\n", "replan.move_lead"),
     "fractional adjust_steps": (FIG8 + "\n[replan]\nadjust_steps = 1.5\n",
                                 "replan.adjust_steps"),
     "number switch": (FIG8 + "\n[replan]\nanchor_landing = 1\n", "replan.anchor_landing"),
