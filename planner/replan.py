@@ -85,7 +85,9 @@ class ReplanParams:
         reach_scale: the reach bounds' penalty weight relative to the ZMP bounds'.
         freeze_s: a touchdown less than this after the replan keeps its position (s).
         swing_speed: the swing in progress may move its touchdown by this much per second
-            of swing left before ``freeze_s`` (m/s, per axis).
+            of swing left before ``freeze_s`` (m/s, per axis). With 1.5 and ``freeze_s``
+            0.1 s, a 40 N s push in mid single support of ``talos_flat`` could move the
+            landing footstep by 0.14 m at most, and the robot fell (docs/planner.md).
         blend_s: window over which the CoM joins the old reference (s).
         move_lead: a moved touchdown of the swing in progress is reached this fraction of
             the swing time left before touchdown, not at it (< 1), and ``move_lift_per_m``
@@ -135,8 +137,8 @@ class ReplanParams:
     min_width: float = 0.15
     max_width: float = 0.4
     reach_scale: float = 1e3
-    freeze_s: float = 0.1
-    swing_speed: float = 1.5
+    freeze_s: float = 0.05
+    swing_speed: float = 3.0
     blend_s: float = 0.1
     move_lead: float = 0.3
     move_lift_per_m: float = 0.3

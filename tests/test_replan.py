@@ -357,7 +357,10 @@ def test_a_support_foot_pitches_at_most_its_slack_beyond_eq19() -> None:
     tt = np.arange(t0, t0 + 1.0, 1e-3)
     worst = {}
     for slack in (10.0, 90.0):
-        r = replan(p0, _pushed(p0, t0, (0.5, 0.0, 0.0)), ReplanParams(pitch_slack_deg=slack))
+        # the landing footstep's box kept small (swing_speed, freeze_s), so that stage 1
+        # cannot absorb the push by the step
+        params = ReplanParams(pitch_slack_deg=slack, swing_speed=1.5, freeze_s=0.1)
+        r = replan(p0, _pushed(p0, t0, (0.5, 0.0, 0.0)), params)
         e = r.plan.evaluate(tt)
         worst[slack] = max(float(np.abs(e[f"pitch_{s}"]).max()) for s in "rl")
     assert worst[10.0] <= math.radians(10.0) + 1e-9
