@@ -85,3 +85,27 @@ def test_each_robots_replanning_schedule_names_the_schedules_fields(name) -> Non
         ValueError, match=r"g1: replan_schedule: dcm_deadband not allowed; allowed:"
     ):
         robot_schedule(replace(models.get_robot("g1"), replan_schedule={"dcm_deadband": 0.1}))
+
+
+@pytest.mark.parametrize("fast_swing", [True, False])
+def test_a_40_n_s_push_is_survived_when_the_swing_may_move_its_touchdown_far(fast_swing):
+    """``talos_flat`` pushed forward by 400 N for 0.1 s in mid single support (the README's
+    ``heeltoe run --push 2.55,400,0``): with the default swing box (``swing_speed`` 3 m/s until
+    ``freeze_s`` 0.05 s before touchdown) the landing footstep moves by more than the 0.144 m
+    that 1.5 m/s and 0.1 s allow, and the robot walks to the end; with those it falls."""
+    from dataclasses import replace
+
+    from planner.plan import plan as make_plan
+    from sim.run import scenario_replan, scenario_robot
+
+    flat = load_scenario(scenarios.resolve("talos_flat"))
+    params = scenario_replan(flat)
+    if not fast_swing:
+        params = replace(params, swing_speed=1.5, freeze_s=0.1)
+    push = Disturbance("push", None, 2.55, 0.1, (400.0, 0.0, 0.0))
+    opt = RunOptions(replan=params, disturbances=(push,), scenario_path=flat.path)
+    sim = Simulation(make_plan(flat), scenario_robot(flat), flat.sole, opt)
+    summary = sim.run(step_period_s=flat.timing.ssp + flat.timing.dsp)
+    assert summary["fell"] is not fast_swing, summary["fall_reason"]
+    moved = summary["replan"]["footstep_move_m_max"]
+    assert moved > 0.15 if fast_swing else moved > 0.1
