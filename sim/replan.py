@@ -61,6 +61,13 @@ class ReplanSchedule:
             without it and 38 with 0.03 s (it loses a 10 N s and a 20 N s push and saves
             none), and on the 0.5 m heel-to-toe walk of ``scenarios/sweeps/pushes.toml`` a
             10 N s forward push in mid single support is survived only without it.
+        dcm_freeze_s, late_dcm_error_m: no DCM replan in the last ``dcm_freeze_s`` (s) of a
+            single support, unless the DCM error exceeds ``late_dcm_error_m`` (m); never in
+            the planner's ``freeze_s`` (``planner.replan.ReplanParams``), where the landing
+            footstep can no longer move. Unpushed, the fast walks' DCM errors pass
+            ``dcm_error_m`` late in a swing, and replanning there costs ``talos_heeltoe_075``
+            4 mm of ZMP RMS; after a 40 N s push, the replan 0.1 s before touchdown catches
+            the DCM (docs/planner.md).
         dcm_in_dsp: the DCM error also replans in double support (the final one included).
         dcm_filter_s: time constant of the low-pass filter of the measured CoM and DCM
             errors (s).
@@ -77,6 +84,8 @@ class ReplanSchedule:
     dcm_error_m: float = 0.05
     min_interval_s: float = 0.1
     early_touchdown_s: float = 0.0
+    dcm_freeze_s: float = 0.1
+    late_dcm_error_m: float = 0.1
     dcm_in_dsp: bool = True
     dcm_filter_s: float = 0.02
     dcm_deadband_m: float = 0.035
@@ -146,6 +155,9 @@ class LoopReplanner:
         plan = sim.plan
         self._timing(plan)
         self._freeze = int(round(self.params.freeze_s / dt))
+        self._dcm_freeze = max(int(round(sc.dcm_freeze_s / dt)), self._freeze)
+        self._late_e2 = sc.late_dcm_error_m**2
+        self._e2 = 0.0  # the filtered DCM error's squared length (m^2)
         self._period = int(round(sc.period_s / dt)) if sc.period_s > 0.0 else 0
         self._min_gap = int(round(sc.min_interval_s / dt))
         self._early_min = int(round(sc.early_touchdown_s / dt)) if sc.early_touchdown_s else 0
@@ -214,7 +226,10 @@ class LoopReplanner:
             and (self._dcm_flag or self._disturbed == k0)
         ):
             return "early touchdown"
-        if k >= k1 - self._freeze or k - self._last < self._min_gap:
+        late = k >= k1 - self._dcm_freeze and not (
+            k < k1 - self._freeze and self._e2 > self._late_e2
+        )
+        if late or k - self._last < self._min_gap:
             return None
         if self._dcm_flag:
             return "dcm"
@@ -236,6 +251,7 @@ class LoopReplanner:
         )  # fmt: skip
         lim = self.schedule.dcm_error_m
         self._dcm_flag = lim > 0.0 and e2 > lim * lim
+        self._e2 = e2
 
     def measured_state(self, t: float) -> MeasuredState:
         """The planner's view of the robot at time t (module docstring)."""

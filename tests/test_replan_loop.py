@@ -91,8 +91,9 @@ def test_each_robots_replanning_schedule_names_the_schedules_fields(name) -> Non
 def test_a_40_n_s_push_is_survived_when_the_swing_may_move_its_touchdown_far(fast_swing):
     """``talos_flat`` pushed forward by 400 N for 0.1 s in mid single support (the README's
     ``heeltoe run --push 2.55,400,0``): with the default swing box (``swing_speed`` 3 m/s until
-    ``freeze_s`` 0.05 s before touchdown) the landing footstep moves by more than the 0.144 m
-    that 1.5 m/s and 0.1 s allow, and the robot walks to the end; with those it falls."""
+    ``freeze_s`` 0.05 s before touchdown, and the loop's replan on the large DCM error 0.1 s
+    before it) the landing footstep moves by more than the 0.144 m that 1.5 m/s and 0.1 s
+    allow, and the robot walks to the end; with those it falls."""
     from dataclasses import replace
 
     from planner.plan import plan as make_plan
