@@ -81,7 +81,10 @@ class ReplanParams:
         max_step_length, max_back_step: reach forward and backward from the footstep before,
             along its heading (m).
         min_width, max_width: lateral reach, outward from the footstep before (m);
-            ``min_width`` > 0 keeps the feet from crossing.
+            ``min_width`` > 0 keeps the feet from crossing. With ``max_width`` 0.4 m, the
+            step out after a 40 N s push of ``talos_flat`` to the right in mid single support
+            was held at that bound (0.23 m out of its 0.17 m) and the robot fell at 5.33 s;
+            with 0.5 m it steps 0.43 m wide, within the leg's reach, and walks on.
         reach_scale: the reach bounds' penalty weight relative to the ZMP bounds'.
         freeze_s: a touchdown less than this after the replan keeps its position (s).
         swing_speed: the swing in progress may move its touchdown by this much per second
@@ -135,7 +138,7 @@ class ReplanParams:
     max_step_length: float = 0.8
     max_back_step: float = 0.3
     min_width: float = 0.15
-    max_width: float = 0.4
+    max_width: float = 0.5
     reach_scale: float = 1e3
     freeze_s: float = 0.05
     swing_speed: float = 3.0
