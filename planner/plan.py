@@ -480,20 +480,16 @@ def plan(scenario: Scenario, solver: str = "banded") -> Plan:
 
 
 def support_limits(
-    sole: SoleProfile, footsteps: tuple, params: ComZmpParams, slack_deg: float | None = None
+    sole: SoleProfile, footsteps: tuple, params: ComZmpParams, slack_deg: float = math.inf
 ) -> np.ndarray:
     """(n, 2) the range a support foot's contact coordinate stays in
     (``FootTrajectories(d_limits)``), per footstep: the eq. (20) range of its eq. (19) pitch
     limits widened by ``slack_deg`` (deg) each way, within the sole's heel and toe arcs up to
-    their tip pitch minus ``pitch_margin_deg`` (None: those arcs). Stage 1 keeps the ZMP
+    their tip pitch minus ``pitch_margin_deg`` (inf: those arcs). Stage 1 keeps the ZMP
     within the eq. (20) range; after a push too large for it, a foot may roll that much
     further towards its tips, not onto whatever pitch the ZMP asks."""
     m = math.radians(params.pitch_margin_deg)
     heel, toe = max(0.0, sole.max_pitch_heel - m), max(0.0, sole.max_pitch_toe - m)
-    if slack_deg is None:
-        lo = float(sole.phi_inv_heel(-heel))
-        hi = float(sole.phi_inv_toe(toe))
-        return np.tile([lo, hi], (len(footsteps), 1))
     slack = math.radians(slack_deg)
     low, up = pitch_limits(
         footsteps,
