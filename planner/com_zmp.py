@@ -39,7 +39,11 @@ foot's foothold becomes an input of the swing phase (free footstep) or the foots
 position (m = 6). The ZMP bounds lo <= R(yaw)^T (p_zmp - p_foot) <= hi stay linear (yaw is
 kept), the terminal target is the midpoint of the last two footholds, and three terms join
 the cost:
-- ``step_weight`` |p_foot - p_nominal|^2 at each free footstep's touchdown;
+- ``step_weight`` |p_foot - p_nominal|^2 at each free footstep's touchdown, or with
+  ``FootstepFreedom.follow`` the same of its step from the footstep before,
+  |(p_foot - p_before) - (p_nominal - p_nominal,before)|^2, every later footstep then being
+  its nominal step from the footstep before it (a linear transition of the foothold
+  states);
 - reach bounds, penalised with ``reach_scale`` times W: the footstep in the frame of the
   footstep before it (the other foot; eq. (18)'s heading) has forward distance within
   [-max_back_step, max_step_length] and lateral distance, outward, within [min_width,
@@ -231,6 +235,12 @@ class FootstepFreedom:
         reach_scale: the reach bounds' penalty weight over W.
         landing_box: footstep index -> ((2,) centre, (2,) half-widths) world box its
             position must stay in (the swing foot's remaining reach).
+        follow: the walk moves with its moved footsteps: each free footstep is penalised
+            for leaving its nominal step from the footstep before (``step_weight``
+            |(p_j - p_j-1) - (n_j - n_j-1)|^2) instead of its nominal position, and every
+            later footstep is its nominal step from the footstep before it (a walk pushed
+            back goes on from where it stepped, with its own step lengths, instead of
+            catching up with its nominal footsteps).
     """
 
     free: tuple[int, ...]
@@ -241,6 +251,16 @@ class FootstepFreedom:
     max_width: float
     reach_scale: float
     landing_box: Mapping[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    follow: bool = False
+
+    def followers(self, landed: Sequence[int]) -> tuple[int, ...]:
+        """The footsteps among ``landed`` (touched down on in the phases planned) that
+        follow the free ones: those after the first free one that are not free (none
+        without ``follow``)."""
+        if not self.follow or not self.free:
+            return ()
+        first = min(self.free)
+        return tuple(sorted(j for j in landed if j > first and j not in self.free))
 
     def reach_box(self, foot: str) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) (2,) of a ``foot`` footstep in the frame of the footstep before it."""
@@ -303,6 +323,7 @@ def _build_problem(
     g = _axes(fs_yaw[hold])  # (N+1, 2, 2, 2) [knot, foot, local axis, world x-y]
     free = set(freedom.free) if freedom is not None and aug else set()
     landings = _landing_knots(phases)
+    follow = set(freedom.followers(tuple(landings))) if freedom is not None and aug else set()
 
     x0 = np.zeros(n)
     on0 = phases[0]
@@ -322,6 +343,10 @@ def _build_problem(
                     A[k, _HOLD[i], _HOLD[i]] = eye2  # the foothold stays
                 elif ph.swing_to in free:
                     B[k, _HOLD[i], _LAND] = eye2  # the landing point is an input
+                elif ph.swing_to in follow:  # its nominal step from the other foot's
+                    j = ph.swing_to
+                    A[k, _HOLD[i], _HOLD[1 - i]] = eye2
+                    c[k, _HOLD[i]] = fs_xy[j] - fs_xy[j - 1]
                 else:
                     c[k, _HOLD[i]] = fs_xy[ph.swing_to]  # ... or the footstep's position
 
@@ -362,6 +387,9 @@ def _build_problem(
             k, i = landings[j]
             S[k, 10 + 2 * i : 12 + 2 * i, _HOLD[i]] = sw * eye2
             s[k, 10 + 2 * i : 12 + 2 * i] = sw * fs_xy[j]
+            if freedom.follow:  # its step from the other foot's foothold
+                S[k, 10 + 2 * i : 12 + 2 * i, _HOLD[1 - i]] = -sw * eye2
+                s[k, 10 + 2 * i : 12 + 2 * i] -= sw * fs_xy[j - 1]
     if prior is not None:  # last 4 rows: the prior of the ZMP relative to the foothold
         assert start is not None  # the prior is the start's
         sp = math.sqrt(start.prior_weight)
@@ -520,7 +548,8 @@ MAX_BOUND_PASSES = 4
 
 
 def _moved(steps: tuple[Footstep, ...], X: np.ndarray, phases, free) -> tuple[Footstep, ...]:
-    """The footsteps with the free ones at the footholds of the solution X."""
+    """The footsteps with those in ``free`` (the free ones and their followers) at the
+    footholds of the solution X."""
     land = _landing_knots(phases)
     out = list(steps)
     for j in free:
@@ -531,13 +560,22 @@ def _moved(steps: tuple[Footstep, ...], X: np.ndarray, phases, free) -> tuple[Fo
 
 
 def _project_reach(
-    steps: tuple[Footstep, ...], free: Sequence[int], freedom: FootstepFreedom
+    steps: tuple[Footstep, ...],
+    nominal: tuple[Footstep, ...],
+    free: Sequence[int],
+    freedom: FootstepFreedom,
+    followers: Sequence[int] = (),
 ) -> tuple[Footstep, ...]:
     """The free footsteps moved, in order, into their reach box from the footstep before and
-    their landing box (the hard bounds)."""
+    their landing box (the hard bounds); each follower at its ``nominal`` step from the
+    footstep before it."""
     out = list(steps)
-    for j in sorted(free):
+    for j in sorted((*free, *followers)):
         f, prev = out[j], out[j - 1]
+        if j in followers:
+            dx, dy = nominal[j].x - nominal[j - 1].x, nominal[j].y - nominal[j - 1].y
+            out[j] = replace(f, x=prev.x + dx, y=prev.y + dy)
+            continue
         ax = _axes(np.array(prev.yaw))
         rel = ax @ np.array([f.x - prev.x, f.y - prev.y])
         lo, hi = freedom.reach_box(f.foot)
@@ -597,6 +635,8 @@ def solve_com_zmp_from(
     for j in free:
         if j not in landings or j < 2:
             raise PlannerError(f"footstep {j} is not landed on in the phases; it cannot move")
+    followers = freedom.followers(tuple(landings)) if freedom is not None else ()
+    moving = tuple(sorted((*free, *followers)))
     T = time_constant(com_height)
     total = 0
     warm = None
@@ -610,14 +650,14 @@ def solve_com_zmp_from(
             act[:, :, :4] = active_start
         gn = gauss_newton(prob, solver, warm, act)
         total += gn.iterations + 1
-        moved = _moved(steps, gn.X, phases, free) if free else steps
+        moved = _moved(steps, gn.X, phases, moving) if free else steps
         pairs = zip(moved, current, strict=True)
         shift = max((math.hypot(a.x - b.x, a.y - b.y) for a, b in pairs), default=0.0)
         current, warm = moved, (gn.X, gn.U)
         if not free or shift < FOOTHOLD_TOL:
             break
     if free and freedom is not None and reach_violation(current, free, freedom) > reach_tol:
-        current = _project_reach(current, free, freedom)
+        current = _project_reach(current, steps, free, freedom, followers)
         bounds = zmp_bounds(current, phases, sole, params)
         prob = _build_problem(current, phases, bounds, T, params, start)
         gn = gauss_newton(prob, solver)

@@ -21,8 +21,10 @@ to the end of the walk:
   old reference had it at t0 (moved): the start is smooth and each support foot's
   contact coordinate d, hence its pitch, continuous. The next ``adjust_steps`` footsteps
   whose touchdown is at least ``freeze_s`` away are decision variables, penalised for
-  leaving their NOMINAL positions, with hard reach bounds and, for the swing in progress, a
-  box it can still reach (``swing_speed`` times the swing time left before ``freeze_s``).
+  leaving their NOMINAL steps (each from the footstep before it; the later footsteps keep
+  their nominal steps and so move with them: ``follow_moves``), with hard reach bounds and,
+  for the swing in progress, a box it can still reach (``swing_speed`` times the swing time
+  left before ``freeze_s``).
   The nominal footsteps are the old plan's, moved with the anchor: the walk goes on
   from where the robot stands and from where earlier replans put its steps (with the
   scenario's absolute positions instead, each re-anchoring by a centimetre moves the next
@@ -131,6 +133,16 @@ class ReplanParams:
             is left to the controller. Off by default: on ``benchmarks/push_recovery.py``'s
             96 pushes it survives 41 against 40, on ``scenarios/sweeps/pushes.toml``'s 40
             replanned pushes 30 against 31 (docs/planner.md).
+        follow_moves: the walk moves with its moved footsteps
+            (:class:`planner.com_zmp.FootstepFreedom` ``follow``): a free footstep is
+            penalised for leaving its nominal step from the footstep before, and the later
+            footsteps keep their nominal steps, so a robot pushed back goes on from where it
+            stepped instead of catching up with its old footsteps in a longer step. Off, the
+            footstep after a 0.12 m shorter one of ``talos_push_heeltoe`` (pushed back by
+            40 N s in mid single support) is 0.11 m longer than planned, and the robot fell
+            at 5.04 s; on, it takes the next steps and falls at 8.23 s, in its last ones. On
+            ``benchmarks/push_recovery.py``'s 96 pushes it survives 47 against 43
+            (docs/planner.md).
     """
 
     adjust_steps: int = 2
@@ -156,6 +168,7 @@ class ReplanParams:
     max_pitch_deg: float = 90.0
     anchor_turn: bool = False
     turn_min_deg: float = 2.0
+    follow_moves: bool = True
 
 
 @dataclass(frozen=True)
@@ -400,6 +413,7 @@ def replan(
         p.max_width,
         p.reach_scale,
         boxes,
+        p.follow_moves,
     )
 
     # the pendulum: the old reference's state without the whole-body offset, and the

@@ -153,10 +153,11 @@ def test_a_turned_anchor_foot_turns_the_reference_continuously(t0: float) -> Non
     pivot = np.array([p0.footsteps[j].x, p0.footsteps[j].y])
     np.testing.assert_allclose(m.pivot[:2], pivot)
     np.testing.assert_allclose(m.point(pivot), pivot + m.shift[:2])
-    # the footsteps are the old ones moved (no push: the free ones within a millimetre)
+    # the footsteps are the old ones moved (no push: the free ones and those that follow
+    # them within a millimetre)
     for k, (f, f0) in enumerate(zip(r.plan.footsteps, p0.footsteps, strict=True)):
         moved = m.footstep(f0)
-        tol = 1e-3 if k in r.free else 1e-9
+        tol = 1e-3 if r.free and k >= min(r.free) else 1e-9
         assert math.hypot(f.x - moved.x, f.y - moved.y) < tol, k
         assert f.yaw == pytest.approx(f0.yaw + 0.1, abs=1e-12)
     old = p0.evaluate(np.array([t0 - 1e-6, t0]))
@@ -250,6 +251,44 @@ def test_pushing_the_com_forward_moves_the_next_footstep_forward() -> None:
     # no push: the footsteps stay within a millimetre
     r = replan(p0, plan_state(p0, t0))
     assert all(math.hypot(dx, dy) < 1e-3 for _, dx, dy in r.moved)
+
+
+@pytest.mark.parametrize("follow", [True, False])
+def test_a_walk_pushed_back_goes_on_from_its_moved_footstep(follow: bool) -> None:
+    """``talos_flat`` pushed back by 0.25 m/s in mid single support: the landing footstep
+    moves back by more than 0.1 m. With ``follow_moves`` the next step keeps its length
+    (within 30 mm) and every later footstep its nominal step from the one before (the walk
+    ends as far back, its terminal CoM too); without it the next footstep returns to its
+    nominal position, more than 0.1 m longer a step than planned, and the later ones stay."""
+    p0 = _plan("talos_flat")
+    ph = [q for q in p0.phases if q.kind != "D"][3]
+    t0 = ph.t_start + 0.5 * ph.duration
+    params = ReplanParams(follow_moves=follow)
+    r = replan(p0, _pushed(p0, t0, (-0.25, 0.0, 0.0)), params)
+    steps, nominal = r.plan.footsteps, p0.footsteps
+    j = ph.swing_to
+    assert r.free == (j, j + 1)
+    back = steps[j].x - nominal[j].x
+    assert back < -0.1, back
+    longer = (steps[j + 1].x - steps[j].x) - (nominal[j + 1].x - nominal[j].x)
+    later = range(j + 2, len(steps))
+    step = [(steps[i].x - steps[i - 1].x, steps[i].y - steps[i - 1].y) for i in later]
+    step0 = [(nominal[i].x - nominal[i - 1].x, nominal[i].y - nominal[i - 1].y) for i in later]
+    if follow:
+        assert abs(longer) < 0.03, longer
+        np.testing.assert_allclose(step, step0, atol=1e-6)
+        assert steps[-1].x - nominal[-1].x < -0.1
+        end = r.plan.evaluate(np.array([r.plan.duration]))["com"][0, 0]
+        end0 = p0.evaluate(np.array([p0.duration]))["com"][0, 0]
+        assert end - end0 < -0.1, (end, end0)
+    else:
+        assert longer > 0.1, longer
+        for i in later:
+            assert (steps[i].x, steps[i].y) == (nominal[i].x, nominal[i].y)
+    # no push: the footsteps stay within a millimetre of the plan's
+    r = replan(p0, plan_state(p0, t0), params)
+    pairs = zip(r.plan.footsteps, nominal, strict=True)
+    assert max(math.hypot(a.x - b.x, a.y - b.y) for a, b in pairs) < 1e-3
 
 
 @pytest.mark.parametrize("seed", range(6))

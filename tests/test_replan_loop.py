@@ -87,26 +87,33 @@ def test_each_robots_replanning_schedule_names_the_schedules_fields(name) -> Non
         robot_schedule(replace(models.get_robot("g1"), replan_schedule={"dcm_deadband": 0.1}))
 
 
-@pytest.mark.parametrize("fast_swing", [True, False])
-def test_a_40_n_s_push_is_survived_when_the_swing_may_move_its_touchdown_far(fast_swing):
-    """``talos_flat`` pushed forward by 400 N for 0.1 s in mid single support (the README's
-    ``heeltoe run --push 2.55,400,0``): with the default swing box (``swing_speed`` 3 m/s until
-    ``freeze_s`` 0.05 s before touchdown, and the loop's replan on the large DCM error 0.1 s
-    before it) the landing footstep moves by more than the 0.144 m that 1.5 m/s and 0.1 s
-    allow, and the robot walks to the end; with those it falls."""
+@pytest.mark.parametrize(
+    "change",
+    [{}, {"follow_moves": False}, {"swing_speed": 1.5, "freeze_s": 0.1}],
+    ids=["defaults", "footsteps-kept", "slow-swing"],
+)
+def test_a_45_n_s_push_back_is_survived_by_stepping_back_and_walking_on(change):
+    """``talos_flat`` pushed back by 450 N for 0.1 s in mid single support (``heeltoe run
+    --push 2.55,-450,0``). With the defaults the landing footstep moves back by more than
+    0.15 m and the walk goes on from there with its own steps (``follow_moves``): the robot
+    walks to the end, short of the unpushed walk's distance by more than the move. With the
+    later footsteps kept where they were, or with the swing box of before (``swing_speed``
+    1.5 m/s until ``freeze_s`` 0.1 s before touchdown), it falls."""
     from dataclasses import replace
 
     from planner.plan import plan as make_plan
     from sim.run import scenario_replan, scenario_robot
 
     flat = load_scenario(scenarios.resolve("talos_flat"))
-    params = scenario_replan(flat)
-    if not fast_swing:
-        params = replace(params, swing_speed=1.5, freeze_s=0.1)
-    push = Disturbance("push", None, 2.55, 0.1, (400.0, 0.0, 0.0))
+    params = replace(scenario_replan(flat), **change)
+    push = Disturbance("push", None, 2.55, 0.1, (-450.0, 0.0, 0.0))
     opt = RunOptions(replan=params, disturbances=(push,), scenario_path=flat.path)
-    sim = Simulation(make_plan(flat), scenario_robot(flat), flat.sole, opt)
+    p0 = make_plan(flat)
+    sim = Simulation(p0, scenario_robot(flat), flat.sole, opt)
     summary = sim.run(step_period_s=flat.timing.ssp + flat.timing.dsp)
-    assert summary["fell"] is not fast_swing, summary["fall_reason"]
-    moved = summary["replan"]["footstep_move_m_max"]
-    assert moved > 0.15 if fast_swing else moved > 0.1
+    assert summary["fell"] is bool(change), summary["fall_reason"]
+    if not change:
+        moved = summary["replan"]["footstep_move_m_max"]
+        assert moved > 0.15
+        walk = p0.footsteps[-1].x - p0.footsteps[1].x
+        assert summary["distance_m"] < walk - 0.15, (summary["distance_m"], walk)
