@@ -116,6 +116,9 @@ class ReplanStats:
     shifts_m: list[float] = field(default_factory=list)
     #: footstep -> (dx, dy) from the scenario's position moved by the re-anchorings
     moved: dict[int, tuple[float, float]] = field(default_factory=dict)
+    #: the largest move of a footstep by one replan, from where the plan before had it
+    #: (moved with the re-anchoring) (m)
+    replan_move_m: float = 0.0
 
     def summary(self, enabled: bool) -> dict[str, Any]:
         """The summary field ``replan`` (deterministic: the replans' wall times are in
@@ -129,6 +132,7 @@ class ReplanStats:
             "shift_mm_max": 1e3 * max(self.shifts_m) if self.shifts_m else None,
             "footsteps_moved": len([j for j, d in moved.items() if d > 1e-3]),
             "footstep_move_m_max": max(moved.values()) if moved else 0.0,
+            "replan_move_m_max": self.replan_move_m,
         }
 
 
@@ -295,6 +299,8 @@ class LoopReplanner:
         # the filtered errors turn with the reference
         self.dcm_error[:] = r.motion.vector(self.dcm_error)
         self.com_error[:] = r.motion.vector(self.com_error)
+        for _, dx, dy in r.moved:
+            st.replan_move_m = max(st.replan_move_m, math.hypot(dx, dy))
         for j in r.free:  # from the scenario's footstep, moved by the re-anchorings
             f, f0 = r.plan.footsteps[j], r.plan.scenario.footsteps[j]
             x0, y0 = self.world.point(np.array([f0.x, f0.y]))

@@ -52,6 +52,7 @@ def test_replanning_survives_the_push_and_logs_it(short, tmp_path) -> None:
     assert rp["enabled"] and rp["failures"] == 0
     assert rp["reasons"].get("dcm", 0) >= 1  # the push was noticed
     assert rp["footsteps_moved"] >= 1 and rp["footstep_move_m_max"] > 0.05
+    assert rp["replan_move_m_max"] > 0.05  # one replan moved a footstep that far
     (entry,) = summary["disturbances"]
     assert entry["t"] == 2.0 and entry["force"] == list(FORCE)
     # the log has the force over the push's 100 ticks, at the pushed body's origin
@@ -95,8 +96,10 @@ def test_each_robots_replanning_schedule_names_the_schedules_fields(name) -> Non
 def test_a_45_n_s_push_back_is_survived_by_stepping_back_and_walking_on(change):
     """``talos_flat`` pushed back by 450 N for 0.1 s in mid single support (``heeltoe run
     --push 2.55,-450,0``). With the defaults the landing footstep moves back by more than
-    0.15 m and the walk goes on from there with its own steps (``follow_moves``): the robot
-    walks to the end, short of the unpushed walk's distance by more than the move. With the
+    0.15 m in one replan and the walk goes on from there with its own steps
+    (``follow_moves``): the robot walks to the end, short of the unpushed walk's distance by
+    more than the move, and its footsteps end further from the scenario's than any one
+    replan moved them. With the
     later footsteps kept where they were, or with the swing box of before (``swing_speed``
     1.5 m/s until ``freeze_s`` 0.1 s before touchdown), it falls."""
     from dataclasses import replace
@@ -113,7 +116,9 @@ def test_a_45_n_s_push_back_is_survived_by_stepping_back_and_walking_on(change):
     summary = sim.run(step_period_s=flat.timing.ssp + flat.timing.dsp)
     assert summary["fell"] is bool(change), summary["fall_reason"]
     if not change:
-        moved = summary["replan"]["footstep_move_m_max"]
-        assert moved > 0.15
+        rp = summary["replan"]
+        assert rp["replan_move_m_max"] > 0.15
+        # each footstep's distance from the scenario's carries the earlier moves: larger
+        assert rp["footstep_move_m_max"] > rp["replan_move_m_max"] + 0.1
         walk = p0.footsteps[-1].x - p0.footsteps[1].x
         assert summary["distance_m"] < walk - 0.15, (summary["distance_m"], walk)
