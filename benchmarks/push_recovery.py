@@ -47,6 +47,8 @@ DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0)
               "right": (0.0, -1.0)}  # fmt: skip
 TIMINGS = ("early SSP", "mid SSP", "DSP")
 DURATION_S = 0.1
+#: the push-recovery target: these pushes survived in every direction on both walks
+TARGET_TIMING, TARGET_IMPULSE = "mid SSP", 40.0
 #: ``--trace`` reports a swing foot on the ground at least this long before its touchdown (s)
 EARLY_S = 0.02
 
@@ -399,7 +401,15 @@ def main() -> None:
     for rp in a.replan:
         n = sum(not r["fell"] for r in results if r["replan"] == (rp == "on"))
         tot = sum(r["replan"] == (rp == "on") for r in results)
-        print(f"replanning {rp}: {n} of {tot} survived")
+        target = [r for r in results if r["replan"] == (rp == "on")
+                  and r["timing"] == TARGET_TIMING and r["impulse"] == TARGET_IMPULSE]  # fmt: skip
+        print(f"replanning {rp}: {n} of {tot} survived", end="")
+        if target:
+            saved = ", ".join(f"{r['walk']} {r['direction']}" for r in target if not r["fell"])
+            print(f"; the target's {TARGET_IMPULSE:g} N s pushes in {TARGET_TIMING}: "
+                  f"{len(target) - sum(r['fell'] for r in target)} of {len(target)} "
+                  f"({saved or 'none'})", end="")  # fmt: skip
+        print()
     print(f"wall time {time.perf_counter() - t0:.0f} s")
     if a.out:
         with open(a.out, "w", encoding="utf-8") as f:
