@@ -405,10 +405,10 @@ def main() -> None:
                   and r["timing"] == TARGET_TIMING and r["impulse"] == TARGET_IMPULSE]  # fmt: skip
         print(f"replanning {rp}: {n} of {tot} survived", end="")
         if target:
-            saved = ", ".join(f"{r['walk']} {r['direction']}" for r in target if not r["fell"])
+            saved = [f"{r['walk']} {r['direction']}" for r in target if not r["fell"]]
             print(f"; the target's {TARGET_IMPULSE:g} N s pushes in {TARGET_TIMING}: "
-                  f"{len(target) - sum(r['fell'] for r in target)} of {len(target)} "
-                  f"({saved or 'none'})", end="")  # fmt: skip
+                  f"{len(saved)} of {len(target)} ({', '.join(saved) or 'none'})",
+                  end="")  # fmt: skip
         print()
     print(f"wall time {time.perf_counter() - t0:.0f} s")
     if a.out:
