@@ -22,9 +22,11 @@ that single support, 0.1 s long: all of it).
     python -W ignore benchmarks/push_recovery.py --capture [--walks ...] [--impulses ...]
 
 ``--set`` overrides a replanning setting (a field of ``planner.replan.ReplanParams`` or of
-``sim.replan.ReplanSchedule``) in every case, to compare settings. Prints one row per walk,
-direction and timing: survived (``ok``) or the time of the fall, per
-impulse, without / with replanning; ``--out`` also writes every run's summary (JSON).
+``sim.replan.ReplanSchedule``, ``NAME=VALUE``) or, with a dotted name, any scenario value as
+``walks_table.py --set`` does (``controller.accel.kp_base=400``), in every case, to compare
+settings. Prints one row per walk, direction and timing: survived (``ok``) or the time of
+the fall, per impulse, without / with replanning; ``--out`` also writes every run's summary
+(JSON).
 ``--trace`` walks one case in this process and prints, tick by tick, what its replans did
 (with how far each new plan puts an ankle beyond its stretched leg, :mod:`control.leg_reach`)
 and where the feet met or left the ground against the plan (:func:`trace_case`).
@@ -41,6 +43,8 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+
+import walks_table
 
 WALKS = {"flat": ("talos_flat", 3), "heeltoe": ("talos_push_heeltoe", 4)}
 DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0),
@@ -70,13 +74,18 @@ def case_simulation(case: dict, records: bool = False):
 
     import scenarios
     from planner.plan import plan as make_plan
-    from planner.scenario import Disturbance, load_scenario
+    from planner.scenario import Disturbance, load_scenario, parse_scenario
     from sim.controller_config import scenario_controller
     from sim.replan import ReplanSchedule
     from sim.run import scenario_replan, scenario_robot
     from sim.runner import RunOptions, Simulation
 
-    sc = load_scenario(scenarios.resolve(case["scenario"]))
+    settings = case.get("set", {})
+    dotted = tuple((k, v) for k, v in settings.items() if "." in k)
+    if dotted:
+        sc = parse_scenario(walks_table.variant(case["scenario"], dotted), case["scenario"])
+    else:
+        sc = load_scenario(scenarios.resolve(case["scenario"]))
     pl = make_plan(sc)
     t = push_time(pl.phases, case["ssp_index"], case["timing"])
     f = case["impulse"] / DURATION_S
@@ -87,7 +96,9 @@ def case_simulation(case: dict, records: bool = False):
         dcm_error_m=ReplanSchedule.dcm_error_m if case.get("dcm", True) else 0.0,
     )
     params = scenario_replan(sc)
-    for name, value in case.get("set", {}).items():
+    for name, value in settings.items():
+        if "." in name:
+            continue
         if name in {f.name for f in fields(params)}:
             params = replace(params, **{name: value})
         else:
@@ -288,13 +299,16 @@ def capture_bounds(walks, impulses) -> None:
 
 
 def parse_setting(text: str) -> tuple[str, object]:
-    """``NAME=VALUE`` of ``--set``: a ReplanParams or ReplanSchedule field and its value."""
+    """``NAME=VALUE`` of ``--set``: a ReplanParams or ReplanSchedule field and its value, or a
+    dotted scenario name and a TOML value (:func:`walks_table.parse_set`)."""
     from dataclasses import fields
 
     from planner.replan import ReplanParams
     from sim.replan import ReplanSchedule
 
     name, _, value = text.partition("=")
+    if "." in name:
+        return walks_table.parse_set(text)
     known = {f.name: f for f in (*fields(ReplanParams), *fields(ReplanSchedule))}
     if name not in known or not value:
         raise SystemExit(
@@ -351,7 +365,8 @@ def main() -> None:
         nargs="+",
         default=[],
         metavar="NAME=VALUE",
-        help="override a ReplanParams or ReplanSchedule field (a number or true/false)",
+        help="override a ReplanParams or ReplanSchedule field (a number or true/false), or "
+        "a scenario value by its dotted name (a TOML value)",
     )
     ap.add_argument(
         "--trace",
@@ -369,6 +384,9 @@ def main() -> None:
         capture_bounds(a.walks, a.impulses)
         return
     overrides = dict(parse_setting(text) for text in a.set)
+    dotted = tuple((k, v) for k, v in overrides.items() if "." in k)
+    if dotted:
+        walks_table.check(tuple(WALKS[w][0] for w in a.walks), dotted)
     cases = [
         {"walk": w, "scenario": WALKS[w][0], "ssp_index": WALKS[w][1], "direction": d,
          "timing": tm, "impulse": imp, "replan": rp == "on", "period_s": a.period,
