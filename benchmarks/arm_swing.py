@@ -12,6 +12,13 @@ the share of the ticks in which the replayed motion itself needs more than some 
 limit: the arm rows of M qdd + h (RNEA on the replay's q, v and 10 ms averaged qdd), exact
 whatever the contact wrenches, since the feet's Jacobians have no arm columns.
 
+Then the same replay twice more, as the IK makes it and with the arm joints held at their
+posture (``[controller.ik] locked_joints``: the robot's and every arm joint): the IK's largest
+CoM error against the plan, the base's largest tilt (roll or pitch against upright), and the
+whole-body centroidal angular momentum (Pinocchio, about the CoM): its largest size and the
+95th percentile of its rate (10 ms average) per axis. What the arms do for the IK: without
+them the trunk meets the plan's CoM instead, and turns.
+
     python -W ignore benchmarks/arm_swing.py [NAME ...]   (default: talos_heeltoe talos_fast_hold)
 """
 
@@ -21,10 +28,12 @@ import argparse
 
 import numpy as np
 import pinocchio as pin
+import walks_table
 from scipy.ndimage import binary_dilation, uniform_filter1d
 
 import models
 import scenarios
+from control.dynamics_filter import ReplayResult
 from sim.cli.torques import scenario_replay
 from sim.torque_stats import at_limit
 
@@ -83,7 +92,46 @@ def report(name: str) -> str:
         f"  the replayed motion needs more than an arm motor's limit in {100 * over.mean():.1f} %"
         " of the ticks (RNEA, arm rows)"
     )
+    held = (*robot.ik_locked, *(n for n in names if robot.joint_group(n) == "arms"))
+    for label, replayed in (
+        ("arms free", res),
+        ("arms held", held_replay(name, held, sim.plan, sim.dt)),
+    ):
+        lines.append(f"  {label}: {momentum_text(pm, sim, replayed, k0)}")
     return "\n".join(lines)
+
+
+def held_replay(name: str, locked: tuple[str, ...], plan, dt: float) -> ReplayResult:
+    """The replay of ``plan`` by the IK of shipped scenario ``name`` with the joints
+    ``locked`` held at their posture (its ``[controller.ik] locked_joints``)."""
+    from control.dynamics_filter import replay
+    from planner.scenario import parse_scenario
+    from sim.run import scenario_simulation
+
+    held = ("controller.ik.locked_joints", list(dict.fromkeys(locked)))
+    sim = scenario_simulation(parse_scenario(walks_table.variant(name, (held,)), name), 0)
+    return replay(sim.controller.ik.fresh(), plan, dt)
+
+
+def momentum_text(pm: pin.Model, sim, res: ReplayResult, k0: int) -> str:
+    """The IK's largest CoM error, the base's largest tilt and the centroidal angular
+    momentum's size and rate of replay ``res`` from tick ``k0`` on."""
+    data = pm.createData()
+    err = np.abs(sim.plan.evaluate(res.t)["com"] - res.com)[k0:].max(axis=0)
+    ang = np.array([pin.computeCentroidalMomentum(pm, data, q, v).angular for q, v in
+                    zip(res.q, res.v, strict=True)])  # fmt: skip
+    rate = uniform_filter1d(np.gradient(ang, sim.dt, axis=0), int(round(SMOOTH_S / sim.dt)), axis=0)
+    # the base's z axis against the vertical: its roll and pitch together
+    quat = res.q[k0:, 3:7]  # x, y, z, w (Pinocchio)
+    up = 1.0 - 2.0 * (quat[:, 0] ** 2 + quat[:, 1] ** 2)
+    tilt = np.degrees(np.arccos(np.clip(up, -1.0, 1.0))).max()
+    size = np.abs(ang[k0:]).max(axis=0)
+    p95 = np.percentile(np.abs(rate[k0:]), 95, axis=0)
+    return (
+        f"CoM error up to {1e3 * err.max():.1f} mm, base tilt up to {tilt:.1f} deg, angular "
+        f"momentum up to {size[0]:.1f} / {size[1]:.1f} / {size[2]:.1f} N m s (x / y / z), its "
+        f"rate {p95[0]:.0f} / {p95[1]:.0f} / {p95[2]:.0f} N m at the 95th percentile"
+    )
 
 
 def main() -> None:
