@@ -28,6 +28,7 @@ from control.joints import joint_setup, robot_ik
 from control.kernels import log3_mul_t, quat_matrix, rotation_yaw, yaw_rotation
 from control.pd import pd_torque_from_errors
 from control.qp import DEFAULT_BACKEND, make_backend
+from control.reach_height import ReachHeightParams
 from control.wrench import (
     GRAVITY,
     cop_in_sole,
@@ -106,7 +107,9 @@ class ControllerParams:
 
     ``ik``: the IK's tasks; ``accel``: the accelerations the ID QP tracks; ``com`` and
     ``balance``: feedback in the desired wrenches; ``contact``: loaded feet and contact
-    regions; ``qp``: the ID QP's weights and contact model; ``pd_gains``: (gain group, kp
+    regions; ``qp``: the ID QP's weights and contact model; ``reach``: the plan's CoM lowered
+    where it takes a leg beyond its reach, before the loop (:mod:`control.reach_height`);
+    ``pd_gains``: (gain group, kp
     (N m/rad), kd (N m s/rad)) replacing the robot's PD gains of that group
     (``models.RobotDescription.pd_gains``); ``qp_backend``: the QP back end
     (:func:`control.qp.make_backend`)."""
@@ -117,6 +120,7 @@ class ControllerParams:
     balance: BalanceParams = field(default_factory=BalanceParams)
     contact: ContactParams = field(default_factory=ContactParams)
     qp: IdQpParams = field(default_factory=IdQpParams)
+    reach: ReachHeightParams = field(default_factory=ReachHeightParams)
     pd_gains: tuple[tuple[str, float, float], ...] = ()
     #: (joint group, share of its motors' limits) replacing ``QP_TORQUE_LIMITS`` group by
     #: group: the ID QP's torques stay within that share of the limits (0: no bound)

@@ -193,6 +193,8 @@ def filter_plan(
     omega = float(np.sqrt(-GRAVITY[2] / (s0.com[2] - s0.zmp[2])))
     n = int(round(plan.duration / dt)) + 1
     dc = np.zeros((n, 3))
+    if plan.com_offset is not None:  # kept (control.reach_height); the passes add to it
+        dc[:] = plan.com_offset.at(np.arange(n) * dt)[0]
     width = max(int(round(p.smooth_s / dt)), 1)
     current = plan
     passes = []

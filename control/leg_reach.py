@@ -90,7 +90,7 @@ def leg_geometry(
     return LegGeometry(hip_from_com, ankle_in_sole, float(dist[best]), float(angles[best]))
 
 
-def reach_excess(
+def hip_to_ankle(
     geometry: LegGeometry,
     com: np.ndarray,
     sole_pos: np.ndarray,
@@ -98,7 +98,7 @@ def reach_excess(
     rot_r: np.ndarray,
     rot_l: np.ndarray,
 ) -> np.ndarray:
-    """(N,) hip-to-ankle distance beyond the leg's length (m) over N plan samples: CoM
+    """(N, 3) the hip centre minus the ankle centre (m, world axes) over N plan samples: CoM
     ``com`` (N, 3), this leg's sole pose ``sole_pos`` (N, 3) and ``sole_rot`` (N, 3, 3), and
     both feet's rotations ``rot_r``, ``rot_l`` (N, 3, 3) for the base's yaw."""
     # the feet's mean yaw (control.kernels.mean_foot_yaw) for all samples at once
@@ -109,7 +109,21 @@ def reach_excess(
     hx, hy, hz = geometry.hip_from_com
     hips = np.stack((c * hx - s * hy, s * hx + c * hy, np.full_like(yaw, hz)), axis=1)
     ankles = sole_pos + np.einsum("nij,j->ni", sole_rot, geometry.ankle_in_sole)
-    return np.linalg.norm(com + hips - ankles, axis=1) - geometry.length
+    return np.asarray(com + hips - ankles)
+
+
+def reach_excess(
+    geometry: LegGeometry,
+    com: np.ndarray,
+    sole_pos: np.ndarray,
+    sole_rot: np.ndarray,
+    rot_r: np.ndarray,
+    rot_l: np.ndarray,
+) -> np.ndarray:
+    """(N,) hip-to-ankle distance beyond the leg's length (m) over N plan samples (the
+    arguments of :func:`hip_to_ankle`)."""
+    r = hip_to_ankle(geometry, com, sole_pos, sole_rot, rot_r, rot_l)
+    return np.linalg.norm(r, axis=1) - geometry.length
 
 
 @dataclass(frozen=True)

@@ -229,6 +229,7 @@ def run_scenario(
     summary["longest_step_m"] = float(np.max(np.abs(step_lengths(sc.footsteps))))
     summary["dynamics_filter_mm"] = sim.dynamics_filter_mm
     summary["leg_reach_mm"] = reach
+    summary["reach_drop_mm"] = round(1e3 * sim.reach_drop_m, 1)
     order = (
         "scenario",
         "robot",
@@ -250,6 +251,7 @@ def run_scenario(
         "qp_failures",
         "dynamics_filter_mm",
         "leg_reach_mm",
+        "reach_drop_mm",
         "real_time_factor",
         "torque_saturation_pct",
         "torque_demand_peak",

@@ -36,6 +36,7 @@ from control.controller import ControllerParams, ControlOutput, SoleRegion, Whol
 from control.dynamics_filter import DynamicsFilterParams, filter_plan
 from control.ik import frame_chain
 from control.pd import DelayedDrive
+from control.reach_height import reach_height_offset
 from control.wrench import in_frame
 from planner.errors import HeeltoeError
 from planner.replan import ReplanParams
@@ -140,7 +141,16 @@ class Simulation:
         self.controller = WholeBodyController(
             self.pin_model, robot, q_ref, region, tau_limit, self.dt, opt.controller
         )
-        # the plan's CoM corrected for the whole-body dynamics of the IK's motion
+        # the plan's CoM lowered where it takes a leg beyond its reach, then corrected for the
+        # whole-body dynamics of the IK's motion
+        drop = reach_height_offset(
+            self.pin_model, q_ref, robot.feet, plan, self.dt, opt.controller.reach
+        )
+        #: the largest drop of the plan's CoM by ``[controller.reach]`` (m; 0: none)
+        self.reach_drop_m = 0.0 if drop is None else float(-drop.pos[:, 2].min())
+        if drop is not None:
+            say(f"reach: the CoM lowered by up to {1e3 * self.reach_drop_m:.0f} mm")
+            plan = plan.with_com_offset(drop)
         passes = opt.dynamics_filter.iterations
         if passes:
             say(f"dynamics filter: {passes} passes of the plan through the IK")

@@ -96,6 +96,9 @@ def test_no_table_gives_the_defaults():
          "controller.accel.ff_filter_s.arms", ">= 0"),
         ("[controller.accel]\nff_filter_s = 0.01\n", "controller.accel.ff_filter_s",
          "by joint group"),
+        ("[controller.reach]\nmax_drop_m = -0.05\n", "controller.reach.max_drop_m", ">= 0"),
+        ("[controller.reach]\ndrop_m = 0.05\n", "controller.reach.drop_m",
+         "allowed: margin_m, max_drop_m, smooth_s"),
     ],
 )  # fmt: skip
 def test_mistakes_name_the_file_the_key_and_what_is_allowed(table, field_name, allowed):

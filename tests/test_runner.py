@@ -47,6 +47,7 @@ SUMMARY_KEYS = (
     "qp_failures",
     "dynamics_filter_mm",
     "leg_reach_mm",
+    "reach_drop_mm",
     "real_time_factor",
     "torque_saturation_pct",
     "torque_demand_peak",

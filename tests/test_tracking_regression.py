@@ -37,9 +37,9 @@ The summary's tracking figures are also recomputed here from the per-tick record
 pooled, RMS and peak, for the three scenarios that tests/test_runner.py and
 tests/test_mcap_log.py do not already recompute (they cover talos_short).
 
-One longer walk, talos_heeltoe_com080 (0.7 m heel-to-toe steps within the legs' reach, arms
-held near their posture), bounds the torque figures of a walk whose arms stay within their
-motors.
+One longer walk, talos_heeltoe_reach (0.7 m heel-to-toe steps, the CoM lowered where the legs
+cannot reach, arms held near their posture), bounds the torque figures of a walk whose motors
+stay within their limits.
 """
 
 from __future__ import annotations
@@ -311,32 +311,34 @@ def test_heel_to_toe_torques_within_bounds(walks):
     assert 100.0 * at_limit.mean() == pytest.approx(s["torque_saturation_pct"]["arms"], abs=1e-9)
 
 
-#: talos_heeltoe_com080's figures (legs / torso / arms), measured 0.36 / 0.00 / 0.47 % of the
-#: ticks at a limit, 1.50 / 4.43 / 4.78 % of the torque variance above 20 Hz and ZMP RMS
-#: 6.25 mm; bounds x 1.3, or + 0.5 % and + 2 mm where larger
-COM080_SATURATION_PCT = {"legs": 0.86, "torso": 0.5, "arms": 0.97}
-COM080_HF_SHARE = {"legs": 0.0196, "torso": 0.0576, "arms": 0.0622}
-COM080_ZMP_RMS_MM = 8.25
+#: talos_heeltoe_reach's figures (legs / torso / arms), measured 0.21 / 0.00 / 0.24 % of the
+#: ticks at a limit, 1.54 / 4.69 / 4.46 % of the torque variance above 20 Hz and ZMP RMS
+#: 4.9 mm; bounds x 1.3, or + 0.5 % and + 2 mm where larger
+REACH_SATURATION_PCT = {"legs": 0.71, "torso": 0.5, "arms": 0.74}
+REACH_HF_SHARE = {"legs": 0.0200, "torso": 0.0610, "arms": 0.0580}
+REACH_ZMP_RMS_MM = 6.9
 
 
-def test_a_walk_within_the_legs_reach_keeps_its_torques_within_the_motors_and_smooth():
-    """talos_heeltoe's 0.7 m heel-to-toe steps at CoM 0.80 m (within the legs' reach, the
-    summary's leg_reach_mm), the arms held near their posture, the swing cruising (within the
-    swing leg's velocity limits) and the ID QP's torques bounded at the motor limits: every
-    group is at a limit in under 1 % of the ticks (the arms in a quarter of them at CoM
-    0.86 m, the README's walks table), no torque the QP asks for exceeds a limit, the drive's
-    clip never acts, about 5 % of the torques' variance lies above 20 Hz, and the walk
-    tracks."""
+def test_a_walk_lowered_within_the_legs_reach_keeps_its_torques_within_the_motors_and_smooth():
+    """talos_heeltoe's 0.7 m heel-to-toe steps at CoM 0.86 m, the CoM lowered where a leg
+    would be beyond its reach (``[controller.reach]``: the summary's reach_drop_mm, and
+    leg_reach_mm within reach afterwards), the arms held near their posture, the swing
+    cruising (within the swing leg's velocity limits) and the ID QP's torques bounded at the
+    motor limits: every group is at a limit in under 1 % of the ticks (the arms in a quarter
+    of them without these, the README's walks table), no torque the QP asks for exceeds a
+    limit, the drive's clip never acts, about 5 % of the torques' variance lies above 20 Hz,
+    and the walk tracks."""
     import scenarios
     from sim.run import run_scenario
 
-    s = run_scenario(str(scenarios.path("talos_heeltoe_com080")), progress=False)
+    s = run_scenario(str(scenarios.path("talos_heeltoe_reach")), progress=False)
     print(f"\n{s['torque_saturation_pct']} {s['torque_hf_share']} {s['zmp_rms_mm']}")
     assert s["ended"] == "completed" and s["qp_failures"] == 0
-    assert s["leg_reach_mm"]["swing"] < 15.0 and s["leg_reach_mm"]["contact"] < 0.0
-    for g, bound in COM080_SATURATION_PCT.items():
+    assert 50.0 < s["reach_drop_mm"] <= 80.0
+    assert s["leg_reach_mm"]["swing"] < 0.0 and s["leg_reach_mm"]["contact"] < 0.0
+    for g, bound in REACH_SATURATION_PCT.items():
         assert s["torque_saturation_pct"][g] < bound, g
         assert s["torque_demand_peak"][g] <= 1.0 + 1e-6, g
         assert s["torque_clip_pct"][g] == 0.0, g
-        assert s["torque_hf_share"][g] < COM080_HF_SHARE[g], g
-    assert s["zmp_rms_mm"]["all"] < COM080_ZMP_RMS_MM
+        assert s["torque_hf_share"][g] < REACH_HF_SHARE[g], g
+    assert s["zmp_rms_mm"]["all"] < REACH_ZMP_RMS_MM
