@@ -33,10 +33,12 @@ DEFAULT = (
     "talos_heeltoe_06",
     "talos_heeltoe",
     "talos_heeltoe_com080",
+    "talos_heeltoe_reach",
     "talos_heeltoe_075",
     "talos_fast",
     "talos_fast_hold",
     "talos_fast_hold_com080",
+    "talos_fast_hold_reach",
     "talos_fast_5kmh",
 )
 #: the joint groups of the torque columns (``sim.torque_stats``)

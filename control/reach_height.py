@@ -19,8 +19,8 @@ leg's length when
 The drop is the largest such delta over both legs, clipped to [0, ``max_drop_m``] (0 where
 the plan is within reach), widened by a running maximum over 1.5 ``smooth_s`` either side and
 then averaged three times over ``smooth_s`` (a box filter each time): the result is at least
-the drop at every tick, C1, with a piecewise linear acceleration, and it returns to zero
-where the plan is within reach for long enough. The drop goes into the plan's CoM as the
+the drop at every tick, its acceleration continuous, and it returns to zero where the plan
+is within reach for long enough. The drop goes into the plan's CoM as the
 vertical part of a :class:`planner.plan.ComOffset` (position, velocity and acceleration);
 the dynamics filter (:func:`control.dynamics_filter.filter_plan`) then corrects the
 horizontal CoM for the whole-body motion at that height. The planner's pendulum, its ZMPs
@@ -51,9 +51,9 @@ class ReachHeightParams:
     Attributes:
         max_drop_m: the largest drop of the CoM (m); 0: off, the plan keeps its height.
         margin_m: the hip is kept this much within the stretched leg's length (m).
-        smooth_s: width of each of the three box filters (s): the drop starts this much
-            before the leg reaches its length and its acceleration stays near
-            ``max_drop_m`` / ``smooth_s``^2.
+        smooth_s: width of each of the three box filters (s): the drop starts up to 1.5
+            times this before a leg would be beyond its reach, and its vertical acceleration
+            stays below about ``max_drop_m`` / ``smooth_s``^2.
     """
 
     max_drop_m: float = 0.0

@@ -120,7 +120,9 @@ def describe(path: str | Path) -> list[str]:
         lines.append(
             f"leg reach  the plan's ankles beyond the stretched legs: in swing {swing}, "
             f"in contact {contact} (> 0: out of reach)"
-        )
+            + (f"; the CoM lowered by up to {s['reach_drop_mm']:.0f} mm to reach"
+               if s.get("reach_drop_mm") else "")
+        )  # fmt: skip
     sat, hf = s.get("torque_saturation_pct") or {}, s.get("torque_hf_share") or {}
     if sat or hf:
         groups = list(sat or hf)
