@@ -25,10 +25,10 @@ them the trunk meets the plan's CoM instead, and turns.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
-import walks_table
 from scipy.ndimage import binary_dilation, uniform_filter1d
 
 import models
@@ -95,22 +95,23 @@ def report(name: str) -> str:
     held = (*robot.ik_locked, *(n for n in names if robot.joint_group(n) == "arms"))
     for label, replayed in (
         ("arms free", res),
-        ("arms held", held_replay(name, held, sim.plan, sim.dt)),
+        ("arms held", held_replay(sim, robot, held)),
     ):
         lines.append(f"  {label}: {momentum_text(pm, sim, replayed, k0)}")
     return "\n".join(lines)
 
 
-def held_replay(name: str, locked: tuple[str, ...], plan, dt: float) -> ReplayResult:
-    """The replay of ``plan`` by the IK of shipped scenario ``name`` with the joints
-    ``locked`` held at their posture (its ``[controller.ik] locked_joints``)."""
+def held_replay(sim, robot, locked: tuple[str, ...]) -> ReplayResult:
+    """The replay of ``sim``'s plan by the loop's IK (:func:`control.joints.robot_ik`, the
+    controller's parameters) with the joints ``locked`` held at their posture (its
+    ``[controller.ik] locked_joints``)."""
     from control.dynamics_filter import replay
-    from planner.scenario import parse_scenario
-    from sim.run import scenario_simulation
+    from control.joints import robot_ik
 
-    held = ("controller.ik.locked_joints", list(dict.fromkeys(locked)))
-    sim = scenario_simulation(parse_scenario(walks_table.variant(name, (held,)), name), 0)
-    return replay(sim.controller.ik.fresh(), plan, dt)
+    params = sim.controller.params
+    params = replace(params, ik=replace(params.ik, locked_joints=tuple(dict.fromkeys(locked))))
+    q_ref = models.reference_configuration(robot, sim.pin_model)
+    return replay(robot_ik(sim.pin_model, robot, q_ref, sim.dt, params), sim.plan, sim.dt)
 
 
 def momentum_text(pm: pin.Model, sim, res: ReplayResult, k0: int) -> str:
